@@ -1,0 +1,3 @@
+from autocomplete3d.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,121 @@
+"""Reading velocity and position logs.
+
+Velocity logs are CSV with header ``t,vx,vy,vz`` (s; m/s; world frame ENU, z up); position
+logs are CSV with header ``t,x,y,z`` (s; m). Extra columns are ignored. Every way a file can
+be unusable is reported as a :class:`LogError` whose message is one line naming the problem.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+VELOCITY_COLUMNS = ("t", "vx", "vy", "vz")
+POSITION_COLUMNS = ("t", "x", "y", "z")
+
+#: Magnitudes beyond these are not a drone flight: a unit or parsing mistake.
+MAX_ABS_VALUE = {"t": 1e7, "vx": 100.0, "vy": 100.0, "vz": 100.0, "x": 1e5, "y": 1e5, "z": 1e5}
+
+
+class LogError(ValueError):
+    """A log file that cannot be used; the message is one line naming the problem."""
+
+
+@dataclass(frozen=True)
+class Log:
+    """A parsed log: times ``t`` (n,) in s and values (n, 3) in the file's columns."""
+
+    path: str
+    columns: tuple[str, ...]
+    t: np.ndarray
+    values: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+def read_log(path: str | Path, columns: tuple[str, ...] = VELOCITY_COLUMNS) -> Log:
+    """Read a CSV log with (at least) ``columns``; raise :class:`LogError` on any problem.
+
+    Checks, in order: file exists and is readable, not empty, has a header with the columns,
+    has at least 2 data rows, every cell numeric and finite, magnitudes plausible, and time
+    strictly increasing.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise LogError(f"{path}: no such file")
+    if p.is_dir():
+        raise LogError(f"{path}: is a directory, not a log file")
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise LogError(f"{path}: cannot be read ({exc.__class__.__name__})") from None
+    if not text.strip():
+        raise LogError(f"{path}: file is empty")
+    rows = [r for r in csv.reader(text.splitlines()) if any(c.strip() for c in r)]
+    header = [h.strip().lower() for h in rows[0]]
+    missing = [c for c in columns if c not in header]
+    if missing:
+        raise LogError(
+            f"{path}: missing column(s) {', '.join(missing)}; expected header "
+            f"{','.join(columns)} (found {','.join(header) or 'nothing'})"
+        )
+    data = rows[1:]
+    if not data:
+        raise LogError(f"{path}: header only, no data rows")
+    if len(data) < 2:
+        raise LogError(f"{path}: only {len(data)} data row; need at least 2")
+    idx = [header.index(c) for c in columns]
+    out = np.empty((len(data), len(columns)), dtype=float)
+    for i, row in enumerate(data):
+        line = i + 2
+        for j, (col, k) in enumerate(zip(columns, idx, strict=True)):
+            if k >= len(row):
+                raise LogError(f"{path}: line {line}: missing value for column {col}")
+            cell = row[k].strip()
+            try:
+                value = float(cell)
+            except ValueError:
+                raise LogError(
+                    f"{path}: line {line}: non-numeric value {cell!r} in column {col}"
+                ) from None
+            if not math.isfinite(value):
+                raise LogError(f"{path}: line {line}: {cell} in column {col} is not finite")
+            if abs(value) > MAX_ABS_VALUE.get(col, 1e7):
+                raise LogError(
+                    f"{path}: line {line}: {col}={value:g} is implausibly large "
+                    f"(|{col}| > {MAX_ABS_VALUE.get(col, 1e7):g})"
+                )
+            out[i, j] = value
+    t = out[:, 0]
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        bad = int(np.argmax(dt <= 0)) + 3
+        raise LogError(f"{path}: line {bad}: time not strictly increasing")
+    return Log(path=str(path), columns=tuple(columns), t=t.copy(), values=out[:, 1:].copy())
+
+
+def read_velocity_log(path: str | Path) -> Log:
+    """Read a velocity log ``t,vx,vy,vz``."""
+    return read_log(path, VELOCITY_COLUMNS)
+
+
+def read_position_log(path: str | Path) -> Log:
+    """Read a position log ``t,x,y,z``."""
+    return read_log(path, POSITION_COLUMNS)
+
+
+def write_log(path: str | Path, t: np.ndarray, values: np.ndarray, columns: tuple[str, ...]) -> None:
+    """Write a log with header ``columns`` (the first is time)."""
+    t = np.asarray(t, dtype=float)
+    values = np.asarray(values, dtype=float)
+    if values.ndim != 2 or values.shape != (len(t), len(columns) - 1):
+        raise ValueError(f"values must have shape ({len(t)}, {len(columns) - 1}), got {values.shape}")
+    with open(path, "w", encoding="utf-8", newline="") as f:
+        f.write(",".join(columns) + "\n")
+        for ti, row in zip(t, values, strict=True):
+            f.write(f"{ti:.6f}," + ",".join(f"{v:.6f}" for v in row) + "\n")
