@@ -1,0 +1,660 @@
+"""The simulated world: solid primitives placed by a pose, and scenes of several of them.
+
+Every primitive is described in a local frame with its base centred at the origin on
+``z = 0`` and its axis along local ``+z``; a :class:`Pose` (``world_from_local``) places it
+anywhere, tilted or not. Distances are exact signed distances to the solid (negative inside),
+vectorised over ``(n, 3)`` points in metres, world frame ENU.
+
+Cylinders and cones are solids of revolution, so their distances are computed in the
+meridian half-plane ``(rho, z)``, ``rho >= 0``, where their surface is a polyline: for the
+capped cylinder the base, side and top segments, for the cone the base and slant segments.
+The closest point of that polyline, lifted back to 3D along the point's own azimuth, is the
+closest surface point, for points inside as well as outside.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any, ClassVar
+
+import numpy as np
+
+from autocomplete3d.types import SHAPES, Shape, parse_shape
+
+__all__ = [
+    "Pose",
+    "Cylinder",
+    "Cone",
+    "Box",
+    "Primitive",
+    "Scene",
+    "primitive_from_dict",
+    "random_primitive",
+    "SCENE_FORMAT",
+    "SCENE_VERSION",
+]
+
+#: Tolerance of the orthonormality check of rotation matrices (max abs entry of R^T R - I).
+ROTATION_TOL = 1e-6
+
+#: Size ranges of random primitives, like the thesis's Gazebo shapes (m).
+RADIUS_RANGE_M = (1.0, 4.0)
+HALF_SIZE_RANGE_M = (1.0, 4.0)
+HEIGHT_RANGE_M = (3.0, 10.0)
+
+#: Placement attempts per primitive before :meth:`Scene.random` gives up.
+MAX_PLACEMENT_ATTEMPTS = 2000
+
+SCENE_FORMAT = "autocomplete3d.scene"
+SCENE_VERSION = 1
+
+
+# ----------------------------------------------------------------------------- helpers
+def _as_points(points: Any, name: str = "points") -> tuple[np.ndarray, bool]:
+    """Return ``points`` as a finite float ``(n, 3)`` array and whether a single ``(3,)`` was given."""
+    try:
+        arr = np.asarray(points, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be numeric with shape (3,) or (n, 3)") from None
+    single = arr.shape == (3,)
+    if single:
+        arr = arr[None, :]
+    elif arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"{name} must have shape (3,) or (n, 3); got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains NaN or infinite values")
+    return arr, single
+
+
+def _vector3(value: Any, name: str) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a numeric vector of shape (3,)") from None
+    if arr.shape != (3,):
+        raise ValueError(f"{name} must have shape (3,); got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains NaN or infinite values: {arr.tolist()}")
+    return arr
+
+
+def _finite_float(value: Any, name: str) -> float:
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be a number; got {value!r}")
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number; got {value!r}") from None
+    if not math.isfinite(out):
+        raise ValueError(f"{name} must be finite; got {value!r}")
+    return out
+
+
+def _positive(value: Any, name: str) -> float:
+    out = _finite_float(value, name)
+    if out <= 0.0:
+        raise ValueError(f"{name} must be positive; got {value!r}")
+    return out
+
+
+def _margin(margin: Any) -> float:
+    out = _finite_float(margin, "margin")
+    if out < 0.0:
+        raise ValueError(f"margin must be non-negative; got {margin!r}")
+    return out
+
+
+def _as_rng(rng: Any) -> np.random.Generator:
+    if isinstance(rng, np.random.Generator):
+        return rng
+    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
+        return np.random.default_rng(int(rng))
+    raise ValueError(f"rng must be a numpy.random.Generator or an int seed; got {rng!r}")
+
+
+def _frozen(arr: np.ndarray) -> np.ndarray:
+    arr = np.array(arr, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+def _rot_z(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _require_keys(d: Any, keys: Sequence[str], what: str) -> None:
+    if not isinstance(d, dict):
+        raise ValueError(f"{what} must be a dict; got {type(d).__name__}")
+    missing = [k for k in keys if k not in d]
+    if missing:
+        raise ValueError(f"{what} is missing key(s) {missing}")
+
+
+# -------------------------------------------------------------------------------- pose
+@dataclass(frozen=True, eq=False)
+class Pose:
+    """Rigid transform ``world_from_local``: ``x_world = rotation @ x_local + position``.
+
+    Parameters
+    ----------
+    position : (3,) array, m, world frame.
+    rotation : (3, 3) rotation matrix world_from_local (orthonormal, det +1).
+    """
+
+    position: np.ndarray
+    rotation: np.ndarray
+
+    def __post_init__(self) -> None:
+        pos = _vector3(self.position, "position")
+        try:
+            rot = np.array(self.rotation, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError("rotation must be a numeric (3, 3) matrix") from None
+        if rot.shape != (3, 3):
+            raise ValueError(f"rotation must have shape (3, 3); got shape {rot.shape}")
+        if not np.all(np.isfinite(rot)):
+            raise ValueError("rotation contains NaN or infinite values")
+        err = float(np.max(np.abs(rot.T @ rot - np.eye(3))))
+        if err > ROTATION_TOL:
+            raise ValueError(f"rotation is not orthonormal (max |R^T R - I| = {err:.3g})")
+        if np.linalg.det(rot) <= 0.0:
+            raise ValueError("rotation has determinant -1 (a reflection, not a rotation)")
+        object.__setattr__(self, "position", _frozen(pos))
+        object.__setattr__(self, "rotation", _frozen(rot))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Pose):
+            return NotImplemented
+        return bool(
+            np.array_equal(self.position, other.position)
+            and np.array_equal(self.rotation, other.rotation)
+        )
+
+    def __hash__(self) -> int:
+        # tolist() so that 0.0 and -0.0 (equal arrays) hash alike.
+        return hash((tuple(self.position.tolist()), tuple(self.rotation.ravel().tolist())))
+
+    @staticmethod
+    def identity() -> Pose:
+        """The identity pose (local frame = world frame)."""
+        return Pose(np.zeros(3), np.eye(3))
+
+    @staticmethod
+    def from_axis(position: Any, axis: Any) -> Pose:
+        """Pose at ``position`` whose local ``+z`` maps to ``axis`` by the minimal rotation.
+
+        ``axis`` (3,) need not be unit length but must be non-zero.
+        """
+        a = _vector3(axis, "axis")
+        norm = float(np.linalg.norm(a))
+        if norm < 1e-12:
+            raise ValueError("axis must be a non-zero vector")
+        a = a / norm
+        c = float(a[2])  # cos of the angle between +z and axis
+        if c < -1.0 + 1e-12:
+            # Antiparallel: half turn about x (any horizontal axis is minimal).
+            rot = np.diag([1.0, -1.0, -1.0])
+        else:
+            v = np.array([-a[1], a[0], 0.0])  # z x a
+            vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+            rot = np.eye(3) + vx + vx @ vx / (1.0 + c)
+        return Pose(_vector3(position, "position"), rot)
+
+    @staticmethod
+    def random(rng: np.random.Generator | int, position: Any, max_tilt_rad: float = 0.0) -> Pose:
+        """Random pose at ``position``: uniform yaw, local ``+z`` tilted from world ``z``.
+
+        The axis is uniform over the spherical cap of half-angle ``max_tilt_rad`` (rad, in
+        ``[0, pi]``); the same number of draws is made whatever ``max_tilt_rad`` is.
+        """
+        gen = _as_rng(rng)
+        max_tilt = _finite_float(max_tilt_rad, "max_tilt_rad")
+        if not 0.0 <= max_tilt <= math.pi:
+            raise ValueError(f"max_tilt_rad must be in [0, pi]; got {max_tilt_rad!r}")
+        yaw = gen.uniform(0.0, 2.0 * math.pi)
+        u = gen.uniform()
+        azimuth = gen.uniform(0.0, 2.0 * math.pi)
+        cos_t = 1.0 - u * (1.0 - math.cos(max_tilt))
+        sin_t = math.sqrt(max(0.0, 1.0 - cos_t * cos_t))
+        axis = np.array([sin_t * math.cos(azimuth), sin_t * math.sin(azimuth), cos_t])
+        tilt = Pose.from_axis(position, axis)
+        return Pose(tilt.position, tilt.rotation @ _rot_z(yaw))
+
+    def world_from_local(self, points: Any) -> np.ndarray:
+        """Map local points ``(n, 3)`` or ``(3,)`` (m) to the world frame."""
+        p, single = _as_points(points)
+        out = p @ self.rotation.T + self.position
+        return out[0] if single else out
+
+    def local_from_world(self, points: Any) -> np.ndarray:
+        """Map world points ``(n, 3)`` or ``(3,)`` (m) to the local frame."""
+        p, single = _as_points(points)
+        out = (p - self.position) @ self.rotation
+        return out[0] if single else out
+
+    def compose(self, other: Pose) -> Pose:
+        """Return ``self ∘ other``: ``x -> self.world_from_local(other.world_from_local(x))``."""
+        if not isinstance(other, Pose):
+            raise ValueError(f"other must be a Pose; got {type(other).__name__}")
+        return Pose(self.rotation @ other.position + self.position, self.rotation @ other.rotation)
+
+    def inverse(self) -> Pose:
+        """The inverse transform (``local_from_world`` as a pose)."""
+        return Pose(-(self.rotation.T @ self.position), self.rotation.T)
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict; :meth:`from_dict` restores it exactly."""
+        return {"position": self.position.tolist(), "rotation": self.rotation.tolist()}
+
+    @staticmethod
+    def from_dict(d: dict) -> Pose:
+        """Inverse of :meth:`to_dict`."""
+        _require_keys(d, ("position", "rotation"), "pose dict")
+        return Pose(d["position"], d["rotation"])
+
+
+# --------------------------------------------------------------------- 2D polyline kernel
+def _closest_on_polyline(q: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distance ``(n,)`` and closest point ``(n, 2)`` of 2D points ``q`` to a polyline."""
+    best_d = np.full(q.shape[0], np.inf)
+    best_c = np.zeros_like(q)
+    for a, b in zip(vertices[:-1], vertices[1:], strict=True):
+        ab = b - a
+        t = np.clip(((q - a) @ ab) / float(ab @ ab), 0.0, 1.0)
+        c = a + t[:, None] * ab
+        d = np.linalg.norm(q - c, axis=1)
+        better = d < best_d
+        best_d = np.where(better, d, best_d)
+        best_c[better] = c[better]
+    return best_d, best_c
+
+
+def _revolution_sd_closest(
+    local: np.ndarray, meridian: np.ndarray, inside: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distance and local closest surface point of a solid of revolution about z."""
+    rho = np.hypot(local[:, 0], local[:, 1])
+    dist, c2 = _closest_on_polyline(np.column_stack([rho, local[:, 2]]), meridian)
+    on_axis = rho < 1e-300
+    safe = np.where(on_axis, 1.0, rho)
+    ux = np.where(on_axis, 1.0, local[:, 0] / safe)  # any azimuth will do on the axis
+    uy = np.where(on_axis, 0.0, local[:, 1] / safe)
+    closest = np.column_stack([c2[:, 0] * ux, c2[:, 0] * uy, c2[:, 1]])
+    return np.where(inside, -dist, dist) + 0.0, closest  # + 0.0 turns -0.0 into 0.0
+
+
+# -------------------------------------------------------------------------- primitives
+class _PrimitiveMixin:
+    """Behaviour shared by every primitive; subclasses define the local geometry."""
+
+    kind: ClassVar[Shape]
+    pose: Pose
+
+    # subclasses: height, _centroid_height, bounding_radius, half_extent_at, _sd_closest_local
+    @property
+    def axis(self) -> np.ndarray:
+        """(3,) world unit vector of the local ``+z`` axis."""
+        return self.pose.rotation[:, 2].copy()
+
+    @property
+    def base_center(self) -> np.ndarray:
+        """(3,) world position of the base centre (m)."""
+        return self.pose.position.copy()
+
+    @property
+    def top_center(self) -> np.ndarray:
+        """(3,) world position of the top centre, or apex for the cone (m)."""
+        return self.pose.position + self.height * self.pose.rotation[:, 2]
+
+    def centroid(self) -> np.ndarray:
+        """(3,) world position of the centroid of the solid (m)."""
+        return self.pose.position + self._centroid_height * self.pose.rotation[:, 2]
+
+    def _check_height(self, h: Any) -> float:
+        hv = _finite_float(h, "h")
+        if not 0.0 <= hv <= self.height:
+            raise ValueError(f"h must be in [0, height={self.height}]; got {h!r}")
+        return hv
+
+    def signed_distance(self, points: Any) -> np.ndarray | float:
+        """Exact signed distance (m) of world points ``(n, 3)`` -> ``(n,)``; negative inside.
+
+        A single point ``(3,)`` gives a float.
+        """
+        p, single = _as_points(points)
+        sd, _ = self._sd_closest_local(self.pose.local_from_world(p))
+        return float(sd[0]) if single else sd
+
+    def closest_point(self, points: Any) -> np.ndarray:
+        """Closest point on the surface ``(n, 3)`` (m, world) of points ``(n, 3)``, inside or out."""
+        p, single = _as_points(points)
+        _, c = self._sd_closest_local(self.pose.local_from_world(p))
+        out = self.pose.world_from_local(c)
+        return out[0] if single else out
+
+    def collides(self, points: Any, margin: float = 0.0) -> np.ndarray | bool:
+        """``(n,)`` bool: signed distance ``< margin`` (m, non-negative)."""
+        m = _margin(margin)
+        sd = self.signed_distance(points)
+        return bool(sd < m) if isinstance(sd, float) else sd < m
+
+    def transformed(self, pose: Pose) -> _PrimitiveMixin:
+        """The same primitive moved rigidly by ``pose`` (new pose = ``pose ∘ self.pose``)."""
+        return replace(self, pose=pose.compose(self.pose))  # type: ignore[type-var]
+
+    def _pose_check(self) -> None:
+        if not isinstance(self.pose, Pose):
+            raise ValueError(f"pose must be a Pose; got {type(self.pose).__name__}")
+
+
+@dataclass(frozen=True)
+class Cylinder(_PrimitiveMixin):
+    """Solid capped right circular cylinder: radius (m), height (m), base on local z = 0."""
+
+    radius: float
+    height: float
+    pose: Pose = field(default_factory=Pose.identity)
+    kind: ClassVar[Shape] = Shape.CYLINDER
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "radius", _positive(self.radius, "radius"))
+        object.__setattr__(self, "height", _positive(self.height, "height"))
+        self._pose_check()
+
+    @property
+    def _centroid_height(self) -> float:
+        return 0.5 * self.height
+
+    @property
+    def bounding_radius(self) -> float:
+        """Radius (m) of the sphere about :meth:`centroid` containing the cylinder."""
+        return math.hypot(self.radius, 0.5 * self.height)
+
+    def half_extent_at(self, h: float) -> float:
+        """Cross-section radius (m) at local height ``h`` in ``[0, height]``."""
+        self._check_height(h)
+        return self.radius
+
+    def _sd_closest_local(self, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r, h = self.radius, self.height
+        meridian = np.array([[0.0, 0.0], [r, 0.0], [r, h], [0.0, h]])
+        z = local[:, 2]
+        inside = (np.hypot(local[:, 0], local[:, 1]) <= r) & (z >= 0.0) & (z <= h)
+        return _revolution_sd_closest(local, meridian, inside)
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind.value, "radius": self.radius, "height": self.height,
+                "pose": self.pose.to_dict()}
+
+
+@dataclass(frozen=True)
+class Cone(_PrimitiveMixin):
+    """Solid right circular cone: base disk of ``base_radius`` (m) on local z = 0, apex at
+    local ``(0, 0, height)``."""
+
+    base_radius: float
+    height: float
+    pose: Pose = field(default_factory=Pose.identity)
+    kind: ClassVar[Shape] = Shape.CONE
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "base_radius", _positive(self.base_radius, "base_radius"))
+        object.__setattr__(self, "height", _positive(self.height, "height"))
+        self._pose_check()
+
+    @property
+    def _centroid_height(self) -> float:
+        return 0.25 * self.height
+
+    @property
+    def bounding_radius(self) -> float:
+        """Radius (m) of the sphere about :meth:`centroid` containing the cone."""
+        return max(0.75 * self.height, math.hypot(self.base_radius, 0.25 * self.height))
+
+    def half_extent_at(self, h: float) -> float:
+        """Cross-section radius (m) at local height ``h`` in ``[0, height]``."""
+        hv = self._check_height(h)
+        return self.base_radius * (1.0 - hv / self.height)
+
+    def _sd_closest_local(self, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r, h = self.base_radius, self.height
+        meridian = np.array([[0.0, 0.0], [r, 0.0], [0.0, h]])
+        rho = np.hypot(local[:, 0], local[:, 1])
+        z = local[:, 2]
+        inside = (z >= 0.0) & (rho * h <= r * (h - z))
+        return _revolution_sd_closest(local, meridian, inside)
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind.value, "base_radius": self.base_radius, "height": self.height,
+                "pose": self.pose.to_dict()}
+
+
+@dataclass(frozen=True)
+class Box(_PrimitiveMixin):
+    """Solid box: local x in [-size_x/2, size_x/2], y in [-size_y/2, size_y/2], z in [0, size_z]
+    (m)."""
+
+    size_x: float
+    size_y: float
+    size_z: float
+    pose: Pose = field(default_factory=Pose.identity)
+    kind: ClassVar[Shape] = Shape.BOX
+
+    def __post_init__(self) -> None:
+        for name in ("size_x", "size_y", "size_z"):
+            object.__setattr__(self, name, _positive(getattr(self, name), name))
+        self._pose_check()
+
+    @property
+    def height(self) -> float:
+        """Height along the local z axis (m): ``size_z``."""
+        return self.size_z
+
+    @property
+    def _centroid_height(self) -> float:
+        return 0.5 * self.size_z
+
+    @property
+    def bounding_radius(self) -> float:
+        """Radius (m) of the sphere about :meth:`centroid` containing the box."""
+        return 0.5 * math.sqrt(self.size_x**2 + self.size_y**2 + self.size_z**2)
+
+    def half_extent_at(self, h: float) -> np.ndarray:
+        """(2,) half sizes (m) along local x and y of the cross-section at height ``h``."""
+        self._check_height(h)
+        return np.array([0.5 * self.size_x, 0.5 * self.size_y])
+
+    def _sd_closest_local(self, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        half = 0.5 * np.array([self.size_x, self.size_y, self.size_z])
+        center = np.array([0.0, 0.0, half[2]])
+        q = local - center
+        d = np.abs(q) - half
+        sd = np.linalg.norm(np.maximum(d, 0.0), axis=1) + np.minimum(d.max(axis=1), 0.0)
+        outside = np.any(d > 0.0, axis=1)
+        closest = np.clip(q, -half, half)
+        # Inside: push the coordinate of the nearest face onto that face.
+        rows = np.flatnonzero(~outside)
+        k = np.argmax(d[rows], axis=1)
+        closest[rows, k] = np.where(q[rows, k] >= 0.0, half[k], -half[k])
+        return sd, closest + center
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind.value, "size_x": self.size_x, "size_y": self.size_y,
+                "size_z": self.size_z, "pose": self.pose.to_dict()}
+
+
+Primitive = Cylinder | Cone | Box
+_PRIMITIVE_TYPES = (Cylinder, Cone, Box)
+_FIELDS = {
+    Shape.CYLINDER: (Cylinder, ("radius", "height")),
+    Shape.CONE: (Cone, ("base_radius", "height")),
+    Shape.BOX: (Box, ("size_x", "size_y", "size_z")),
+}
+
+
+def primitive_from_dict(d: dict) -> Primitive:
+    """Rebuild a primitive from its :meth:`to_dict` form (``"kind"`` selects the class)."""
+    _require_keys(d, ("kind", "pose"), "primitive dict")
+    kind = parse_shape(d["kind"])
+    cls, names = _FIELDS[kind]
+    _require_keys(d, names, f"{kind.value} dict")
+    return cls(*(d[n] for n in names), pose=Pose.from_dict(d["pose"]))
+
+
+def random_primitive(
+    rng: np.random.Generator | int, kind: Shape | str, position: Any, max_tilt_rad: float = 0.0
+) -> Primitive:
+    """A primitive of ``kind`` with its base centre at ``position`` (3,) m and random size/pose.
+
+    Radii and half sizes are uniform in 1-4 m, heights in 3-10 m (like the thesis's Gazebo
+    shapes); the pose is :meth:`Pose.random` with tilt up to ``max_tilt_rad``.
+    """
+    gen = _as_rng(rng)
+    shape = parse_shape(kind)
+    if shape is Shape.BOX:
+        sx, sy = 2.0 * gen.uniform(*HALF_SIZE_RANGE_M, size=2)
+        sz = gen.uniform(*HEIGHT_RANGE_M)
+        return Box(float(sx), float(sy), float(sz), Pose.random(gen, position, max_tilt_rad))
+    radius = gen.uniform(*RADIUS_RANGE_M)
+    height = gen.uniform(*HEIGHT_RANGE_M)
+    cls = Cylinder if shape is Shape.CYLINDER else Cone
+    return cls(float(radius), float(height), Pose.random(gen, position, max_tilt_rad))
+
+
+# ------------------------------------------------------------------------------- scene
+@dataclass(frozen=True)
+class Scene:
+    """Several primitives above a ground plane ``z = ground_z`` (m)."""
+
+    primitives: tuple[Primitive, ...]
+    ground_z: float = 0.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.primitives, (str, bytes)) or not isinstance(
+            self.primitives, Sequence
+        ):
+            raise ValueError("primitives must be a sequence of Cylinder, Cone or Box")
+        prims = tuple(self.primitives)
+        for i, p in enumerate(prims):
+            if not isinstance(p, _PRIMITIVE_TYPES):
+                raise ValueError(f"primitives[{i}] is not a primitive: {type(p).__name__}")
+        object.__setattr__(self, "primitives", prims)
+        object.__setattr__(self, "ground_z", _finite_float(self.ground_z, "ground_z"))
+
+    def _distance_matrix(self, p: np.ndarray) -> np.ndarray:
+        """(k, n) signed distances of every primitive to every point."""
+        if not self.primitives:
+            return np.full((1, p.shape[0]), np.inf)
+        return np.stack([prim.signed_distance(p) for prim in self.primitives])
+
+    def signed_distance(self, points: Any) -> np.ndarray | float:
+        """(n,) m: minimum signed distance over the primitives (ground excluded; +inf if none)."""
+        p, single = _as_points(points)
+        sd = self._distance_matrix(p).min(axis=0)
+        return float(sd[0]) if single else sd
+
+    def nearest(self, points: Any) -> tuple[np.ndarray, np.ndarray]:
+        """((n,) signed distance m, (n,) int index of the nearest primitive; -1 if none)."""
+        p, _ = _as_points(points)
+        mat = self._distance_matrix(p)
+        idx = np.argmin(mat, axis=0)
+        dist = mat[idx, np.arange(p.shape[0])]
+        if not self.primitives:
+            idx = np.full(p.shape[0], -1)
+        return dist, idx.astype(int)
+
+    def collides(self, points: Any, margin: float = 0.0) -> np.ndarray | bool:
+        """(n,) bool: within ``margin`` (m) of any primitive or below ``ground_z + margin``."""
+        m = _margin(margin)
+        p, single = _as_points(points)
+        hit = (self._distance_matrix(p).min(axis=0) < m) | (p[:, 2] < self.ground_z + m)
+        return bool(hit[0]) if single else hit
+
+    @staticmethod
+    def random(
+        seed: int,
+        n: int = 3,
+        kinds: Sequence[Shape | str] | None = None,
+        extent_m: float = 30.0,
+        min_gap_m: float = 6.0,
+        max_tilt_rad: float = 0.0,
+    ) -> Scene:
+        """A seeded scene of ``n`` primitives with bases on the ground, none overlapping.
+
+        Parameters
+        ----------
+        seed : int, seed of ``numpy.random.default_rng``.
+        n : number of primitives.
+        kinds : the kind of each primitive (length ``n``), or None to draw each uniformly.
+        extent_m : side (m) of the square, centred on the origin, holding the base centres.
+        min_gap_m : minimum gap (m) between the bounding spheres of any two primitives.
+        max_tilt_rad : maximum tilt of each axis from vertical (rad, in [0, pi/2]).
+        """
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+            raise ValueError(f"seed must be an int; got {seed!r}")
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+            raise ValueError(f"n must be a non-negative int; got {n!r}")
+        extent = _positive(extent_m, "extent_m")
+        gap = _finite_float(min_gap_m, "min_gap_m")
+        if gap < 0.0:
+            raise ValueError(f"min_gap_m must be non-negative; got {min_gap_m!r}")
+        tilt = _finite_float(max_tilt_rad, "max_tilt_rad")
+        if not 0.0 <= tilt <= 0.5 * math.pi:
+            raise ValueError(f"max_tilt_rad must be in [0, pi/2]; got {max_tilt_rad!r}")
+        rng = np.random.default_rng(int(seed))
+        if kinds is None:
+            shapes = [SHAPES[int(i)] for i in rng.integers(len(SHAPES), size=n)]
+        else:
+            if isinstance(kinds, (str, Shape)):
+                raise ValueError("kinds must be a sequence of shapes, one per primitive")
+            shapes = [parse_shape(k) for k in kinds]
+            if len(shapes) != n:
+                raise ValueError(f"kinds has {len(shapes)} entries but n={n}")
+        placed: list[Primitive] = []
+        for i, shape in enumerate(shapes):
+            for _ in range(MAX_PLACEMENT_ATTEMPTS):
+                xy = rng.uniform(-0.5 * extent, 0.5 * extent, size=2)
+                prim = random_primitive(rng, shape, [xy[0], xy[1], 0.0], tilt)
+                c, r = prim.centroid(), prim.bounding_radius
+                if all(
+                    np.linalg.norm(c - q.centroid()) >= r + q.bounding_radius + gap
+                    for q in placed
+                ):
+                    placed.append(prim)
+                    break
+            else:
+                raise ValueError(
+                    f"could not place primitive {i} of n={n} without overlap in "
+                    f"extent_m={extent} with min_gap_m={gap}; enlarge extent_m or reduce n"
+                )
+        return Scene(tuple(placed), ground_z=0.0)
+
+    def to_json(self) -> str:
+        """JSON text; :meth:`from_json` restores the scene exactly."""
+        return json.dumps({
+            "format": SCENE_FORMAT,
+            "version": SCENE_VERSION,
+            "ground_z": self.ground_z,
+            "primitives": [p.to_dict() for p in self.primitives],
+        })
+
+    @staticmethod
+    def from_json(s: str) -> Scene:
+        """Inverse of :meth:`to_json`; raises ValueError on malformed text or a wrong format."""
+        try:
+            d = json.loads(s)
+        except (TypeError, json.JSONDecodeError) as exc:
+            raise ValueError(f"scene JSON is not valid JSON: {exc}") from None
+        _require_keys(d, ("format", "version", "ground_z", "primitives"), "scene JSON")
+        if d["format"] != SCENE_FORMAT or d["version"] != SCENE_VERSION:
+            raise ValueError(
+                f"scene JSON has format {d['format']!r} version {d['version']!r}; "
+                f"expected {SCENE_FORMAT!r} version {SCENE_VERSION}"
+            )
+        if not isinstance(d["primitives"], list):
+            raise ValueError("scene JSON 'primitives' must be a list")
+        return Scene(tuple(primitive_from_dict(p) for p in d["primitives"]), d["ground_z"])
