@@ -1,0 +1,537 @@
+"""A quadrotor driven by body-frame velocity commands, like the AR.Drone 2.0's ``cmd_vel``.
+
+The model is the closed loop of the drone's onboard velocity controller, not its rotors:
+
+* horizontal: the controller asks for the acceleration ``(v_cmd - v) / tau_h`` plus the drag it
+  expects in still air (``k * v``); the thrust can only tilt ``max_tilt_rad``, so that
+  acceleration is limited to ``g * tan(max_tilt)``. The air then drags with ``k * (v - wind)``.
+  In still air and away from the tilt limit the velocity is a first-order lag with time
+  constant ``tau_h``; wind makes the drone drift by ``tau_h * k * wind``; at the tilt limit drag
+  sets the terminal speed ``g * tan(max_tilt) / k``.
+* vertical: the same first-order law with ``tau_v`` and no tilt limit.
+* yaw rate: a first-order lag with ``tau_yaw``.
+
+Each fixed step is integrated with the exact solution of these linear laws (stable for any
+``dt``). The airframe is a sphere of ``radius_m`` for obstacles; every step sweeps it along
+the segment it flew, so it cannot tunnel through thin obstacles, and a hit leaves it at the
+last safe point with zero velocity and ``collided=True``. The ground (``scene.ground_z``, or
+``z = 0`` without a scene) stops the airframe centre: touching it slower than
+``max_landing_speed_mps`` is a landing, faster is a crash.
+
+Frames: world ENU (z up); body x forward, y left, z up, rotated from world by ``yaw`` only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from autocomplete3d.sim.world import Scene
+
+#: Standard gravity, m/s^2.
+GRAVITY_MPS2 = 9.81
+
+
+def _check_finite(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return value
+
+
+def _check_positive(name: str, value: float) -> float:
+    value = _check_finite(name, value)
+    if value <= 0.0:
+        raise ValueError(f"{name} must be > 0, got {value!r}")
+    return value
+
+
+def _vector3(name: str, value) -> np.ndarray:
+    """Return ``value`` as a read-only finite float array of shape (3,)."""
+    arr = np.array(value, dtype=float)
+    if arr.shape != (3,):
+        raise ValueError(f"{name} must have shape (3,), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    arr.flags.writeable = False
+    return arr
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Limits and response of a velocity-controlled quadrotor (SI units, named in fields).
+
+    Parameters
+    ----------
+    name : preset name.
+    max_horizontal_speed_mps : limit on the norm of the horizontal command, m/s.
+    max_vertical_speed_mps : limit on the vertical command, m/s.
+    max_yaw_rate_radps : limit on the yaw-rate command, rad/s.
+    max_tilt_rad : maximum roll/pitch, rad; limits horizontal acceleration to g tan(tilt).
+    horizontal_time_constant_s : first-order lag of horizontal velocity, s (95 % in 3 tau).
+    vertical_time_constant_s : first-order lag of vertical velocity, s.
+    yaw_time_constant_s : first-order lag of yaw rate, s.
+    drag_per_s : linear drag coefficient per unit mass, 1/s (acceleration = -k * airspeed).
+    radius_m : collision radius of the airframe, m.
+    camera_hfov_deg, camera_vfov_deg : front camera field of view, degrees.
+    max_landing_speed_mps : fastest downward speed at ground contact that is not a crash, m/s.
+    """
+
+    name: str
+    max_horizontal_speed_mps: float
+    max_vertical_speed_mps: float
+    max_yaw_rate_radps: float
+    max_tilt_rad: float
+    horizontal_time_constant_s: float
+    vertical_time_constant_s: float
+    yaw_time_constant_s: float
+    drag_per_s: float
+    radius_m: float
+    camera_hfov_deg: float = 73.5
+    camera_vfov_deg: float = 58.5
+    max_landing_speed_mps: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"name must be a non-empty string, got {self.name!r}")
+        for f in (
+            "max_horizontal_speed_mps",
+            "max_vertical_speed_mps",
+            "max_yaw_rate_radps",
+            "horizontal_time_constant_s",
+            "vertical_time_constant_s",
+            "yaw_time_constant_s",
+            "radius_m",
+            "max_landing_speed_mps",
+        ):
+            object.__setattr__(self, f, _check_positive(f, getattr(self, f)))
+        tilt = _check_positive("max_tilt_rad", self.max_tilt_rad)
+        if tilt >= math.pi / 2:
+            raise ValueError(f"max_tilt_rad must be < pi/2, got {tilt!r}")
+        object.__setattr__(self, "max_tilt_rad", tilt)
+        drag = _check_finite("drag_per_s", self.drag_per_s)
+        if drag < 0.0:
+            raise ValueError(f"drag_per_s must be >= 0, got {drag!r}")
+        object.__setattr__(self, "drag_per_s", drag)
+        for f in ("camera_hfov_deg", "camera_vfov_deg"):
+            fov = _check_positive(f, getattr(self, f))
+            if fov >= 180.0:
+                raise ValueError(f"{f} must be < 180 degrees, got {fov!r}")
+            object.__setattr__(self, f, fov)
+
+    @property
+    def max_horizontal_accel_mps2(self) -> float:
+        """Largest horizontal thrust acceleration the tilt limit allows, m/s^2."""
+        return GRAVITY_MPS2 * math.tan(self.max_tilt_rad)
+
+
+#: The Gazebo ``tum_simulator`` AR.Drone the thesis flew (its cmd_vel limits); its simulated
+#: velocity controller answers faster than the real drone.
+TUM_SIMULATOR = VehicleParams(
+    name="tum_simulator",
+    max_horizontal_speed_mps=2.0,
+    max_vertical_speed_mps=0.5,
+    max_yaw_rate_radps=1.5,
+    max_tilt_rad=0.5,
+    horizontal_time_constant_s=0.25,
+    vertical_time_constant_s=0.2,
+    yaw_time_constant_s=0.1,
+    drag_per_s=0.5,
+    radius_m=0.3,
+)
+
+#: The real AR.Drone 2.0 with its default firmware limits: 12 deg tilt, 0.7 m/s climb,
+#: 100 deg/s yaw; a 0 -> 1 m/s step reaches 95 % in about 1.7 s (tau = 1.7 / 3 s).
+ARDRONE2 = VehicleParams(
+    name="ardrone2",
+    max_horizontal_speed_mps=2.0,
+    max_vertical_speed_mps=0.7,
+    max_yaw_rate_radps=math.radians(100.0),
+    max_tilt_rad=math.radians(12.0),
+    horizontal_time_constant_s=1.7 / 3.0,
+    vertical_time_constant_s=0.3,
+    yaw_time_constant_s=0.2,
+    drag_per_s=0.45,
+    radius_m=0.3,
+)
+
+PRESETS: dict[str, VehicleParams] = {p.name: p for p in (TUM_SIMULATOR, ARDRONE2)}
+
+
+@dataclass(frozen=True)
+class Command:
+    """A ``cmd_vel``: velocity in the BODY frame (x forward, y left, z up), m/s, and yaw rate,
+    rad/s (anticlockwise seen from above)."""
+
+    vx: float = 0.0
+    vy: float = 0.0
+    vz: float = 0.0
+    yaw_rate: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in ("vx", "vy", "vz", "yaw_rate"):
+            object.__setattr__(self, f, _check_finite(f"command {f}", getattr(self, f)))
+
+    @staticmethod
+    def hover() -> Command:
+        """The zero command: hold position."""
+        return Command()
+
+    def as_array(self) -> np.ndarray:
+        """``(4,)`` array ``[vx, vy, vz, yaw_rate]`` (m/s, m/s, m/s, rad/s)."""
+        return np.array([self.vx, self.vy, self.vz, self.yaw_rate], dtype=float)
+
+
+@dataclass(frozen=True, eq=False)
+class VehicleState:
+    """State of the vehicle at time ``t``.
+
+    Parameters
+    ----------
+    t : time, s.
+    position : (3,) airframe centre in the world, m.
+    velocity : (3,) world velocity, m/s.
+    yaw : heading of body x from world x, anticlockwise, rad, wrapped to [-pi, pi).
+    yaw_rate : rad/s.
+    collided : True once it hit something; it then stays stopped.
+    wind_mps : (3,) air velocity at the vehicle (mean wind plus gust), m/s.
+
+    Arrays are stored as read-only copies; equality is identity (compare fields with NumPy).
+    """
+
+    t: float
+    position: np.ndarray
+    velocity: np.ndarray
+    yaw: float
+    yaw_rate: float = 0.0
+    collided: bool = False
+    wind_mps: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t", _check_finite("t", self.t))
+        object.__setattr__(self, "position", _vector3("position", self.position))
+        object.__setattr__(self, "velocity", _vector3("velocity", self.velocity))
+        object.__setattr__(self, "yaw", _wrap_angle(_check_finite("yaw", self.yaw)))
+        object.__setattr__(self, "yaw_rate", _check_finite("yaw_rate", self.yaw_rate))
+        object.__setattr__(self, "collided", bool(self.collided))
+        object.__setattr__(self, "wind_mps", _vector3("wind_mps", self.wind_mps))
+
+
+def _wrap_angle(angle: float) -> float:
+    """Wrap an angle in rad to [-pi, pi)."""
+    if -math.pi <= angle < math.pi:
+        return angle
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def world_from_body(v_body, yaw) -> np.ndarray:
+    """Rotate body-frame vectors to the world frame by the yaw angle.
+
+    Parameters
+    ----------
+    v_body : (..., 3) vectors in the body frame (e.g. m/s).
+    yaw : rad, a scalar or an array broadcasting against ``v_body[..., 0]``.
+
+    Returns
+    -------
+    (..., 3) the same vectors in the world frame.
+    """
+    v = np.asarray(v_body, dtype=float)
+    if v.ndim == 0 or v.shape[-1] != 3:
+        raise ValueError(f"v_body must have shape (..., 3), got {v.shape}")
+    yaw = np.asarray(yaw, dtype=float)
+    if not np.all(np.isfinite(yaw)):
+        raise ValueError("yaw must be finite")
+    c, s = np.cos(yaw), np.sin(yaw)
+    try:
+        out = np.stack(
+            np.broadcast_arrays(c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1],
+                                v[..., 2] + 0.0 * yaw),
+            axis=-1,
+        )
+    except ValueError:
+        raise ValueError(
+            f"yaw of shape {yaw.shape} does not broadcast against vectors of shape {v.shape}"
+        ) from None
+    return out
+
+
+def body_from_world(v_world, yaw) -> np.ndarray:
+    """Rotate world-frame vectors to the body frame by the yaw angle (inverse of
+    :func:`world_from_body`); ``v_world`` is (..., 3), ``yaw`` in rad."""
+    return world_from_body(v_world, -np.asarray(yaw, dtype=float))
+
+
+def command_from_world_velocity(v_world, yaw: float, yaw_rate: float = 0.0) -> Command:
+    """The :class:`Command` that asks for world velocity ``v_world`` (3,) m/s at heading
+    ``yaw`` rad, with ``yaw_rate`` rad/s. Not clipped to any vehicle's limits."""
+    v = np.asarray(v_world, dtype=float)
+    if v.shape != (3,):
+        raise ValueError(f"v_world must have shape (3,), got {v.shape}")
+    b = body_from_world(v, float(yaw))
+    return Command(vx=float(b[0]), vy=float(b[1]), vz=float(b[2]), yaw_rate=float(yaw_rate))
+
+
+@dataclass(frozen=True, eq=False)
+class Wind:
+    """Wind: a mean plus isotropic Ornstein-Uhlenbeck gusts (seeded by the vehicle's seed).
+
+    Parameters
+    ----------
+    mean_mps : (3,) mean air velocity in the world frame, m/s.
+    gust_std_mps : stationary standard deviation of each gust component, m/s (0: steady).
+    gust_time_constant_s : correlation time of the gusts, s.
+    """
+
+    mean_mps: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    gust_std_mps: float = 0.0
+    gust_time_constant_s: float = 2.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "mean_mps", _vector3("mean_mps", self.mean_mps))
+        std = _check_finite("gust_std_mps", self.gust_std_mps)
+        if std < 0.0:
+            raise ValueError(f"gust_std_mps must be >= 0, got {std!r}")
+        object.__setattr__(self, "gust_std_mps", std)
+        object.__setattr__(
+            self,
+            "gust_time_constant_s",
+            _check_positive("gust_time_constant_s", self.gust_time_constant_s),
+        )
+
+
+def _new_state(t, position, velocity, yaw, yaw_rate, collided, wind) -> VehicleState:
+    """Build a state from values :meth:`Quadrotor.step` has already checked (fast path)."""
+    state = object.__new__(VehicleState)
+    position.flags.writeable = False
+    velocity.flags.writeable = False
+    d = state.__dict__
+    d["t"] = t
+    d["position"] = position
+    d["velocity"] = velocity
+    d["yaw"] = yaw
+    d["yaw_rate"] = yaw_rate
+    d["collided"] = collided
+    d["wind_mps"] = wind
+    return state
+
+
+class Quadrotor:
+    """A velocity-controlled quadrotor flying in a scene.
+
+    Parameters
+    ----------
+    params : limits and response (a preset such as :data:`TUM_SIMULATOR` or :data:`ARDRONE2`).
+    scene : obstacles and ground; ``None`` means free space above the ground plane z = 0.
+    wind : optional wind; gusts are drawn from ``numpy.random.default_rng(seed)``.
+    seed : seed of the gust process; equal seeds and calls give identical flights.
+    """
+
+    def __init__(
+        self,
+        params: VehicleParams = TUM_SIMULATOR,
+        scene: Scene | None = None,
+        wind: Wind | None = None,
+        seed: int | None = None,
+    ) -> None:
+        if not isinstance(params, VehicleParams):
+            raise ValueError(f"params must be a VehicleParams, got {type(params).__name__}")
+        if wind is not None and not isinstance(wind, Wind):
+            raise ValueError(f"wind must be a Wind or None, got {type(wind).__name__}")
+        if scene is not None and not hasattr(scene, "signed_distance"):
+            raise ValueError(f"scene must have signed_distance(points), got {type(scene).__name__}")
+        self.params = params
+        self.scene = scene
+        self.wind = wind
+        self.seed = seed
+        self.ground_z = float(getattr(scene, "ground_z", 0.0)) if scene is not None else 0.0
+        self._rng = np.random.default_rng(seed)
+        self._a_max = params.max_horizontal_accel_mps2
+        # Sample spacing of the swept-sphere check: between samples whose clearance is at least
+        # the radius, the airframe overlaps an obstacle by at most spacing / 2 = radius / 4.
+        self._spacing = 0.5 * params.radius_m
+
+    # ----------------------------------------------------------------------------- helpers
+    def _clearance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance (n,) m from points (n, 3) to the scene's primitives (not the ground)."""
+        d = np.asarray(self.scene.signed_distance(points), dtype=float).reshape(-1)
+        if d.shape[0] != points.shape[0]:
+            raise ValueError(
+                f"scene.signed_distance returned {d.shape[0]} distances for {points.shape[0]} points"
+            )
+        return d
+
+    def _gust_step(self, gust: np.ndarray, dt: float) -> np.ndarray:
+        w = self.wind
+        if w.gust_std_mps == 0.0:
+            return gust
+        rho = math.exp(-dt / w.gust_time_constant_s)
+        return gust * rho + (w.gust_std_mps * math.sqrt(1.0 - rho * rho)) * self._rng.standard_normal(3)
+
+    # --------------------------------------------------------------------------- public API
+    def initial_state(self, position, yaw: float = 0.0, t: float = 0.0) -> VehicleState:
+        """Hovering state at ``position`` (3,) m with heading ``yaw`` rad at time ``t`` s.
+
+        Raises ``ValueError`` if the airframe there is below ground or overlaps an obstacle.
+        """
+        p = _vector3("position", position)
+        if p[2] < self.ground_z:
+            raise ValueError(f"initial position z={p[2]} is below the ground z={self.ground_z}")
+        if self.scene is not None:
+            clearance = float(self._clearance(p.reshape(1, 3))[0])
+            if clearance < self.params.radius_m:
+                raise ValueError(
+                    f"initial position {p.tolist()} is {clearance:.3f} m from an obstacle, "
+                    f"closer than the airframe radius {self.params.radius_m} m"
+                )
+        wind = np.zeros(3)
+        if self.wind is not None:
+            wind = self.wind.mean_mps + self.wind.gust_std_mps * self._rng.standard_normal(3)
+        return VehicleState(t=t, position=p, velocity=np.zeros(3), yaw=yaw, wind_mps=wind)
+
+    def step(self, state: VehicleState, command: Command, dt: float) -> VehicleState:
+        """Advance ``state`` by ``dt`` s under ``command`` held constant.
+
+        The command is clipped to the limits of :attr:`params` (horizontal by its norm).
+        A collision stops the vehicle at the last safe point with zero velocity and
+        ``collided=True``; a collided vehicle stays where it is.
+        """
+        if not isinstance(state, VehicleState):
+            raise ValueError(f"state must be a VehicleState, got {type(state).__name__}")
+        if not isinstance(command, Command):
+            raise ValueError(f"command must be a Command, got {type(command).__name__}")
+        vx_b, vy_b, vz_c, r_c = command.vx, command.vy, command.vz, command.yaw_rate
+        if not (math.isfinite(vx_b) and math.isfinite(vy_b) and math.isfinite(vz_c)
+                and math.isfinite(r_c)):
+            raise ValueError(f"command must be finite, got {command}")
+        dt = float(dt)
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+        t_new = state.t + dt
+        if state.collided:
+            return _new_state(t_new, state.position, np.zeros(3), state.yaw, 0.0, True,
+                              state.wind_mps)
+        p = self.params
+
+        # Clip the command to the vehicle's limits.
+        h = math.hypot(vx_b, vy_b)
+        if h > p.max_horizontal_speed_mps:
+            s = p.max_horizontal_speed_mps / h
+            vx_b, vy_b = vx_b * s, vy_b * s
+        vz_c = min(max(vz_c, -p.max_vertical_speed_mps), p.max_vertical_speed_mps)
+        r_c = min(max(r_c, -p.max_yaw_rate_radps), p.max_yaw_rate_radps)
+
+        # Yaw rate: exact first order; yaw is its exact integral.
+        r0 = state.yaw_rate
+        e_r = math.exp(-dt / p.yaw_time_constant_s)
+        r1 = r_c + (r0 - r_c) * e_r
+        dyaw = r_c * dt + (r0 - r_c) * p.yaw_time_constant_s * (1.0 - e_r)
+        yaw1 = _wrap_angle(state.yaw + dyaw)
+
+        # The body command turns with the drone during the step: rotate it by the mid-step yaw.
+        yaw_mid = state.yaw + 0.5 * dyaw
+        c, s = math.cos(yaw_mid), math.sin(yaw_mid)
+        cx, cy = c * vx_b - s * vy_b, s * vx_b + c * vy_b
+
+        wind = state.wind_mps
+        if self.wind is not None:
+            gust = self._gust_step(wind - self.wind.mean_mps, dt)
+            wind_new = self.wind.mean_mps + gust
+            wind_new.flags.writeable = False
+        else:
+            wind_new = wind
+        wx, wy, wz = float(wind[0]), float(wind[1]), float(wind[2])
+        v0 = state.velocity
+        vx0, vy0, vz0 = float(v0[0]), float(v0[1]), float(v0[2])
+        k = p.drag_per_s
+
+        # Horizontal: unsaturated law dv/dt = (c - v)/tau + k w, exact solution.
+        tau = p.horizontal_time_constant_s
+        e_h = math.exp(-dt / tau)
+        ssx, ssy = cx + tau * k * wx, cy + tau * k * wy
+        vx1, vy1 = ssx + (vx0 - ssx) * e_h, ssy + (vy0 - ssy) * e_h
+        ux, uy = (cx - vx0) / tau + k * vx0, (cy - vy0) / tau + k * vy0
+        u = math.hypot(ux, uy)
+        if u > self._a_max:
+            # Tilt-limited thrust of fixed direction: dv/dt = u_sat - k (v - w), exact.
+            sx, sy = ux * self._a_max / u, uy * self._a_max / u
+            if k > 0.0:
+                e_k = math.exp(-k * dt)
+                ix, iy = sx / k + wx, sy / k + wy
+                sx1, sy1 = ix + (vx0 - ix) * e_k, iy + (vy0 - iy) * e_k
+            else:
+                sx1, sy1 = vx0 + sx * dt, vy0 + sy * dt
+            # Saturation slows the response: keep whichever update makes less progress
+            # along the thrust direction (the saturated one may not overshoot the target).
+            if (sx1 - vx0) * ux + (sy1 - vy0) * uy < (vx1 - vx0) * ux + (vy1 - vy0) * uy:
+                vx1, vy1 = sx1, sy1
+
+        # Vertical: same first-order law with its own time constant.
+        tau_v = p.vertical_time_constant_s
+        e_v = math.exp(-dt / tau_v)
+        ssz = vz_c + tau_v * k * wz
+        vz1 = ssz + (vz0 - ssz) * e_v
+
+        # Position: trapezoidal integral of the velocity over the step.
+        p0 = state.position
+        x0, y0, z0 = float(p0[0]), float(p0[1]), float(p0[2])
+        x1 = x0 + 0.5 * (vx0 + vx1) * dt
+        y1 = y0 + 0.5 * (vy0 + vy1) * dt
+        z1 = z0 + 0.5 * (vz0 + vz1) * dt
+
+        collided = False
+        # Ground: the airframe centre cannot go below it; fast contact is a crash.
+        if z1 < self.ground_z:
+            if -vz1 > p.max_landing_speed_mps or -vz0 > p.max_landing_speed_mps:
+                collided = True
+            f = (z0 - self.ground_z) / (z0 - z1) if z0 > z1 else 0.0
+            if collided:
+                x1, y1 = x0 + f * (x1 - x0), y0 + f * (y1 - y0)
+            z1 = self.ground_z
+            vz1 = max(vz1, 0.0)
+
+        if self.scene is not None:
+            hit, safe = self._sweep(x0, y0, z0, x1, y1, z1)
+            if hit:
+                x1, y1, z1 = safe
+                collided = True
+
+        if collided:
+            return _new_state(t_new, np.array([x1, y1, z1]), np.zeros(3), yaw1, 0.0, True,
+                              wind_new)
+        return _new_state(t_new, np.array([x1, y1, z1]), np.array([vx1, vy1, vz1]), yaw1, r1,
+                          False, wind_new)
+
+    def _sweep(self, x0, y0, z0, x1, y1, z1) -> tuple[bool, tuple[float, float, float]]:
+        """Sweep the airframe sphere from the old to the new position.
+
+        Returns whether it hit and the last safe position along the segment.
+        """
+        r = self.params.radius_m
+        length = math.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2 + (z1 - z0) ** 2)
+        n = max(1, math.ceil(length / self._spacing))
+        frac = np.linspace(0.0, 1.0, n + 1)
+        a = np.array([x0, y0, z0])
+        b = np.array([x1, y1, z1])
+        pts = a + frac[:, None] * (b - a)
+        d = self._clearance(pts)
+        bad = np.flatnonzero(d < r)
+        if bad.size == 0:
+            return False, (x1, y1, z1)
+        i = int(bad[0])
+        if i == 0:
+            return True, (x0, y0, z0)
+        # Bisect between the last safe sample and the first colliding one.
+        lo, hi = float(frac[i - 1]), float(frac[i])
+        for _ in range(12):
+            mid = 0.5 * (lo + hi)
+            if self._clearance((a + mid * (b - a)).reshape(1, 3))[0] < r:
+                hi = mid
+            else:
+                lo = mid
+        q = a + lo * (b - a)
+        return True, (float(q[0]), float(q[1]), float(q[2]))
