@@ -77,7 +77,15 @@ def test_thesis_circle_and_climb():
     # 200 samples per revolution, 1.8 degrees per sample: the first negative product is at
     # index 51 (> 90 degrees), the fire 5 samples later; then every 56 samples.
     v, _ = circle()
-    assert indices(detect(DotProductDetector(), times(400), v)) == [56, 112, 168, 224, 280, 336, 392]
+    assert indices(detect(DotProductDetector(), times(400), v)) == [
+        56,
+        112,
+        168,
+        224,
+        280,
+        336,
+        392,
+    ]
     # A climb c adds c^2 to each product: with c = 0.5 it needs cos < -0.25 (> 104.5 deg).
     v, _ = circle(climb=0.5)
     first = indices(detect(DotProductDetector(), times(400), v))[0]
@@ -97,7 +105,9 @@ def test_thesis_literal_pseudocode_counts_isolated_negatives():
 
 def test_thesis_min_speed_ignores_released_stick():
     still = [[0.0, 0.0, 0.0]] * 3
-    v = np.array(still + [[1.0, 0.0, 0.0]] * 5 + [[-1.0, 0.0, 0.0]] * 3 + still + [[-1.0, 0.0, 0.0]] * 3)
+    v = np.array(
+        still + [[1.0, 0.0, 0.0]] * 5 + [[-1.0, 0.0, 0.0]] * 3 + still + [[-1.0, 0.0, 0.0]] * 3
+    )
     # Default: zero samples give products of 0 and break the run; the first nonzero sample
     # (index 3) is the reference.
     assert detect(DotProductDetector(), times(len(v)), v) == []
@@ -171,7 +181,9 @@ def test_turn_counts_corner_across_a_stop():
 def test_turn_with_tilted_axis():
     # A circle in a plane tilted 60 degrees, with a climb along its own axis.
     tilt = math.radians(60.0)
-    rot = np.array([[1, 0, 0], [0, math.cos(tilt), -math.sin(tilt)], [0, math.sin(tilt), math.cos(tilt)]])
+    rot = np.array(
+        [[1, 0, 0], [0, math.cos(tilt), -math.sin(tilt)], [0, math.sin(tilt), math.cos(tilt)]]
+    )
     v, _ = circle(n=420, climb=0.8)
     vw = v @ rot.T
     ref = indices(detect(TurnAngleDetector(), times(420), v))

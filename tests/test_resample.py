@@ -62,7 +62,9 @@ def test_paa_preserves_weighted_mean(case):
     x, n = case
     out = paa(x, n)
     lengths = np.diff(paa_bounds(x.shape[0], n))
-    np.testing.assert_allclose((lengths[:, None] * out).sum(0), x.sum(0), atol=1e-9 * x.shape[0] * 50)
+    np.testing.assert_allclose(
+        (lengths[:, None] * out).sum(0), x.sum(0), atol=1e-9 * x.shape[0] * 50
+    )
     np.testing.assert_allclose(
         (lengths[:, None] * out).sum(0) / x.shape[0], x.mean(0), atol=1e-9 * 50
     )

@@ -316,7 +316,9 @@ class TurnAngleDetector(_StreamingDetector):
             or median_samples < 1
             or median_samples % 2 == 0
         ):
-            raise ValueError(f"median_samples must be a positive odd integer, got {median_samples!r}")
+            raise ValueError(
+                f"median_samples must be a positive odd integer, got {median_samples!r}"
+            )
         self.median_samples = int(median_samples)
         self.min_speed_mps = _check_positive("min_speed_mps", min_speed_mps, allow_zero=True)
         self.min_speed_fraction = _check_positive(
