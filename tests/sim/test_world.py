@@ -219,6 +219,9 @@ def test_pose_equality_hash_and_read_only():
     b = Pose.from_axis([1, 2, 3], [0, 1, 1])
     assert a == b and hash(a) == hash(b) and a != Pose.identity()
     assert Cylinder(1, 2, a) == Cylinder(1, 2, b) and Cylinder(1, 2, a) != Cylinder(1, 3, a)
+    assert hash(Cylinder(1, 2, a)) == hash(Cylinder(1, 2, b))
+    assert Pose([0.0, 0, 0], np.eye(3)) == Pose([-0.0, 0, 0], np.eye(3))
+    assert hash(Pose([0.0, 0, 0], np.eye(3))) == hash(Pose([-0.0, 0, 0], np.eye(3)))
     with pytest.raises(ValueError):
         a.position[0] = 5.0
     src = np.array([1.0, 2.0, 3.0])
@@ -275,6 +278,14 @@ def test_scene_random_deterministic_and_non_overlapping():
                 d = np.linalg.norm(prims[i].centroid() - prims[j].centroid())
                 assert d >= prims[i].bounding_radius + prims[j].bounding_radius + 6.0
     assert Scene.random(0) != Scene.random(1)
+    assert Scene.random(0, n=0).primitives == ()
+
+
+def test_scene_random_tilt_bounded():
+    scene = Scene.random(2, n=4, max_tilt_rad=0.3)
+    tilts = [math.acos(min(1.0, p.axis[2])) for p in scene.primitives]
+    assert max(tilts) <= 0.3 + 1e-12 and max(tilts) > 0.0
+    assert all(abs(p.axis[2] - 1.0) < 1e-12 for p in Scene.random(2, n=4).primitives)
 
 
 def test_scene_random_respects_kinds_and_sizes():

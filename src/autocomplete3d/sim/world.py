@@ -260,17 +260,15 @@ class Pose:
 # --------------------------------------------------------------------- 2D polyline kernel
 def _closest_on_polyline(q: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Distance ``(n,)`` and closest point ``(n, 2)`` of 2D points ``q`` to a polyline."""
-    best_d = np.full(q.shape[0], np.inf)
-    best_c = np.zeros_like(q)
-    for a, b in zip(vertices[:-1], vertices[1:], strict=True):
-        ab = b - a
-        t = np.clip(((q - a) @ ab) / float(ab @ ab), 0.0, 1.0)
-        c = a + t[:, None] * ab
-        d = np.linalg.norm(q - c, axis=1)
-        better = d < best_d
-        best_d = np.where(better, d, best_d)
-        best_c[better] = c[better]
-    return best_d, best_c
+    a = vertices[:-1]  # (s, 2) segment starts
+    ab = vertices[1:] - a  # (s, 2) segment vectors
+    rel = q[:, None, :] - a  # (n, s, 2)
+    t = np.clip(np.einsum("nsk,sk->ns", rel, ab) / np.einsum("sk,sk->s", ab, ab), 0.0, 1.0)
+    c = a + t[:, :, None] * ab  # (n, s, 2) closest point of each segment
+    d = np.linalg.norm(q[:, None, :] - c, axis=2)
+    best = np.argmin(d, axis=1)
+    rows = np.arange(q.shape[0])
+    return d[rows, best], c[rows, best]
 
 
 def _revolution_sd_closest(
@@ -326,8 +324,12 @@ class _PrimitiveMixin:
         A single point ``(3,)`` gives a float.
         """
         p, single = _as_points(points)
-        sd, _ = self._sd_closest_local(self.pose.local_from_world(p))
+        sd = self._signed_distance_valid(p)
         return float(sd[0]) if single else sd
+
+    def _signed_distance_valid(self, p: np.ndarray) -> np.ndarray:
+        """Signed distance of already validated ``(n, 3)`` world points."""
+        return self._sd_closest_local((p - self.pose.position) @ self.pose.rotation)[0]
 
     def closest_point(self, points: Any) -> np.ndarray:
         """Closest point on the surface ``(n, 3)`` (m, world) of points ``(n, 3)``, inside or out."""
@@ -549,7 +551,7 @@ class Scene:
         """(k, n) signed distances of every primitive to every point."""
         if not self.primitives:
             return np.full((1, p.shape[0]), np.inf)
-        return np.stack([prim.signed_distance(p) for prim in self.primitives])
+        return np.stack([prim._signed_distance_valid(p) for prim in self.primitives])
 
     def signed_distance(self, points: Any) -> np.ndarray | float:
         """(n,) m: minimum signed distance over the primitives (ground excluded; +inf if none)."""
