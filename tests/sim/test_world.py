@@ -376,3 +376,24 @@ def test_bad_points_rejected(points, match):
                Scene((cone,)).collides, Pose.identity().world_from_local):
         with pytest.raises(ValueError, match=match):
             fn(points)
+
+
+@FAST
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    kind=st.sampled_from(SHAPES),
+    dims=st.lists(st.floats(0.01, 100.0), min_size=3, max_size=3),
+)
+def test_closest_point_consistent_for_extreme_proportions(seed, kind, dims):
+    rng = np.random.default_rng(seed)
+    pose = Pose.random(rng, rng.uniform(-10, 10, size=3), max_tilt_rad=math.pi)
+    if kind is Shape.BOX:
+        prim = Box(*dims, pose=pose)
+    else:
+        prim = (Cylinder if kind is Shape.CYLINDER else Cone)(dims[0], dims[1], pose)
+    pts = _points_around(prim, rng, 100)
+    sd = prim.signed_distance(pts)
+    c = prim.closest_point(pts)
+    tol = 1e-9 * max(dims)
+    np.testing.assert_allclose(prim.signed_distance(c), 0.0, atol=tol)
+    np.testing.assert_allclose(np.linalg.norm(pts - c, axis=1), np.abs(sd), atol=tol)
