@@ -2,18 +2,24 @@
 
 The model is the closed loop of the drone's onboard velocity controller, not its rotors:
 
-* horizontal: the controller asks for the acceleration ``(v_cmd - v) / tau_h`` plus the drag it
-  expects in still air (``k * v``); the thrust can only tilt ``max_tilt_rad``, so that
-  acceleration is limited to ``g * tan(max_tilt)``. The air then drags with ``k * (v - wind)``.
-  In still air and away from the tilt limit the velocity is a first-order lag with time
-  constant ``tau_h``; wind makes the drone drift by ``tau_h * k * wind``; at the tilt limit drag
-  sets the terminal speed ``g * tan(max_tilt) / k``.
-* vertical: the same first-order law with ``tau_v`` and no tilt limit.
+* horizontal: the controller demands the acceleration ``(v_cmd - v) / tau_h`` plus the drag it
+  expects in still air (``k * v``); the thrust can only tilt ``max_tilt_rad``, so the demand is
+  limited to ``g * tan(max_tilt)``, and the tilt (hence the horizontal thrust ``a``) follows the
+  demand with the attitude lag ``tau_tilt``. The air drags with ``k * (v - wind)``::
+
+      dv/dt = a - k (v - wind),    da/dt = (sat((v_cmd - v) / tau_h + k v) - a) / tau_tilt
+
+  In still air and away from the tilt limit this is the second-order response
+  ``tau_tilt s^2 + (1 + k tau_tilt) s + 1 / tau_h`` with unit gain (first order with
+  ``tau_h`` as ``tau_tilt -> 0``); wind makes the drone drift by ``tau_h * k * wind``; at the
+  tilt limit drag sets the terminal speed ``g * tan(max_tilt) / k``.
+* vertical: first order, ``dvz/dt = (vz_cmd - vz) / tau_v + k wind_z``, no tilt limit.
 * yaw rate: a first-order lag with ``tau_yaw``.
 
-Each fixed step is integrated with the exact solution of these linear laws (stable for any
-``dt``). The airframe is a sphere of ``radius_m`` for obstacles; every step sweeps it along
-the segment it flew, so it cannot tunnel through thin obstacles, and a hit leaves it at the
+Each fixed step is integrated with the exact solution of these linear laws (matrix exponential,
+cached per ``dt``), so it is stable for any ``dt``; wind is held over a step. The tilt limit
+holds the demand's direction over a saturated step. The airframe is a sphere of ``radius_m`` for obstacles; every step sweeps it along
+the chord of the step it flew, so it cannot tunnel through thin obstacles, and a hit leaves it at the
 last safe point with zero velocity and ``collided=True``. The ground (``scene.ground_z``, or
 ``z = 0`` without a scene) stops the airframe centre: touching it slower than
 ``max_landing_speed_mps`` is a landing, faster is a crash.
@@ -28,6 +34,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
+import scipy.linalg
 
 if TYPE_CHECKING:
     from autocomplete3d.sim.world import Scene
@@ -72,13 +79,14 @@ class VehicleParams:
     max_vertical_speed_mps : limit on the vertical command, m/s.
     max_yaw_rate_radps : limit on the yaw-rate command, rad/s.
     max_tilt_rad : maximum roll/pitch, rad; limits horizontal acceleration to g tan(tilt).
-    horizontal_time_constant_s : first-order lag of horizontal velocity, s (95 % in 3 tau).
+    horizontal_time_constant_s : lag of the velocity loop, s (alone, 95 % in 3 tau).
     vertical_time_constant_s : first-order lag of vertical velocity, s.
     yaw_time_constant_s : first-order lag of yaw rate, s.
     drag_per_s : linear drag coefficient per unit mass, 1/s (acceleration = -k * airspeed).
     radius_m : collision radius of the airframe, m.
     camera_hfov_deg, camera_vfov_deg : front camera field of view, degrees.
     max_landing_speed_mps : fastest downward speed at ground contact that is not a crash, m/s.
+    tilt_time_constant_s : lag of the attitude (tilt, hence horizontal thrust), s.
     """
 
     name: str
@@ -94,6 +102,7 @@ class VehicleParams:
     camera_hfov_deg: float = 73.5
     camera_vfov_deg: float = 58.5
     max_landing_speed_mps: float = 1.0
+    tilt_time_constant_s: float = 0.1
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -107,6 +116,7 @@ class VehicleParams:
             "yaw_time_constant_s",
             "radius_m",
             "max_landing_speed_mps",
+            "tilt_time_constant_s",
         ):
             object.__setattr__(self, f, _check_positive(f, getattr(self, f)))
         tilt = _check_positive("max_tilt_rad", self.max_tilt_rad)
@@ -142,21 +152,25 @@ TUM_SIMULATOR = VehicleParams(
     yaw_time_constant_s=0.1,
     drag_per_s=0.5,
     radius_m=0.3,
+    tilt_time_constant_s=0.05,
 )
 
 #: The real AR.Drone 2.0 with its default firmware limits: 12 deg tilt, 0.7 m/s climb,
-#: 100 deg/s yaw; a 0 -> 1 m/s step reaches 95 % in about 1.7 s (tau = 1.7 / 3 s).
+#: 100 deg/s yaw; a 0 -> 1 m/s step reaches 95 % in 1.7 s (``horizontal_time_constant_s``
+#: was solved for that with the 0.1 s tilt lag and the drag below). The 2 m/s command ceiling
+#: is our choice (as in the simulator), well under the 12 deg terminal speed of ~4.6 m/s.
 ARDRONE2 = VehicleParams(
     name="ardrone2",
     max_horizontal_speed_mps=2.0,
     max_vertical_speed_mps=0.7,
     max_yaw_rate_radps=math.radians(100.0),
     max_tilt_rad=math.radians(12.0),
-    horizontal_time_constant_s=1.7 / 3.0,
+    horizontal_time_constant_s=0.6127,
     vertical_time_constant_s=0.3,
     yaw_time_constant_s=0.2,
     drag_per_s=0.45,
     radius_m=0.3,
+    tilt_time_constant_s=0.1,
 )
 
 PRESETS: dict[str, VehicleParams] = {p.name: p for p in (TUM_SIMULATOR, ARDRONE2)}
@@ -199,6 +213,7 @@ class VehicleState:
     yaw_rate : rad/s.
     collided : True once it hit something; it then stays stopped.
     wind_mps : (3,) air velocity at the vehicle (mean wind plus gust), m/s.
+    horizontal_thrust_mps2 : (2,) world x, y thrust acceleration the tilt produces, m/s^2.
 
     Arrays are stored as read-only copies; equality is identity (compare fields with NumPy).
     """
@@ -210,8 +225,16 @@ class VehicleState:
     yaw_rate: float = 0.0
     collided: bool = False
     wind_mps: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    horizontal_thrust_mps2: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
     def __post_init__(self) -> None:
+        a = np.array(self.horizontal_thrust_mps2, dtype=float)
+        if a.shape != (2,) or not np.all(np.isfinite(a)):
+            raise ValueError(
+                f"horizontal_thrust_mps2 must be finite with shape (2,), got {a.tolist()}"
+            )
+        a.flags.writeable = False
+        object.__setattr__(self, "horizontal_thrust_mps2", a)
         object.__setattr__(self, "t", _check_finite("t", self.t))
         object.__setattr__(self, "position", _vector3("position", self.position))
         object.__setattr__(self, "velocity", _vector3("velocity", self.velocity))
@@ -219,6 +242,20 @@ class VehicleState:
         object.__setattr__(self, "yaw_rate", _check_finite("yaw_rate", self.yaw_rate))
         object.__setattr__(self, "collided", bool(self.collided))
         object.__setattr__(self, "wind_mps", _vector3("wind_mps", self.wind_mps))
+
+    @property
+    def roll_rad(self) -> float:
+        """Roll about body x, rad (positive: right side down, pushing the drone right)."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        ax, ay = self.horizontal_thrust_mps2
+        return math.atan2(-(-s * ax + c * ay), GRAVITY_MPS2)
+
+    @property
+    def pitch_rad(self) -> float:
+        """Pitch about body y (left), rad (positive: nose down, pushing the drone forward)."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        ax, ay = self.horizontal_thrust_mps2
+        return math.atan2(c * ax + s * ay, GRAVITY_MPS2)
 
 
 def _wrap_angle(angle: float) -> float:
@@ -304,11 +341,12 @@ class Wind:
         )
 
 
-def _new_state(t, position, velocity, yaw, yaw_rate, collided, wind) -> VehicleState:
+def _new_state(t, position, velocity, yaw, yaw_rate, collided, wind, thrust) -> VehicleState:
     """Build a state from values :meth:`Quadrotor.step` has already checked (fast path)."""
     state = object.__new__(VehicleState)
     position.flags.writeable = False
     velocity.flags.writeable = False
+    thrust.flags.writeable = False
     d = state.__dict__
     d["t"] = t
     d["position"] = position
@@ -317,6 +355,7 @@ def _new_state(t, position, velocity, yaw, yaw_rate, collided, wind) -> VehicleS
     d["yaw_rate"] = yaw_rate
     d["collided"] = collided
     d["wind_mps"] = wind
+    d["horizontal_thrust_mps2"] = thrust
     return state
 
 
@@ -351,6 +390,7 @@ class Quadrotor:
         self.ground_z = float(getattr(scene, "ground_z", 0.0)) if scene is not None else 0.0
         self._rng = np.random.default_rng(seed)
         self._a_max = params.max_horizontal_accel_mps2
+        self._maps: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         # Sample spacing of the swept-sphere check: between samples whose clearance is at least
         # the radius, the airframe overlaps an obstacle by at most spacing / 2 = radius / 4.
         self._spacing = 0.5 * params.radius_m
@@ -364,6 +404,32 @@ class Quadrotor:
                 f"scene.signed_distance returned {d.shape[0]} distances for {points.shape[0]} points"
             )
         return d
+
+    def _transitions(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Exact one-step maps (3, 5) of ``[p, v, a, input, wind]`` to ``[p, v, a]`` for one
+        horizontal axis: unlimited (input = command velocity) and tilt-limited (input =
+        thrust demand). Cached per ``dt``."""
+        maps = self._maps.get(dt)
+        if maps is not None:
+            return maps
+        p = self.params
+        k, tau, tau_a = p.drag_per_s, p.horizontal_time_constant_s, p.tilt_time_constant_s
+        out = []
+        for limited in (False, True):
+            m = np.zeros((5, 5))
+            m[0, 1] = 1.0
+            m[1, 1], m[1, 2], m[1, 4] = -k, 1.0, k
+            m[2, 2] = -1.0 / tau_a
+            if limited:
+                m[2, 3] = 1.0 / tau_a
+            else:
+                m[2, 1] = -(1.0 / tau - k) / tau_a
+                m[2, 3] = 1.0 / (tau * tau_a)
+            out.append(np.ascontiguousarray(scipy.linalg.expm(m * dt)[:3]))
+        if len(self._maps) >= 32:
+            self._maps.clear()
+        self._maps[dt] = (out[0], out[1])
+        return self._maps[dt]
 
     def _gust_step(self, gust: np.ndarray, dt: float) -> np.ndarray:
         w = self.wind
@@ -414,7 +480,7 @@ class Quadrotor:
         t_new = state.t + dt
         if state.collided:
             return _new_state(t_new, state.position, np.zeros(3), state.yaw, 0.0, True,
-                              state.wind_mps)
+                              state.wind_mps, np.zeros(2))
         p = self.params
 
         # Clip the command to the vehicle's limits.
@@ -445,43 +511,43 @@ class Quadrotor:
         else:
             wind_new = wind
         wx, wy, wz = float(wind[0]), float(wind[1]), float(wind[2])
-        v0 = state.velocity
+        p0, v0 = state.position, state.velocity
         vx0, vy0, vz0 = float(v0[0]), float(v0[1]), float(v0[2])
         k = p.drag_per_s
 
-        # Horizontal: unsaturated law dv/dt = (c - v)/tau + k w, exact solution.
+        # Horizontal: exact update of [position, velocity, thrust] per axis (see module doc).
+        a0 = state.horizontal_thrust_mps2
+        x0 = np.array([[float(p0[0]), float(p0[1])], [vx0, vy0], [float(a0[0]), float(a0[1])],
+                       [cx, cy], [wx, wy]])
+        lin, sat = self._transitions(dt)
         tau = p.horizontal_time_constant_s
-        e_h = math.exp(-dt / tau)
-        ssx, ssy = cx + tau * k * wx, cy + tau * k * wy
-        vx1, vy1 = ssx + (vx0 - ssx) * e_h, ssy + (vy0 - ssy) * e_h
         ux, uy = (cx - vx0) / tau + k * vx0, (cy - vy0) / tau + k * vy0
         u = math.hypot(ux, uy)
+        h1 = lin @ x0
         if u > self._a_max:
-            # Tilt-limited thrust of fixed direction: dv/dt = u_sat - k (v - w), exact.
-            sx, sy = ux * self._a_max / u, uy * self._a_max / u
-            if k > 0.0:
-                e_k = math.exp(-k * dt)
-                ix, iy = sx / k + wx, sy / k + wy
-                sx1, sy1 = ix + (vx0 - ix) * e_k, iy + (vy0 - iy) * e_k
-            else:
-                sx1, sy1 = vx0 + sx * dt, vy0 + sy * dt
-            # Saturation slows the response: keep whichever update makes less progress
-            # along the thrust direction (the saturated one may not overshoot the target).
-            if (sx1 - vx0) * ux + (sy1 - vy0) * uy < (vx1 - vx0) * ux + (vy1 - vy0) * uy:
-                vx1, vy1 = sx1, sy1
+            # Tilt-limited: the thrust chases a demand of fixed direction and the largest size.
+            x0[3, 0], x0[3, 1] = ux * self._a_max / u, uy * self._a_max / u
+            h_sat = sat @ x0
+            # Saturation slows the response: keep whichever update makes less progress along
+            # the demand (held for the whole step, the saturated one could overshoot).
+            if ((h_sat[1, 0] - vx0) * ux + (h_sat[1, 1] - vy0) * uy
+                    < (h1[1, 0] - vx0) * ux + (h1[1, 1] - vy0) * uy):
+                h1 = h_sat
+        x1, y1 = float(h1[0, 0]), float(h1[0, 1])
+        vx1, vy1 = float(h1[1, 0]), float(h1[1, 1])
+        ax1, ay1 = float(h1[2, 0]), float(h1[2, 1])
+        a1 = math.hypot(ax1, ay1)
+        if a1 > self._a_max:
+            ax1, ay1 = ax1 * self._a_max / a1, ay1 * self._a_max / a1
 
-        # Vertical: same first-order law with its own time constant.
+        # Vertical: first order with its own time constant (thrust changes fast); exact.
         tau_v = p.vertical_time_constant_s
         e_v = math.exp(-dt / tau_v)
         ssz = vz_c + tau_v * k * wz
         vz1 = ssz + (vz0 - ssz) * e_v
-
-        # Position: trapezoidal integral of the velocity over the step.
-        p0 = state.position
-        x0, y0, z0 = float(p0[0]), float(p0[1]), float(p0[2])
-        x1 = x0 + 0.5 * (vx0 + vx1) * dt
-        y1 = y0 + 0.5 * (vy0 + vy1) * dt
-        z1 = z0 + 0.5 * (vz0 + vz1) * dt
+        z0 = float(p0[2])
+        z1 = z0 + ssz * dt + (vz0 - ssz) * tau_v * (1.0 - e_v)
+        x0, y0 = float(p0[0]), float(p0[1])
 
         collided = False
         # Ground: the airframe centre cannot go below it; fast contact is a crash.
@@ -502,9 +568,9 @@ class Quadrotor:
 
         if collided:
             return _new_state(t_new, np.array([x1, y1, z1]), np.zeros(3), yaw1, 0.0, True,
-                              wind_new)
+                              wind_new, np.zeros(2))
         return _new_state(t_new, np.array([x1, y1, z1]), np.array([vx1, vy1, vz1]), yaw1, r1,
-                          False, wind_new)
+                          False, wind_new, np.array([ax1, ay1]))
 
     def _sweep(self, x0, y0, z0, x1, y1, z1) -> tuple[bool, tuple[float, float, float]]:
         """Sweep the airframe sphere from the old to the new position.
