@@ -374,6 +374,35 @@ def test_random_flights_never_enter_obstacles_or_the_ground():
             assert clearance >= params.radius_m * 0.75
 
 
+class _CountingScene:
+    """The real scene, counting its distance queries."""
+
+    def __init__(self, scene: Scene):
+        self.scene, self.ground_z, self.queries = scene, scene.ground_z, 0
+
+    def signed_distance(self, points):
+        self.queries += 1
+        return self.scene.signed_distance(points)
+
+
+def test_reusing_clearance_gives_the_same_flight_with_fewer_queries():
+    scene = Scene(primitives=(Cylinder(2.0, 6.0, Pose.from_axis([0.0, 0.0, 0.0], [0, 0, 1])),),
+                  ground_z=0.0)
+    runs = {}
+    for reuse in (False, True):
+        counted = _CountingScene(scene)
+        quad = Quadrotor(TUM_SIMULATOR, scene=counted, reuse_clearance=reuse)
+        s = quad.initial_state([3.0, 0.0, 2.0], yaw=math.pi / 2)
+        # Orbit at 1 m clearance, then turn in and hit the cylinder.
+        states = fly(quad, s, Command(vx=1.5, yaw_rate=0.5), 10.0)
+        states += fly(quad, states[-1], Command(vy=1.0), 3.0)
+        runs[reuse] = (np.array([st.position for st in states]), counted.queries,
+                       [st.collided for st in states])
+    np.testing.assert_array_equal(runs[True][0], runs[False][0])
+    assert runs[True][2] == runs[False][2] and runs[True][2][-1]
+    assert runs[True][1] < 0.3 * runs[False][1]
+
+
 def test_soft_landing_is_not_a_crash_and_the_ground_is_solid():
     quad = Quadrotor(TUM_SIMULATOR)  # no scene: the ground is z = 0
     states = fly(quad, quad.initial_state([0.0, 0.0, 1.0]), Command(vz=-0.5), 5.0)
@@ -416,7 +445,7 @@ def test_step_response_matches_rotorpy(params):
     """RotorPy's rigid-body quadrotor (motors, attitude PD loop, thrust vectoring) with its
     ``cmd_vel`` loop tuned to our time constants: velocity gain 1 / tau_h, attitude loop
     critically damped with the same lag as ours. The 10-90 % and 95 % times of a horizontal
-    velocity step agree within 25 %."""
+    velocity step agree within 15 % (measured: within 7 %)."""
     from rotorpy.vehicles.hummingbird_params import quad_params
     from rotorpy.vehicles.multirotor import Multirotor
 
@@ -445,6 +474,6 @@ def test_step_response_matches_rotorpy(params):
                 first_time_at_or_above(t, v, 0.95 * step))
 
     (r_us, t95_us), (r_rp, t95_rp) = rise(v_us), rise(v_rp)
-    assert r_us == pytest.approx(r_rp, rel=0.25)
-    assert t95_us == pytest.approx(t95_rp, rel=0.25)
+    assert r_us == pytest.approx(r_rp, rel=0.15)
+    assert t95_us == pytest.approx(t95_rp, rel=0.15)
     assert abs(v_rp[-1] - step) < 0.05 * step and abs(v_us[-1] - step) < 0.05 * step

@@ -368,6 +368,12 @@ class Quadrotor:
     scene : obstacles and ground; ``None`` means free space above the ground plane z = 0.
     wind : optional wind; gusts are drawn from ``numpy.random.default_rng(seed)``.
     seed : seed of the gust process; equal seeds and calls give identical flights.
+    reuse_clearance : skip the scene query when a clearance measured earlier proves the step
+        safe. Exact distances are 1-Lipschitz, so a point at distance ``d`` from an obstacle
+        has every point within ``d - r`` of it clear by ``r``; the answers are the same as
+        with a query every step (``False``, kept as the benchmark baseline), only cheaper.
+        Needs ``scene.signed_distance`` to be a true (1-Lipschitz) distance, as
+        :class:`~autocomplete3d.sim.world.Scene`'s is.
     """
 
     def __init__(
@@ -376,6 +382,8 @@ class Quadrotor:
         scene: Scene | None = None,
         wind: Wind | None = None,
         seed: int | None = None,
+        *,
+        reuse_clearance: bool = True,
     ) -> None:
         if not isinstance(params, VehicleParams):
             raise ValueError(f"params must be a VehicleParams, got {type(params).__name__}")
@@ -394,6 +402,10 @@ class Quadrotor:
         # Sample spacing of the swept-sphere check: between samples whose clearance is at least
         # the radius, the airframe overlaps an obstacle by at most spacing / 2 = radius / 4.
         self._spacing = 0.5 * params.radius_m
+        self._reuse_clearance = bool(reuse_clearance)
+        # Last exactly measured point and its clearance (valid for any later query: the
+        # scene is static). None until the first query.
+        self._ref: tuple[float, float, float, float] | None = None
 
     # ----------------------------------------------------------------------------- helpers
     def _clearance(self, points: np.ndarray) -> np.ndarray:
@@ -578,6 +590,13 @@ class Quadrotor:
         Returns whether it hit and the last safe position along the segment.
         """
         r = self.params.radius_m
+        ref = self._ref
+        if ref is not None:
+            # The farthest point of the segment from the reference is an end point.
+            far = max(math.sqrt((x0 - ref[0]) ** 2 + (y0 - ref[1]) ** 2 + (z0 - ref[2]) ** 2),
+                      math.sqrt((x1 - ref[0]) ** 2 + (y1 - ref[1]) ** 2 + (z1 - ref[2]) ** 2))
+            if ref[3] - far >= r:
+                return False, (x1, y1, z1)
         length = math.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2 + (z1 - z0) ** 2)
         n = max(1, math.ceil(length / self._spacing))
         frac = np.linspace(0.0, 1.0, n + 1)
@@ -587,6 +606,8 @@ class Quadrotor:
         d = self._clearance(pts)
         bad = np.flatnonzero(d < r)
         if bad.size == 0:
+            if self._reuse_clearance:
+                self._ref = (x1, y1, z1, float(d[-1]))
             return False, (x1, y1, z1)
         i = int(bad[0])
         if i == 0:
