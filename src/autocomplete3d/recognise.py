@@ -1,0 +1,302 @@
+"""Streaming recogniser: change points -> resampling -> classifier, abstaining when unsure.
+
+Input: joystick velocity samples ``(t, v)`` one at a time (``t`` s, ``v`` (3,) world ENU m/s).
+Output: a :class:`Recognition` at every decision point (every change point from the
+``min_change_points``-th on, and every ``decision_interval_s`` after that while undecided),
+``None`` otherwise. The recogniser commits to a label the first time the calibrated
+probability of the best class reaches ``threshold``; before that it abstains
+(``label is None``) rather than suggest the wrong motion.
+
+A bad sample (wrong shape, NaN/inf, absurd speed, time not increasing) never raises: it is
+dropped and counted in ``dropped``. Indices are those of the caller's stream (every sample
+given to :meth:`Recogniser.step` counts, dropped ones included), so they index rows of a log.
+The offline form :func:`recognise` is a loop over :meth:`Recogniser.step`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from autocomplete3d.changepoints import DETECTORS, MAX_SPEED_MPS, ChangePoint
+from autocomplete3d.types import SHAPES, Shape
+
+_DEFAULT_CLASSIFIER = None
+
+
+def default_classifier():
+    """The classifier shipped in the package, loaded once per process."""
+    global _DEFAULT_CLASSIFIER
+    if _DEFAULT_CLASSIFIER is None:
+        from autocomplete3d.classify.classifier import load_default
+
+        _DEFAULT_CLASSIFIER = load_default()
+    return _DEFAULT_CLASSIFIER
+
+
+@dataclass(frozen=True)
+class RecogniserConfig:
+    """Settings of the :class:`Recogniser`.
+
+    Attributes
+    ----------
+    detector : str
+        Change-point detector: ``"turn"`` (quarter turns of the heading; default) or
+        ``"thesis"`` (Algorithm 1, dot product with > 5 consecutive negatives).
+    min_change_points : int
+        First decision at this change point (the thesis predicts after the 2nd).
+    threshold : float
+        Commit to a label when its calibrated probability reaches this, in (1/3, 1].
+    decision_interval_s : float
+        While undecided after ``min_change_points``, decide again at least this often, s
+        (0 disables time-based decisions: change points only).
+    max_speed_mps : float
+        Faster samples are dropped as invalid.
+    """
+
+    detector: str = "turn"
+    min_change_points: int = 2
+    threshold: float = 0.9
+    decision_interval_s: float = 1.0
+    max_speed_mps: float = MAX_SPEED_MPS
+
+    def __post_init__(self) -> None:
+        if self.detector not in DETECTORS:
+            raise ValueError(
+                f"detector must be one of {', '.join(sorted(DETECTORS))}; got {self.detector!r}"
+            )
+        if int(self.min_change_points) != self.min_change_points or self.min_change_points < 1:
+            raise ValueError(f"min_change_points must be an integer >= 1; got {self.min_change_points}")
+        if not (1.0 / 3.0 < self.threshold <= 1.0):
+            raise ValueError(f"threshold must be in (1/3, 1]; got {self.threshold}")
+        if not (math.isfinite(self.decision_interval_s) and self.decision_interval_s >= 0):
+            raise ValueError(f"decision_interval_s must be >= 0; got {self.decision_interval_s}")
+        if not (math.isfinite(self.max_speed_mps) and self.max_speed_mps > 0):
+            raise ValueError(f"max_speed_mps must be > 0; got {self.max_speed_mps}")
+
+
+@dataclass(frozen=True, eq=False)
+class Recognition:
+    """One decision of the recogniser.
+
+    Attributes
+    ----------
+    index : int
+        Stream index of the sample at which the decision was taken.
+    t : float
+        Its time, s.
+    probabilities : np.ndarray
+        (3,) calibrated probabilities in :data:`types.SHAPES` order.
+    label : Shape or None
+        The committed label (this decision or an earlier one), ``None`` while abstaining.
+    committed : bool
+        True when this decision is the one that committed.
+    change_points : int
+        Change points seen so far in the current motion.
+    """
+
+    index: int
+    t: float
+    probabilities: np.ndarray
+    label: Shape | None
+    committed: bool
+    change_points: int
+
+    def as_dict(self) -> dict[str, float]:
+        """Probabilities by shape name."""
+        return {s.value: float(p) for s, p in zip(SHAPES, self.probabilities, strict=True)}
+
+
+class Recogniser:
+    """Streaming motion recogniser (see the module docstring).
+
+    Parameters
+    ----------
+    classifier : MotionClassifier, optional
+        Anything with ``predict_proba(list_of_(m,3)_arrays) -> (b, 3)``; the shipped model
+        when omitted.
+    config : RecogniserConfig, optional
+    """
+
+    def __init__(self, classifier=None, config: RecogniserConfig | None = None) -> None:
+        self.classifier = classifier if classifier is not None else default_classifier()
+        self.config = config or RecogniserConfig()
+        self.dropped = 0
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything, including the dropped-sample count and stream index."""
+        self._next_index = 0
+        self._last_t = -math.inf
+        self.dropped = 0
+        self.rearm()
+
+    def rearm(self) -> None:
+        """Start a new motion from the next sample (after a completion or a reject).
+
+        The stream index and dropped count carry on, so indices still refer to the stream.
+        """
+        self._detector = DETECTORS[self.config.detector]()
+        self._t: list[float] = []
+        self._v: list[np.ndarray] = []
+        self._index: list[int] = []
+        self.change_points: list[ChangePoint] = []
+        self.recognitions: list[Recognition] = []
+        self.label: Shape | None = None
+        self.decided_at: int | None = None
+        self.probabilities: np.ndarray | None = None
+        self._last_decision_t = -math.inf
+
+    @property
+    def samples(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(t (n,), v (n, 3))`` of the accepted samples of the current motion."""
+        if not self._t:
+            return np.empty(0), np.empty((0, 3))
+        return np.asarray(self._t), np.asarray(self._v)
+
+    def _accept(self, t, v) -> np.ndarray | None:
+        try:
+            t = float(t)
+            v = np.asarray(v, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            return None
+        if v.shape != (3,) or not math.isfinite(t) or not np.all(np.isfinite(v)):
+            return None
+        if t <= self._last_t or float(np.linalg.norm(v)) > self.config.max_speed_mps:
+            return None
+        return v
+
+    def step(self, t: float, v) -> Recognition | None:
+        """Feed one sample; return a :class:`Recognition` at a decision point, else ``None``."""
+        index = self._next_index
+        self._next_index += 1
+        vv = self._accept(t, v)
+        if vv is None:
+            self.dropped += 1
+            return None
+        t = float(t)
+        self._last_t = t
+        self._t.append(t)
+        self._v.append(vv)
+        self._index.append(index)
+        cp = self._detector.step(t, vv)
+        if cp is not None:
+            # The detector sees only accepted samples: map its index back to the stream.
+            cp = ChangePoint(index=self._index[cp.index], t=cp.t, velocity=cp.velocity)
+            self.change_points.append(cp)
+        if self.label is not None or len(self.change_points) < self.config.min_change_points:
+            return None
+        due = cp is not None or (
+            self.config.decision_interval_s > 0
+            and t - self._last_decision_t >= self.config.decision_interval_s
+        )
+        if not due:
+            return None
+        return self._decide(index, t)
+
+    def _decide(self, index: int, t: float) -> Recognition:
+        self._last_decision_t = t
+        probs = np.asarray(
+            self.classifier.predict_proba([np.asarray(self._v)]), dtype=float
+        ).reshape(-1)
+        self.probabilities = probs
+        best = int(np.argmax(probs))
+        committed = bool(probs[best] >= self.config.threshold)
+        if committed:
+            self.label = SHAPES[best]
+            self.decided_at = index
+        rec = Recognition(
+            index=index,
+            t=t,
+            probabilities=probs,
+            label=self.label,
+            committed=committed,
+            change_points=len(self.change_points),
+        )
+        self.recognitions.append(rec)
+        return rec
+
+
+@dataclass(frozen=True, eq=False)
+class RecognitionResult:
+    """Outcome of :func:`recognise` over a whole log.
+
+    ``probabilities`` are those of the committing decision, else of the last decision, else
+    ``None`` (the motion never reached ``min_change_points``).
+    """
+
+    label: Shape | None
+    probabilities: np.ndarray | None
+    decided_at: int | None
+    change_points: tuple[int, ...]
+    recognitions: tuple[Recognition, ...] = field(default_factory=tuple)
+    dropped: int = 0
+
+
+def recognise(t, v, classifier=None, config: RecogniserConfig | None = None) -> RecognitionResult:
+    """Stream a whole log ``t (n,)``, ``v (n, 3)`` through a :class:`Recogniser`."""
+    rec = Recogniser(classifier, config)
+    return run(rec, t, v)
+
+
+def run(recogniser: Recogniser, t, v) -> RecognitionResult:
+    """Reset ``recogniser`` and feed it every sample; the offline form of streaming."""
+    t = np.asarray(t, dtype=float).reshape(-1)
+    v = np.asarray(v, dtype=float)
+    if v.ndim != 2 or v.shape[1] != 3 or len(v) != len(t):
+        raise ValueError(f"v must be (n, 3) with n = len(t) = {len(t)}; got {v.shape}")
+    recogniser.reset()
+    for ti, vi in zip(t, v, strict=True):
+        recogniser.step(ti, vi)
+    probs = recogniser.probabilities
+    if recogniser.label is not None:
+        probs = next(r.probabilities for r in recogniser.recognitions if r.committed)
+    return RecognitionResult(
+        label=recogniser.label,
+        probabilities=None if probs is None else np.asarray(probs),
+        decided_at=recogniser.decided_at,
+        change_points=tuple(cp.index for cp in recogniser.change_points),
+        recognitions=tuple(recogniser.recognitions),
+        dropped=recogniser.dropped,
+    )
+
+
+def classify_whole(v, classifier=None) -> np.ndarray:
+    """Calibrated probabilities (3,) of an entire motion ``v (n, 3)`` classified at once."""
+    clf = classifier if classifier is not None else default_classifier()
+    v = np.asarray(v, dtype=float)
+    if v.ndim != 2 or v.shape[1] != 3 or len(v) < 2:
+        raise ValueError(f"motion must be (n >= 2, 3); got {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError("motion contains NaN or inf")
+    return np.asarray(clf.predict_proba([v]), dtype=float).reshape(-1)
+
+
+def velocities_from_positions(t, positions) -> np.ndarray:
+    """World velocities (n, 3) m/s of a position log by finite differences."""
+    t = np.asarray(t, dtype=float)
+    p = np.asarray(positions, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3 or len(p) != len(t) or len(t) < 2:
+        raise ValueError(f"positions must be (n >= 2, 3) with n = len(t); got {p.shape}")
+    return np.gradient(p, t, axis=0)
+
+
+def label_from_positions(
+    t, positions, classifier=None, config: RecogniserConfig | None = None
+) -> Shape | None:
+    """The motion type of a position log: the streaming label, else a confident whole-motion one.
+
+    A partial motion handed to ``complete`` is what the pilot flew before accepting, so when
+    the streaming recogniser never committed, the whole motion is classified at once and its
+    label kept only if it reaches the same confidence threshold.
+    """
+    cfg = config or RecogniserConfig()
+    v = velocities_from_positions(t, positions)
+    result = recognise(t, v, classifier, cfg)
+    if result.label is not None:
+        return result.label
+    probs = classify_whole(v, classifier)
+    best = int(np.argmax(probs))
+    return SHAPES[best] if probs[best] >= cfg.threshold else None
