@@ -1,0 +1,448 @@
+"""Least-squares fit of a partial motion (positions against time) to a placed helix.
+
+The residual is the thesis's (eq. 3.3): model position at each sample time minus the measured
+position, in 3D. Unlike the thesis the angular rate is fitted (a decision comes after about
+half a turn, not exactly one), the orientation is any axis, and the start comes from
+:mod:`autocomplete3d.geometry.init` (velocity-difference axis, Hyper circle fit, line fits),
+with a few starts ranked by their initial error. The default solver is SciPy's trust-region
+reflective with a ``soft_l1`` loss, whose scale is set from a first plain least-squares pass
+(1.48 MAD of its residuals): it discounts the stretches where a pilot wandered off the orbit.
+``method="lm"`` (Levenberg-Marquardt, the thesis's choice) is available with the plain loss.
+
+The parameter vector ``x`` is, in a frame ``R0`` fixed by the start: a rotation vector
+perturbing ``R0`` (2 components; 3 for a box, whose yaw about the axis matters), the helix
+origin in ``R0`` coordinates, phase, angular rate, then the shape parameters.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from autocomplete3d.geometry.frames import rotation_from_rotvec
+from autocomplete3d.geometry.helices import (
+    TWO_PI,
+    HelixParams,
+    box_local,
+    cone_local,
+    cylinder_local,
+)
+from autocomplete3d.geometry.init import Guess, axis_candidates, guess_for_axis
+from autocomplete3d.types import Shape, parse_shape
+
+#: Cone radius model used when none is given; chosen by benchmarks/bench_fit.py (--cone-models).
+DEFAULT_CONE_MODEL = "linear"
+#: Fewest samples accepted by the fitters.
+MIN_POINTS = 8
+#: Coordinates beyond this (m) are a unit or parsing mistake, not a flight.
+MAX_ABS_COORD_M = 1e7
+
+_PREFIX = {
+    Shape.CYLINDER: ("rot_x_rad", "rot_y_rad"),
+    Shape.CONE: ("rot_x_rad", "rot_y_rad"),
+    Shape.BOX: ("rot_x_rad", "rot_y_rad", "rot_z_rad"),
+}
+_COMMON = ("centre_x_m", "centre_y_m", "height_m", "phase0_rad", "angular_rate_radps")
+_SHAPE_NAMES = {
+    Shape.CYLINDER: ("radius_m", "pitch_m_per_rad"),
+    Shape.CONE: ("radius_m", "pitch_m_per_rad", "taper_per_rad"),
+    Shape.BOX: ("half_size_a_m", "half_size_b_m", "corner_fraction", "pitch_m_per_rad"),
+}
+
+
+def parameter_names(shape: Shape | str) -> tuple[str, ...]:
+    """Names of the entries of :attr:`FitResult.x` for ``shape``."""
+    sh = parse_shape(shape)
+    return _PREFIX[sh] + _COMMON + _SHAPE_NAMES[sh]
+
+
+@dataclass(frozen=True)
+class ReliabilityConfig:
+    """Thresholds of :attr:`FitResult.reliable` (SI units)."""
+
+    min_arc_rad: float = math.radians(120.0)
+    max_rmse_ratio: float = 0.15
+    max_size_rel_std: float = 0.25
+    max_axis_std_rad: float = math.radians(15.0)
+    min_size_m: float = 0.3
+    max_size_m: float = 100.0
+
+    def __post_init__(self) -> None:
+        for name in self.__dataclass_fields__:
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a positive finite number, got {v!r}")
+        if self.min_size_m >= self.max_size_m:
+            raise ValueError(f"min_size_m ({self.min_size_m}) must be < max_size_m ({self.max_size_m})")
+
+
+@dataclass(frozen=True, eq=False)
+class FitResult:
+    """Outcome of a helix fit (SciPy ``OptimizeResult`` names).
+
+    ``rmse`` is the root mean square 3D distance (m) between samples and model positions;
+    ``residual_m`` (n,) those distances; ``arc_rad`` the angle the data cover about the fitted
+    axis; ``param_std`` one-sigma uncertainties from the Jacobian, ``(J^T J)^-1 sigma^2``, keyed
+    by :func:`parameter_names` plus derived ``axis_rad`` (tilt of the axis) and ``size_rel``.
+    ``reason`` is ``""`` when ``reliable``, otherwise sentences saying why not.
+    """
+
+    params: HelixParams
+    x: np.ndarray
+    cost: float
+    rmse: float
+    success: bool
+    message: str
+    nfev: int
+    param_std: dict[str, float]
+    reliable: bool
+    reason: str
+    arc_rad: float
+    residual_m: np.ndarray
+    method: str
+    loss: str
+
+
+# -- input checks -------------------------------------------------------------------------------
+def check_motion(t: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Validate a partial motion; return float copies of ``t`` (n,) s and ``positions`` (n, 3) m."""
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(positions, dtype=float)
+    if x.ndim != 2 or x.shape[1] != 3:
+        raise ValueError(f"positions must have shape (n, 3), got {x.shape}")
+    if t.shape != (len(x),):
+        raise ValueError(f"t must have shape ({len(x)},) to match positions, got {t.shape}")
+    if len(x) < MIN_POINTS:
+        raise ValueError(f"need at least {MIN_POINTS} samples to fit a helix, got {len(x)}")
+    if not np.all(np.isfinite(t)):
+        raise ValueError("t contains NaN or infinite values")
+    if not np.all(np.isfinite(x)):
+        bad = int(np.argmax(~np.all(np.isfinite(x), axis=1)))
+        raise ValueError(f"positions contain NaN or infinite values (first at sample {bad})")
+    if np.any(np.diff(t) <= 0):
+        bad = int(np.argmax(np.diff(t) <= 0)) + 1
+        raise ValueError(f"t must be strictly increasing (sample {bad} is not after {bad - 1})")
+    big = float(np.max(np.abs(x)))
+    if big > MAX_ABS_COORD_M:
+        raise ValueError(f"positions are implausibly large (|coordinate| = {big:.3g} m > {MAX_ABS_COORD_M:g} m)")
+    c = x - x.mean(axis=0)
+    sv = np.linalg.svd(c, compute_uv=False)
+    if sv[0] < 1e-6 * math.sqrt(len(x)):
+        raise ValueError("the positions are all (nearly) the same point: there is no motion to fit")
+    if sv[1] < 1e-6 * sv[0]:
+        raise ValueError("the positions are collinear: a straight line is not an orbit")
+    return t.copy(), x.copy()
+
+
+# -- model --------------------------------------------------------------------------------------
+def _local(shape: Shape, cone_model: str, d: int, shape_x: np.ndarray, phase: float,
+           s: np.ndarray) -> np.ndarray:
+    if shape is Shape.CYLINDER:
+        return cylinder_local(shape_x[0], shape_x[1], phase, d, s)
+    if shape is Shape.CONE:
+        return cone_local(shape_x[0], shape_x[1], shape_x[2], cone_model, phase, d, s)
+    a, b = abs(shape_x[0]) + 1e-9, abs(shape_x[1]) + 1e-9
+    rc = min(max(shape_x[2], 0.0), 1.0) * min(a, b)
+    return box_local(a, b, rc, shape_x[3], phase, d, s)
+
+
+def _local_jac(shape: Shape, cone_model: str, d: int, sx: np.ndarray, phase: float,
+               omega: float, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Local points (n, 3) and their derivatives (n, 3, 2 + len(sx)) by (phase, rate, *sx)."""
+    s = omega * tau
+    n = len(s)
+    out = np.zeros((n, 3, 2 + len(sx)))
+    if shape is Shape.BOX:
+        loc = _local(shape, cone_model, d, sx, phase, s)
+        h = 1e-6
+        out[:, :, 0] = (_local(shape, cone_model, d, sx, phase + h, s) - loc) / h
+        out[:, :2, 1] = d * out[:, :2, 0] * tau[:, None]
+        out[:, 2, 1] = sx[3] * tau
+        for j, step in ((0, 1e-6 * (1 + abs(sx[0]))), (1, 1e-6 * (1 + abs(sx[1]))), (2, 1e-6)):
+            e = np.array(sx, dtype=float)
+            e[j] += step
+            out[:, :2, 2 + j] = (_local(shape, cone_model, d, e, phase, s)[:, :2] - loc[:, :2]) / step
+        out[:, 2, 5] = s
+        return loc, out
+    r, p = sx[0], sx[1]
+    th = phase + d * s
+    c, sn = np.cos(th), np.sin(th)
+    if shape is Shape.CYLINDER:
+        rho, drho_dr, drho_ds = np.full(n, r), np.ones(n), np.zeros(n)
+    elif cone_model == "exponential":
+        e = np.exp(-sx[2] * s)
+        rho = r * e
+        drho_dr, drho_ds, drho_dk = e, -sx[2] * rho, -s * rho
+    else:
+        rho = r * (1.0 - sx[2] * s)
+        drho_dr, drho_ds, drho_dk = 1.0 - sx[2] * s, np.full(n, -r * sx[2]), -r * s
+    loc = np.stack([rho * c, rho * sn, p * s], axis=-1)
+    out[:, 0, 0], out[:, 1, 0] = -rho * sn, rho * c
+    out[:, 0, 1] = (drho_ds * c - rho * d * sn) * tau
+    out[:, 1, 1] = (drho_ds * sn + rho * d * c) * tau
+    out[:, 2, 1] = p * tau
+    out[:, 0, 2], out[:, 1, 2] = drho_dr * c, drho_dr * sn
+    out[:, 2, 3] = s
+    if shape is Shape.CONE:
+        out[:, 0, 4], out[:, 1, 4] = drho_dk * c, drho_dk * sn
+    return loc, out
+
+
+def _right_jacobian(w: np.ndarray) -> np.ndarray:
+    """SO(3) right Jacobian: d exp(w + dw) = exp(w) exp(J_r(w) dw)."""
+    th = float(np.linalg.norm(w))
+    k = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    if th < 1e-6:
+        return np.eye(3) - 0.5 * k + (k @ k) / 6.0
+    return np.eye(3) - (1 - math.cos(th)) / th**2 * k + (th - math.sin(th)) / th**3 * (k @ k)
+
+
+class _Model:
+    """Model positions (n, 3) for a parameter vector, in the centred data frame."""
+
+    def __init__(self, shape: Shape, cone_model: str, guess: Guess, tau: np.ndarray) -> None:
+        self.shape, self.cone_model, self.tau = shape, cone_model, tau
+        self.r0, self.d = guess.rotation, guess.direction
+        self.nrot = len(_PREFIX[shape])
+
+    def x0(self, g: Guess) -> np.ndarray:
+        c = self.r0.T @ g.translation
+        return np.concatenate([np.zeros(self.nrot), c, [g.phase0_rad, g.angular_rate_radps],
+                               g.shape_params])
+
+    def frame(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        w = np.zeros(3)
+        w[: self.nrot] = x[: self.nrot]
+        rot = self.r0 @ rotation_from_rotvec(w)
+        return rot, self.r0 @ x[self.nrot: self.nrot + 3]
+
+    def jac(self, x: np.ndarray) -> np.ndarray:
+        """Analytic Jacobian (3n, len(x)) of the flattened positions."""
+        k = self.nrot + 3
+        rot, _ = self.frame(x)
+        loc, dloc = _local_jac(self.shape, self.cone_model, self.d, x[k + 2:], x[k], x[k + 1],
+                               self.tau)
+        n = len(loc)
+        jac = np.empty((n, 3, len(x)))
+        w = np.zeros(3)
+        w[: self.nrot] = x[: self.nrot]
+        jr = _right_jacobian(w)
+        for j in range(self.nrot):  # d(R L)/dw_j = R ((J_r e_j) x L)
+            jac[:, :, j] = np.cross(jr[:, j], loc) @ rot.T
+        jac[:, :, self.nrot: k] = self.r0
+        jac[:, :, k:] = np.einsum("ab,nbj->naj", rot, dloc)
+        return jac.reshape(3 * n, len(x))
+
+    def positions(self, x: np.ndarray) -> np.ndarray:
+        k = self.nrot + 3
+        rot, tr = self.frame(x)
+        s = x[k + 1] * self.tau
+        return _local(self.shape, self.cone_model, self.d, x[k + 2:], x[k], s) @ rot.T + tr
+
+
+def _params_from_x(model: _Model, x: np.ndarray, origin: np.ndarray, t_ref: float) -> HelixParams:
+    k = model.nrot + 3
+    rot, tr = model.frame(x)
+    phase, omega = float(x[k]), float(x[k + 1])
+    sp = [float(v) for v in x[k + 2:]]
+    d = model.d
+    if omega < 0:  # travelling the other way: reverse s
+        omega, d = -omega, -d
+        if model.shape is Shape.BOX:
+            sp[3] = -sp[3]
+        else:
+            sp[1] = -sp[1]
+            if model.shape is Shape.CONE:
+                sp[2] = -sp[2]
+    common = dict(shape=model.shape, rotation=rot, translation=tr + origin, direction=d,
+                  angular_rate_radps=omega, t_ref_s=t_ref)
+    if model.shape is Shape.BOX:
+        a, b = abs(sp[0]) + 1e-9, abs(sp[1]) + 1e-9
+        rc = min(max(sp[2], 0.0), 1.0) * min(a, b)
+        p = HelixParams(half_sizes_m=(a, b), corner_radius_m=rc, pitch_m_per_rad=sp[3],
+                        phase0_rad=float(np.mod(phase, TWO_PI)), **common)
+    else:
+        r = sp[0]
+        if r < 0:
+            r, phase = -r, phase + math.pi
+        extra = {}
+        if model.shape is Shape.CONE:
+            extra = dict(taper_per_rad=sp[2], cone_model=model.cone_model)
+        p = HelixParams(radius_m=r, pitch_m_per_rad=sp[1], phase0_rad=float(np.mod(phase, TWO_PI)),
+                        **extra, **common)
+    return p.canonical()
+
+
+# -- uncertainty and reliability ---------------------------------------------------------------
+def param_std_from_jacobian(jac: np.ndarray, fun: np.ndarray, names: tuple[str, ...]) -> dict[str, float]:
+    """One-sigma parameter std ``sqrt(diag((J^T J)^+ sigma^2))``, sigma^2 = |fun|^2 / (m - n)."""
+    m, n = jac.shape
+    dof = max(m - n, 1)
+    sigma2 = float(fun @ fun) / dof
+    # Eigen-decomposition of the small (n, n) normal matrix: cheaper than an SVD of J.
+    lam, vec = np.linalg.eigh(jac.T @ jac)
+    tol = max(float(lam[-1]), 0.0) * max(m, n) * 1e-12
+    inv = np.where(lam > tol, 1.0 / np.maximum(lam, tol), 0.0)  # pseudo-inverse
+    with np.errstate(invalid="ignore"):
+        var = np.nan_to_num((vec**2) @ inv, nan=np.inf) * sigma2
+    with np.errstate(invalid="ignore"):
+        std = np.sqrt(np.where(np.isfinite(var), var, np.inf))
+    return {name: float(v) for name, v in zip(names, std, strict=True)}
+
+
+def _data_arc(params: HelixParams, positions: np.ndarray) -> float:
+    q = (positions - params.translation) @ params.rotation
+    return float(abs(np.unwrap(np.arctan2(q[:, 1], q[:, 0]))[[0, -1]] @ [-1, 1]))
+
+
+def assess(params: HelixParams, rmse: float, arc_rad: float, std: dict[str, float],
+           success: bool, config: ReliabilityConfig) -> str:
+    """Reasons (``""`` if none) why a fit should not be trusted."""
+    reasons = []
+    size = params.size_m
+    if not success:
+        reasons.append("the least-squares solver did not converge")
+    if arc_rad < config.min_arc_rad:
+        reasons.append(f"the motion covers only {math.degrees(arc_rad):.0f} deg of the orbit "
+                       f"(need {math.degrees(config.min_arc_rad):.0f})")
+    if rmse > config.max_rmse_ratio * size:
+        reasons.append(f"the motion deviates from the fitted {params.shape.value} helix by "
+                       f"{rmse:.2f} m rms ({100 * rmse / size:.0f}% of its size)")
+    if not config.min_size_m <= size <= config.max_size_m:
+        reasons.append(f"the fitted size {size:.2f} m is implausible "
+                       f"(expected {config.min_size_m:g} to {config.max_size_m:g} m)")
+    if std.get("size_rel", 0.0) > config.max_size_rel_std:
+        reasons.append(f"the fitted size is uncertain ({100 * std['size_rel']:.0f}% std)")
+    if std.get("axis_rad", 0.0) > config.max_axis_std_rad:
+        reasons.append(f"the fitted axis is uncertain ({math.degrees(std['axis_rad']):.0f} deg std)")
+    return "; ".join(reasons)
+
+
+def _derived_std(shape: Shape, std: dict[str, float], params: HelixParams) -> dict[str, float]:
+    out = dict(std)
+    out["axis_rad"] = math.hypot(std["rot_x_rad"], std["rot_y_rad"])
+    if shape is Shape.BOX:
+        out["size_rel"] = math.hypot(std["half_size_a_m"], std["half_size_b_m"]) / (2 * params.size_m)
+    else:
+        out["size_rel"] = std["radius_m"] / params.radius_m
+    return out
+
+
+def finish(shape: Shape, params: HelixParams, x: np.ndarray, fun: np.ndarray, jac: np.ndarray,
+           positions: np.ndarray, cost: float, success: bool, message: str, nfev: int,
+           names: tuple[str, ...], method: str, loss: str, config: ReliabilityConfig) -> FitResult:
+    """Assemble a :class:`FitResult` (shared with the thesis baseline)."""
+    res3 = fun.reshape(-1, 3)
+    dist = np.sqrt(np.sum(res3**2, axis=1))
+    rmse = float(np.sqrt(np.mean(dist**2)))
+    std = param_std_from_jacobian(jac, fun, names)
+    if shape is not None and "rot_x_rad" in std:
+        std = _derived_std(shape, std, params)
+    arc = _data_arc(params, positions)
+    reason = assess(params, rmse, arc, std, success, config)
+    return FitResult(params=params, x=np.asarray(x, dtype=float).copy(), cost=float(cost),
+                     rmse=rmse, success=bool(success), message=str(message), nfev=int(nfev),
+                     param_std=std, reliable=not reason, reason=reason, arc_rad=arc,
+                     residual_m=dist, method=method, loss=loss)
+
+
+# -- the fitter ---------------------------------------------------------------------------------
+def fit_helix(
+    t: np.ndarray,
+    positions: np.ndarray,
+    shape: Shape | str,
+    *,
+    method: str = "trf",
+    loss: str = "soft_l1",
+    cone_model: str = DEFAULT_CONE_MODEL,
+    n_starts: int = 3,
+    config: ReliabilityConfig | None = None,
+) -> FitResult:
+    """Fit a partial motion to a placed helix of kind ``shape``.
+
+    Parameters
+    ----------
+    t : (n,) s, strictly increasing.  positions : (n, 3) m, world frame.
+    shape : ``"cylinder"``, ``"cone"`` or ``"box"``.
+    method : ``"trf"`` or ``"lm"`` (``lm`` only with ``loss="linear"``).
+    loss : SciPy loss: ``"linear"``, ``"soft_l1"``, ``"huber"``, ``"cauchy"``, ``"arctan"``.
+    cone_model : ``"linear"`` or ``"exponential"`` cone radius.
+    n_starts : at most this many starts are optimised (best initial error first); later ones
+        only run while the fit so far looks poor (rmse > 5 % of the size).
+    """
+    sh = parse_shape(shape)
+    if method not in ("trf", "lm", "dogbox"):
+        raise ValueError(f"method must be 'trf', 'lm' or 'dogbox', got {method!r}")
+    if loss not in ("linear", "soft_l1", "huber", "cauchy", "arctan"):
+        raise ValueError(f"unknown loss {loss!r}")
+    if method == "lm" and loss != "linear":
+        raise ValueError("method='lm' supports only loss='linear' (SciPy); use method='trf'")
+    if cone_model not in ("linear", "exponential"):
+        raise ValueError(f"cone_model must be 'linear' or 'exponential', got {cone_model!r}")
+    if int(n_starts) < 1:
+        raise ValueError(f"n_starts must be >= 1, got {n_starts!r}")
+    config = config or ReliabilityConfig()
+    t, x = check_motion(t, positions)
+    origin = x.mean(axis=0)
+    xc = x - origin
+    tau = t - t[-1]
+    names = parameter_names(sh)
+    # trf's exact solver takes an SVD of the (3n, m) Jacobian every step, which multi-threaded
+    # BLAS makes slow on a busy machine; lsmr needs only products with it.
+    tr_solver = "lsmr" if method != "lm" else None
+
+    starts: list[tuple[float, _Model, np.ndarray]] = []
+    for src, axis in axis_candidates(tau, xc):
+        try:
+            guesses = guess_for_axis(tau, xc, axis, sh, cone_model, src)
+        except ValueError:
+            continue
+        for g in guesses:
+            m = _Model(sh, cone_model, g, tau)
+            x0 = m.x0(g)
+            err = float(np.sqrt(np.mean(np.sum((m.positions(x0) - xc) ** 2, axis=1))))
+            if math.isfinite(err):
+                starts.append((err, m, x0))
+    if not starts:
+        raise ValueError("no usable initial guess: the positions do not turn about any axis")
+    starts.sort(key=lambda e: e[0])
+
+    best = None
+    nfev = 0
+    for _, m, x0 in starts[: int(n_starts)]:
+        def fun(p, m=m):
+            return (m.positions(p) - xc).ravel()
+
+        def jac(p, m=m):
+            return m.jac(p)
+
+        r = least_squares(fun, x0, jac=jac, method=method, x_scale="jac", loss="linear",
+                          tr_solver=tr_solver)
+        nfev += r.nfev
+        if loss != "linear":
+            f_scale = max(1.4826 * float(np.median(np.abs(r.fun))), 1e-4 * (1 + np.ptp(xc)))
+            r = least_squares(fun, r.x, jac=jac, method=method, x_scale="jac", loss=loss,
+                              f_scale=f_scale, tr_solver=tr_solver)
+            nfev += r.nfev
+        cost = float(r.fun @ r.fun)
+        if best is None or cost < best[0]:
+            best = (cost, m, r)
+        j = best[1].nrot + 5  # first shape parameter: radius, or box half size a (then b)
+        bx = best[2].x
+        size = float(abs(bx[j]) if sh is not Shape.BOX else 0.5 * (abs(bx[j]) + abs(bx[j + 1])))
+        if math.sqrt(best[0] / len(t)) < 0.05 * max(size, 1e-9) and best[2].success:
+            break
+    _, m, r = best
+    params = _params_from_x(m, r.x, origin, float(t[-1]))
+    return finish(sh, params, r.x, r.fun, r.jac, x, r.cost, r.success, r.message, nfev,
+                  names, method, loss, config)
+
+
+def fit_helix_thesis(t: np.ndarray, positions: np.ndarray, shape: Shape | str) -> FitResult:
+    """The thesis's plain method (see :mod:`autocomplete3d.geometry.thesis`): the baseline."""
+    from autocomplete3d.geometry.thesis import fit_thesis
+
+    return fit_thesis(t, positions, shape)

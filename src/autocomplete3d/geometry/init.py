@@ -1,0 +1,178 @@
+"""Initial guesses for helix fits that do not depend on luck.
+
+The axis comes from the velocity differences (a helix's velocity varies only perpendicular
+to its axis), from the position PCA and from the world vertical; centre and radius from a
+Hyper circle fit in the plane perpendicular to the axis (Kasa's fit is biased on short arcs);
+angular rate and phase from a line fit of the unwrapped angle against time; pitch, taper and
+box sizes from line fits and extents in that frame. Positions here are already centred.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from autocomplete3d.geometry.frames import rotation_from_axis
+from autocomplete3d.geometry.helices import TWO_PI, rounded_rectangle
+from autocomplete3d.types import Shape
+
+
+@dataclass(frozen=True, eq=False)
+class Guess:
+    """A starting point: frame, origin (3,) m, signed rate, phase and shape parameters."""
+
+    rotation: np.ndarray
+    translation: np.ndarray
+    direction: int
+    angular_rate_radps: float
+    phase0_rad: float
+    shape_params: tuple[float, ...]
+    source: str
+
+
+def circle_fit_hyper(xy: np.ndarray) -> tuple[float, float, float]:
+    """Hyper algebraic circle fit (Al-Sharadqah and Chernov 2009) of points (n, 2).
+
+    Returns ``(cx, cy, r)`` in m. Unbiased to second order on short arcs, unlike Kasa.
+    Raises ``ValueError`` when the points are collinear (no finite circle).
+    """
+    mean = xy.mean(axis=0)
+    x, y = (xy - mean).T
+    z = x * x + y * y
+    zm = float(z.mean())
+    if zm <= 0:
+        raise ValueError("circle fit: all points coincide")
+    zc = np.stack([z, x, y, np.ones_like(x)], axis=1)
+    m = zc.T @ zc / len(x)
+    n_inv = np.array(  # inverse of the Hyper constraint matrix for centred data
+        [[0.0, 0.0, 0.0, 0.5], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.5, 0.0, 0.0, -2.0 * zm]]
+    )
+    vals, vecs = np.linalg.eig(n_inv @ m)
+    vals = vals.real
+    order = np.argsort(np.where(vals >= -1e-10 * abs(vals).max(), vals, np.inf))
+    a = vecs[:, order[0]].real
+    if abs(a[0]) < 1e-12 * np.linalg.norm(a):
+        raise ValueError("circle fit: points are collinear")
+    cx, cy = -a[1] / (2 * a[0]), -a[2] / (2 * a[0])
+    r2 = cx * cx + cy * cy - a[3] / a[0]
+    r = math.sqrt(max(r2, 0.0))
+    return float(cx + mean[0]), float(cy + mean[1]), float(r)
+
+
+def axis_from_velocities(t: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """Unit axis (3,): least-varying direction of finite-difference velocities."""
+    n = len(t)
+    lag = max(1, n // 40)  # differences over ~1/40 of the record: smooths sensor noise
+    v = (positions[lag:] - positions[:-lag]) / (t[lag:] - t[:-lag])[:, None]
+    v = v - v.mean(axis=0)
+    _, vecs = np.linalg.eigh(v.T @ v)
+    return vecs[:, 0]
+
+
+def axis_from_positions(positions: np.ndarray) -> np.ndarray:
+    """Unit normal (3,) of the best-fit plane of the positions (smallest PCA axis)."""
+    c = positions - positions.mean(axis=0)
+    _, vecs = np.linalg.eigh(c.T @ c)
+    return vecs[:, 0]
+
+
+def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """Slope and intercept (at x = 0) of a least-squares line."""
+    xm, ym = x.mean(), y.mean()
+    dx = x - xm
+    den = float(dx @ dx)
+    slope = float(dx @ (y - ym)) / den if den > 0 else 0.0
+    return slope, float(ym - slope * xm)
+
+
+def _rot_z(angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _box_u_from_angle(a: float, b: float, rc: float, angle: np.ndarray) -> np.ndarray:
+    """Perimeter parameter (n,) of the points of a rounded rectangle at polar ``angle``."""
+    u = np.linspace(0.0, TWO_PI, 721)
+    xy = rounded_rectangle(a, b, rc, u)
+    pol = np.unwrap(np.arctan2(xy[:, 1], xy[:, 0]))
+    return np.interp(np.mod(angle, TWO_PI), pol, u)
+
+
+def guess_for_axis(t: np.ndarray, positions: np.ndarray, axis: np.ndarray, shape: Shape,
+                   cone_model: str, source: str) -> list[Guess]:
+    """Guesses for one axis candidate; ``t`` is relative to the last sample (t[-1] = 0)."""
+    r0 = rotation_from_axis(axis)
+    q = positions @ r0
+    cx, cy, rad = circle_fit_hyper(q[:, :2])
+    dx, dy = q[:, 0] - cx, q[:, 1] - cy
+    theta = np.unwrap(np.arctan2(dy, dx))
+    slope, _ = _line(t, theta)
+    direction = 1 if slope >= 0 else -1
+    omega = abs(slope)
+    if omega == 0:
+        raise ValueError("the positions do not turn about any axis")
+    s = omega * t  # travelled angle, 0 at the last sample
+    # Phase: robust end angle from the line fit of theta against s, evaluated at s = 0.
+    _, theta_end = _line(s, theta)
+    pitch, h0 = _line(s, q[:, 2])
+    if shape is Shape.CYLINDER:
+        return [Guess(r0, r0 @ np.array([cx, cy, h0]), direction, omega, theta_end,
+                      (rad, pitch), source)]
+    if shape is Shape.CONE:
+        rho = np.hypot(dx, dy)
+        if cone_model == "exponential":
+            c, lr = _line(s, np.log(np.maximum(rho, 1e-9)))
+            k, r_end = -c, math.exp(lr)
+        else:
+            c, r_end = _line(s, rho)
+            k = -c / r_end if r_end > 0 else 0.0
+        if not r_end > 0:
+            r_end, k = rad, 0.0
+        return [Guess(r0, r0 @ np.array([cx, cy, h0]), direction, omega, theta_end,
+                      (r_end, pitch, k), source)]
+    # Box: yaw from the in-plane travel headings (sides are 90 degrees apart: 4-fold mean).
+    lag = max(1, len(t) // 40)
+    v = q[lag:, :2] - q[:-lag, :2]
+    w = np.hypot(v[:, 0], v[:, 1])
+    m4 = np.sum(w * np.exp(4j * np.arctan2(v[:, 1], v[:, 0])))
+    yaw = float(np.angle(m4)) / 4.0
+    ry = r0 @ _rot_z(yaw)
+    qb = positions @ ry
+    guesses = []
+    centres = {
+        "circle": (np.array([cx, cy, 0.0]) @ _rot_z(yaw))[:2],
+        "extent": 0.5 * (qb[:, :2].max(axis=0) + qb[:, :2].min(axis=0)),
+    }
+    for name, c in centres.items():
+        ex, ey = qb[:, 0] - c[0], qb[:, 1] - c[1]
+        a = max(float(np.max(np.abs(ex))), 1e-3)
+        b = max(float(np.max(np.abs(ey))), 1e-3)
+        rc = 0.25 * min(a, b)
+        ang = np.unwrap(np.arctan2(ey, ex))
+        u = np.unwrap(_box_u_from_angle(a, b, rc, ang))
+        us, _ = _line(t, u)
+        om = abs(us) if us != 0 else omega
+        dirn = 1 if us >= 0 else -1
+        sb = om * t
+        _, u_end = _line(sb, u)
+        pb, hb = _line(sb, qb[:, 2])
+        guesses.append(Guess(ry, ry @ np.array([c[0], c[1], hb]), dirn, om, u_end,
+                             (a, b, rc / min(a, b), pb), f"{source}/{name}"))
+    return guesses
+
+
+def axis_candidates(t: np.ndarray, positions: np.ndarray) -> list[tuple[str, np.ndarray]]:
+    """Distinct axis candidates (name, unit (3,)): velocities, position PCA, vertical."""
+    cands = [("velocity", axis_from_velocities(t, positions)),
+             ("pca", axis_from_positions(positions)),
+             ("vertical", np.array([0.0, 0.0, 1.0]))]
+    out: list[tuple[str, np.ndarray]] = []
+    for name, a in cands:
+        a = a / np.linalg.norm(a)
+        if a[2] < 0:
+            a = -a
+        if all(abs(float(a @ b)) < math.cos(math.radians(3.0)) for _, b in out):
+            out.append((name, a))
+    return out
