@@ -40,8 +40,219 @@ def _cmd_dataset_generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _per_file(
+    files: list[str],
+    handle: Callable[[str], dict],
+    as_json: bool,
+    format_row: Callable[[dict], str],
+    header: str = "",
+) -> int:
+    """Run ``handle(path) -> result dict`` on every file, in order, printing as it goes.
+
+    A file that cannot be used (``ValueError``, which includes ``LogError``) gives one
+    ``{"file", "error"}`` line (or table row) and the others are still processed; the exit
+    status is then 1.
+    """
+    import json
+
+    status = 0
+    if header and not as_json:
+        print(header)
+    for path in files:
+        try:
+            result = {"file": path, **handle(path)}
+        except ValueError as exc:
+            status = 1
+            message = " ".join(str(exc).split()) or exc.__class__.__name__
+            result = {"file": path, "error": message}
+        if as_json:
+            print(json.dumps(result), flush=True)
+        elif "error" in result:
+            print(f"{path}: error: {result['error']}", flush=True)
+        else:
+            print(format_row(result), flush=True)
+    return status
+
+
+def _add_predict(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "predict",
+        help="recognise the motion type of velocity logs (t,vx,vy,vz), streamed as if live",
+        description=(
+            "Stream each velocity log through the recogniser as if live. 'label' is what the "
+            "recogniser committed to (null if it never did); 'probabilities' are those of the "
+            "committing decision, else of the last decision, else of the samples seen so far "
+            "classified at once."
+        ),
+    )
+    p.add_argument("files", nargs="+", metavar="FILE")
+    p.add_argument("--json", action="store_true", help="one JSON object per file, per line")
+    p.add_argument("--whole", action="store_true", help="classify each entire motion at once")
+    p.add_argument("--model", default=None, help="model directory (default: the shipped model)")
+    p.add_argument(
+        "--detector", default="turn", choices=["turn", "thesis"], help="change-point detector"
+    )
+    p.set_defaults(func=_cmd_predict)
+
+
+def _cmd_predict(args: argparse.Namespace) -> int:
+    from autocomplete3d.logs import read_velocity_log
+    from autocomplete3d.recognise import (
+        RecogniserConfig,
+        classify_whole,
+        default_classifier,
+        recognise,
+    )
+    from autocomplete3d.types import SHAPES
+
+    if args.model:
+        from autocomplete3d.classify.classifier import MotionClassifier
+
+        classifier = MotionClassifier.load(args.model)
+    else:
+        classifier = default_classifier()  # loaded once per process, not per file
+    config = RecogniserConfig(detector=args.detector)
+
+    def as_dict(probs) -> dict:
+        return {s.value: round(float(p), 6) for s, p in zip(SHAPES, probs, strict=True)}
+
+    def handle(path: str) -> dict:
+        log = read_velocity_log(path)
+        result = recognise(log.t, log.values, classifier, config)
+        if args.whole:
+            probs = classify_whole(log.values, classifier)
+            best = int(probs.argmax())
+            return {
+                "label": SHAPES[best].value,
+                "probabilities": as_dict(probs),
+                "decided_at": len(log) - 1,
+                "change_points": list(result.change_points),
+            }
+        probs = result.probabilities
+        if probs is None:
+            probs = classify_whole(log.values, classifier)
+        return {
+            "label": None if result.label is None else result.label.value,
+            "probabilities": as_dict(probs),
+            "decided_at": result.decided_at,
+            "change_points": list(result.change_points),
+        }
+
+    def row(r: dict) -> str:
+        p = r["probabilities"]
+        decided = "-" if r["decided_at"] is None else str(r["decided_at"])
+        return (
+            f"{r['file']:<40} {str(r['label'] or '(abstain)'):<10} {p['cylinder']:>8.3f} "
+            f"{p['cone']:>8.3f} {p['box']:>8.3f} {decided:>8} {len(r['change_points']):>4}"
+        )
+
+    header = (
+        f"{'file':<40} {'label':<10} {'cylinder':>8} {'cone':>8} {'box':>8} {'decided':>8} "
+        f"{'cps':>4}"
+    )
+    return _per_file(args.files, handle, args.json, row, header)
+
+
+def _per_file(
+    files: list[str],
+    handle: Callable[[str], dict],
+    as_json: bool,
+    format_row: Callable[[str, dict], str],
+    header: str = "",
+) -> int:
+    """Run ``handle(file) -> dict`` on each file in order; print one line per file.
+
+    With ``as_json`` a JSON object ``{"file": ..., **result}`` per line, otherwise
+    ``format_row(file, result)`` under ``header``. A file that fails prints
+    ``{"file": ..., "error": "<one line>"}`` (or ``<file>: error: ...``) and the rest are still
+    processed. Returns exit status 1 if any file failed, else 0.
+    """
+    import json
+
+    status = 0
+    if header and not as_json:
+        print(header)
+    for f in files:
+        try:
+            result = handle(f)
+        except Exception as exc:  # noqa: BLE001 - contract: one line per file, never a traceback
+            status = 1
+            msg = " ".join(str(exc).split()) or exc.__class__.__name__
+            if not isinstance(exc, ValueError):
+                msg = f"{exc.__class__.__name__}: {msg}"
+            print(json.dumps({"file": f, "error": msg}) if as_json else f"{f}: error: {msg}")
+            continue
+        print(json.dumps({"file": f, **result}) if as_json else format_row(f, result))
+        sys.stdout.flush()
+    return status
+
+
+def _add_complete(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "complete", help="fit partial motions (position logs t,x,y,z) and complete their orbits"
+    )
+    p.add_argument("files", nargs="+", metavar="FILE", help="position logs (CSV t,x,y,z)")
+    p.add_argument("--json", action="store_true", help="one JSON object per file, per line")
+    p.add_argument("--shape", choices=["cylinder", "cone", "box"], default=None,
+                   help="motion type (default: the recogniser's label)")
+    p.add_argument("--revolutions", type=float, default=1.0, help="revolutions to complete")
+    p.set_defaults(func=_cmd_complete)
+
+
+def _cmd_complete(args: argparse.Namespace) -> int:
+    from autocomplete3d.complete import complete_motion
+    from autocomplete3d.logs import read_position_log
+    from autocomplete3d.types import parse_shape
+
+    def handle(path: str) -> dict:
+        log = read_position_log(path)
+        if args.shape is not None:
+            shape = parse_shape(args.shape)
+        else:
+            try:
+                from autocomplete3d.recognise import label_from_positions
+            except ImportError:
+                label_from_positions = None
+            shape = label_from_positions(log.t, log.values) if label_from_positions else None
+            if shape is None:
+                raise ValueError("the motion type could not be recognised; pass --shape "
+                                 "cylinder|cone|box")
+            shape = parse_shape(shape)
+        c = complete_motion(log.t, log.values, shape, revolutions=args.revolutions)
+        p = c.fit.params
+        return {
+            "shape": shape.value,
+            "params": {k: round(v, 6) if isinstance(v, float) else v
+                       for k, v in p.shape_dict().items()},
+            "rotation": [[round(float(v), 9) for v in row] for row in p.rotation],
+            "translation": [round(float(v), 6) for v in p.translation],
+            "rmse": round(c.fit.rmse, 6),
+            "reliable": c.fit.reliable,
+            "completion": [[round(float(v), 4) for v in row] for row in c.positions],
+            "_reason": c.fit.reason,
+        }
+
+    def row(path: str, r: dict) -> str:
+        size = r["params"].get("radius_m", None)
+        if size is None:
+            size = 0.5 * (r["params"]["half_size_a_m"] + r["params"]["half_size_b_m"])
+        note = "yes" if r["reliable"] else f"no: {r['_reason']}"
+        return (f"{path:<28} {r['shape']:<8} {size:8.2f} {r['params']['climb_per_rev_m']:9.2f} "
+                f"{r['rmse']:7.3f} {len(r['completion']):6d}  {note}")
+
+    def handle_json(path: str) -> dict:
+        r = handle(path)
+        r.pop("_reason")
+        return r
+
+    header = (f"{'file':<28} {'shape':<8} {'size_m':>8} {'climb_m':>9} {'rmse_m':>7} "
+              f"{'points':>6}  reliable")
+    return _per_file(args.files, handle_json if args.json else handle, args.json, row, header)
+
+
 #: Registration functions, in the order shown by ``--help``.
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_add_dataset]
+_COMMANDS.append(_add_complete)
 
 
 def build_parser() -> argparse.ArgumentParser:
