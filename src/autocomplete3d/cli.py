@@ -153,40 +153,6 @@ def _cmd_predict(args: argparse.Namespace) -> int:
     return _per_file(args.files, handle, args.json, row, header)
 
 
-def _per_file(
-    files: list[str],
-    handle: Callable[[str], dict],
-    as_json: bool,
-    format_row: Callable[[str, dict], str],
-    header: str = "",
-) -> int:
-    """Run ``handle(file) -> dict`` on each file in order; print one line per file.
-
-    With ``as_json`` a JSON object ``{"file": ..., **result}`` per line, otherwise
-    ``format_row(file, result)`` under ``header``. A file that fails prints
-    ``{"file": ..., "error": "<one line>"}`` (or ``<file>: error: ...``) and the rest are still
-    processed. Returns exit status 1 if any file failed, else 0.
-    """
-    import json
-
-    status = 0
-    if header and not as_json:
-        print(header)
-    for f in files:
-        try:
-            result = handle(f)
-        except Exception as exc:  # noqa: BLE001 - contract: one line per file, never a traceback
-            status = 1
-            msg = " ".join(str(exc).split()) or exc.__class__.__name__
-            if not isinstance(exc, ValueError):
-                msg = f"{exc.__class__.__name__}: {msg}"
-            print(json.dumps({"file": f, "error": msg}) if as_json else f"{f}: error: {msg}")
-            continue
-        print(json.dumps({"file": f, **result}) if as_json else format_row(f, result))
-        sys.stdout.flush()
-    return status
-
-
 def _add_complete(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "complete", help="fit partial motions (position logs t,x,y,z) and complete their orbits"
@@ -232,7 +198,8 @@ def _cmd_complete(args: argparse.Namespace) -> int:
             "_reason": c.fit.reason,
         }
 
-    def row(path: str, r: dict) -> str:
+    def row(r: dict) -> str:
+        path = r["file"]
         size = r["params"].get("radius_m", None)
         if size is None:
             size = 0.5 * (r["params"]["half_size_a_m"] + r["params"]["half_size_b_m"])
@@ -240,14 +207,22 @@ def _cmd_complete(args: argparse.Namespace) -> int:
         return (f"{path:<28} {r['shape']:<8} {size:8.2f} {r['params']['climb_per_rev_m']:9.2f} "
                 f"{r['rmse']:7.3f} {len(r['completion']):6d}  {note}")
 
+    def handle_safe(path: str) -> dict:
+        try:
+            return handle(path)
+        except ValueError:
+            raise
+        except Exception as exc:  # one line per file, never a traceback
+            raise ValueError(f"{exc.__class__.__name__}: {exc}") from None
+
     def handle_json(path: str) -> dict:
-        r = handle(path)
+        r = handle_safe(path)
         r.pop("_reason")
         return r
 
     header = (f"{'file':<28} {'shape':<8} {'size_m':>8} {'climb_m':>9} {'rmse_m':>7} "
               f"{'points':>6}  reliable")
-    return _per_file(args.files, handle_json if args.json else handle, args.json, row, header)
+    return _per_file(args.files, handle_json if args.json else handle_safe, args.json, row, header)
 
 
 #: Registration functions, in the order shown by ``--help``.
