@@ -40,6 +40,40 @@ def _cmd_dataset_generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_fly(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("fly", help="fly the simulated drone from a browser (first-person view)")
+    p.add_argument("--port", type=int, default=8765, help="port on 127.0.0.1")
+    p.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    p.add_argument("--seed", type=int, default=0, help="seed of the scene")
+    p.add_argument("--primitives", type=int, default=3, help="primitives in the scene")
+    p.add_argument("--sim-rate-hz", type=float, default=60.0, help="fixed simulation rate")
+    p.add_argument("--dead-zone", type=float, default=0.08, help="stick dead zone in [0, 0.5)")
+    p.add_argument("--max-speed-mps", type=float, default=None, help="speed at full stick")
+    p.add_argument("--max-climb-mps", type=float, default=None, help="climb at full stick")
+    p.add_argument("--max-yaw-rate-radps", type=float, default=None, help="yaw at full stick")
+    p.add_argument("--input-timeout-s", type=float, default=0.5, help="input loss -> hover")
+    p.add_argument("--record-dir", default="recordings", help="where recorded flights go")
+    p.set_defaults(func=_cmd_fly)
+
+
+def _cmd_fly(args: argparse.Namespace) -> int:
+    from autocomplete3d.ui.server import serve
+    from autocomplete3d.ui.session import FlySession, InputConfig, SessionConfig
+
+    if not 0 < args.port < 65536:
+        raise ValueError(f"--port must be in 1..65535; got {args.port}")
+    config = SessionConfig(
+        seed=args.seed, n_primitives=args.primitives, sim_rate_hz=args.sim_rate_hz,
+        record_dir=args.record_dir,
+        input=InputConfig(dead_zone=args.dead_zone, max_speed_mps=args.max_speed_mps,
+                          max_climb_mps=args.max_climb_mps,
+                          max_yaw_rate_radps=args.max_yaw_rate_radps,
+                          timeout_s=args.input_timeout_s),
+    )
+    serve(FlySession(config), port=args.port, open_browser=not args.no_browser)
+    return 0
+
+
 def _per_file(
     files: list[str],
     handle: Callable[[str], dict],
@@ -228,6 +262,7 @@ def _cmd_complete(args: argparse.Namespace) -> int:
 #: Registration functions, in the order shown by ``--help``.
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_add_dataset]
 _COMMANDS.append(_add_complete)
+_COMMANDS.append(_add_fly)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,504 @@
+"""The fixed-rate simulation behind ``autocomplete3d fly``: vehicle + scene + assistant.
+
+:class:`FlySession` owns the simulated drone, its scene, the assistant and the recorder. It
+knows nothing of the web: the server feeds it decoded client messages (:meth:`handle`) and
+calls :meth:`step` once per fixed tick; every call returns the messages to broadcast. It
+never reads a clock: sim time advances by exactly ``1 / sim_rate_hz`` per step, and input
+loss is judged in sim time (no input for ``timeout_s`` -> the pilot command is ``None`` and
+the assistant's failsafe hovers).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from autocomplete3d.sim.vehicle import (
+    TUM_SIMULATOR,
+    Command,
+    Quadrotor,
+    VehicleParams,
+    VehicleState,
+)
+from autocomplete3d.sim.world import Scene
+from autocomplete3d.types import SHAPE_NAMES
+from autocomplete3d.ui import messages as m
+
+#: HUD / overlay colour of each class (CSS hex), also sent in ``hello``.
+CLASS_COLORS: dict[str, str] = {"cylinder": "#3b82f6", "cone": "#f97316", "box": "#22c55e"}
+
+#: Most points sent for a preview or completion path (longer paths are decimated).
+MAX_PATH_POINTS = 300
+
+#: Shortest sim time between two updates of the same live suggestion (s).
+SUGGESTION_MIN_INTERVAL_S = 0.25
+
+
+def _positive(name: str, value: float) -> float:
+    v = float(value)
+    if not (math.isfinite(v) and v > 0.0):
+        raise ValueError(f"{name} must be finite and > 0; got {value!r}")
+    return v
+
+
+def _dead_zone(x: float, dz: float) -> float:
+    """Remove the dead zone ``dz`` and rescale so that full travel stays 1."""
+    a = abs(x)
+    if a <= dz:
+        return 0.0
+    return math.copysign((a - dz) / (1.0 - dz), x)
+
+
+@dataclass(frozen=True)
+class InputConfig:
+    """How normalised stick axes become a body-frame :class:`Command`.
+
+    Parameters
+    ----------
+    dead_zone : fraction of stick travel ignored round the centre, in [0, 0.5).
+    max_speed_mps : horizontal speed at full stick (m/s); None = the vehicle's limit.
+    max_climb_mps : climb rate at full stick (m/s); None = the vehicle's limit.
+    max_yaw_rate_radps : yaw rate at full stick (rad/s); None = the vehicle's limit.
+    timeout_s : input older than this (sim time, s) counts as lost.
+    """
+
+    dead_zone: float = 0.08
+    max_speed_mps: float | None = None
+    max_climb_mps: float | None = None
+    max_yaw_rate_radps: float | None = None
+    timeout_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        dz = float(self.dead_zone)
+        if not 0.0 <= dz < 0.5:
+            raise ValueError(f"dead_zone must be in [0, 0.5); got {self.dead_zone!r}")
+        object.__setattr__(self, "dead_zone", dz)
+        for name in ("max_speed_mps", "max_climb_mps", "max_yaw_rate_radps"):
+            v = getattr(self, name)
+            if v is not None:
+                object.__setattr__(self, name, _positive(name, v))
+        object.__setattr__(self, "timeout_s", _positive("timeout_s", self.timeout_s))
+
+    def command(self, inp: m.Input, params: VehicleParams) -> Command:
+        """The body-frame command (m/s, rad/s) asked for by the stick axes of ``inp``."""
+        speed = self.max_speed_mps or params.max_horizontal_speed_mps
+        climb = self.max_climb_mps or params.max_vertical_speed_mps
+        yaw = self.max_yaw_rate_radps or params.max_yaw_rate_radps
+        dz = self.dead_zone
+        return Command(
+            vx=speed * _dead_zone(inp.forward, dz),
+            vy=speed * _dead_zone(inp.left, dz),
+            vz=climb * _dead_zone(inp.up, dz),
+            yaw_rate=yaw * _dead_zone(inp.yaw, dz),
+        )
+
+    def axes(self, command: Command, params: VehicleParams) -> m.Input:
+        """Inverse of :meth:`command` (clipped to [-1, 1]); used to script a pilot."""
+        speed = self.max_speed_mps or params.max_horizontal_speed_mps
+        climb = self.max_climb_mps or params.max_vertical_speed_mps
+        yaw = self.max_yaw_rate_radps or params.max_yaw_rate_radps
+        dz = self.dead_zone
+
+        def inv(v: float, full: float) -> float:
+            u = max(-1.0, min(1.0, v / full))
+            return 0.0 if u == 0.0 else math.copysign(dz + abs(u) * (1.0 - dz), u)
+
+        return m.Input(seq=0, forward=inv(command.vx, speed), left=inv(command.vy, speed),
+                       up=inv(command.vz, climb), yaw=inv(command.yaw_rate, yaw))
+
+
+@dataclass(frozen=True)
+class SessionConfig:
+    """Settings of a flying session.
+
+    Parameters
+    ----------
+    seed : seed of the scene and of the vehicle's gusts.
+    n_primitives : primitives in the random scene.
+    sim_rate_hz : fixed simulation rate (>= 50 Hz).
+    state_rate_hz : rate of ``state`` messages (<= 30 Hz and <= ``sim_rate_hz``).
+    input : stick mapping and input-loss timeout.
+    record_dir : where recorded flights are written (dataset schema).
+    vehicle : the simulated drone.
+    """
+
+    seed: int = 0
+    n_primitives: int = 3
+    sim_rate_hz: float = 60.0
+    state_rate_hz: float = 30.0
+    input: InputConfig = field(default_factory=InputConfig)
+    record_dir: str = "recordings"
+    vehicle: VehicleParams = TUM_SIMULATOR
+
+    def __post_init__(self) -> None:
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+            raise ValueError(f"seed must be an int; got {self.seed!r}")
+        if isinstance(self.n_primitives, bool) or not isinstance(self.n_primitives, int) \
+                or not 0 <= self.n_primitives <= 8:
+            raise ValueError(f"n_primitives must be an int in [0, 8]; got {self.n_primitives!r}")
+        sim = _positive("sim_rate_hz", self.sim_rate_hz)
+        if not 50.0 <= sim <= 1000.0:
+            raise ValueError(f"sim_rate_hz must be in [50, 1000]; got {self.sim_rate_hz!r}")
+        st = _positive("state_rate_hz", self.state_rate_hz)
+        if st > 30.0 or st > sim:
+            raise ValueError(f"state_rate_hz must be <= 30 and <= sim_rate_hz; got {st!r}")
+        object.__setattr__(self, "sim_rate_hz", sim)
+        object.__setattr__(self, "state_rate_hz", st)
+        if not isinstance(self.input, InputConfig):
+            raise ValueError("input must be an InputConfig")
+        if not isinstance(self.vehicle, VehicleParams):
+            raise ValueError("vehicle must be a VehicleParams")
+
+
+# ------------------------------------------------------------------- assistant seam
+class Pipeline(Protocol):
+    """What the session needs of the assistant (``autocomplete3d.assistant.Assistant``)."""
+
+    def reset(self) -> None: ...
+
+    def step(self, t: float, pilot: Command | None, state: VehicleState, *,
+             accept: bool = False, reject: bool = False) -> Any: ...
+
+
+@dataclass(frozen=True)
+class ManualOutput:
+    """The fields of an ``AssistantOutput`` that a manual pipeline fills."""
+
+    command: Command
+    state: str
+    events: tuple = ()
+    suggestion: Any = None
+    probabilities: dict[str, float] | None = None
+    change_points: tuple = ()
+    completion: np.ndarray | None = None
+    clearance_m: float | None = None
+
+
+class ManualPipeline:
+    """No assistance: the pilot's command goes straight to the vehicle; hover on input loss."""
+
+    def reset(self) -> None:
+        """Nothing to reset."""
+
+    def step(self, t: float, pilot: Command | None, state: VehicleState, *,
+             accept: bool = False, reject: bool = False) -> ManualOutput:
+        if pilot is None:
+            return ManualOutput(Command.hover(), "hover")
+        return ManualOutput(pilot, "manual")
+
+
+def default_pipeline(params: VehicleParams, scene: Scene, seed: int) -> Pipeline:
+    """The assistant of ``autocomplete3d.assistant``, or manual flight if it is not built."""
+    try:
+        from autocomplete3d.assistant import Assistant
+    except ImportError:
+        return ManualPipeline()
+    return Assistant(params, scene=scene, seed=seed)
+
+
+# --------------------------------------------------------------------------- helpers
+def _r(x: float, nd: int = 3) -> float:
+    return round(float(x), nd)
+
+
+def _vec(a: Any, nd: int = 3) -> tuple[float, float, float]:
+    a = np.asarray(a, dtype=float).reshape(3)
+    return (_r(a[0], nd), _r(a[1], nd), _r(a[2], nd))
+
+
+def _path(points: Any) -> tuple[tuple[float, float, float], ...]:
+    """``(n, 3)`` points as rounded tuples, decimated to :data:`MAX_PATH_POINTS`."""
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    p = p[np.all(np.isfinite(p), axis=1)]
+    if len(p) > MAX_PATH_POINTS:
+        idx = np.unique(np.linspace(0, len(p) - 1, MAX_PATH_POINTS).round().astype(int))
+        p = p[idx]
+    return tuple(_vec(q, 2) for q in p)
+
+
+def _name(v: Any) -> str:
+    return str(getattr(v, "value", v))
+
+
+def _probs(p: Any) -> dict[str, float] | None:
+    if p is None:
+        return None
+    if isinstance(p, dict):
+        return {_name(k): _r(v, 3) for k, v in p.items()}
+    arr = np.asarray(p, dtype=float).reshape(-1)
+    return {k: _r(v, 3) for k, v in zip(SHAPE_NAMES, arr, strict=True)}
+
+
+def start_pose(scene: Scene, radius_m: float, altitude_m: float = 2.0,
+               half_view_rad: float = math.radians(28.0)) -> tuple[np.ndarray, float]:
+    """A start (m) south of the scene facing north, with every primitive in view.
+
+    The drone hovers ``altitude_m`` up, at least 3 m clear of every primitive, and far
+    enough back that every base centre is within ``half_view_rad`` of its heading.
+    """
+    if not scene.primitives:
+        return np.array([0.0, 0.0, altitude_m]), math.pi / 2
+    bases = np.array([p.base_center for p in scene.primitives])
+    cx = float(bases[:, 0].mean())
+    for d in np.arange(6.0, 200.0, 1.0):
+        pos = np.array([cx, float(bases[:, 1].min()) - d, altitude_m])
+        rel = bases[:, :2] - pos[:2]
+        in_view = np.all(np.abs(np.arctan2(rel[:, 0], rel[:, 1])) <= half_view_rad)
+        if in_view and float(scene.signed_distance(pos)) > 3.0 + radius_m:
+            return pos, math.pi / 2
+    raise ValueError("no clear start position south of the scene")
+
+
+# --------------------------------------------------------------------------- session
+class FlySession:
+    """One simulated flight: feed it messages, step it at the fixed rate, read its state.
+
+    Parameters
+    ----------
+    config : the session settings.
+    pipeline : the assistant (anything with ``reset`` / ``step``); default
+        :func:`default_pipeline`.
+    recorder_factory : ``(record_dir, scene, params) -> recorder``; default
+        :class:`autocomplete3d.ui.recorder.FlightRecorder`.
+    """
+
+    def __init__(self, config: SessionConfig | None = None, pipeline: Pipeline | None = None,
+                 recorder_factory: Callable[..., Any] | None = None) -> None:
+        self.config = config or SessionConfig()
+        cfg = self.config
+        self.session_id = uuid.uuid4().hex[:12]
+        self.params = cfg.vehicle
+        self.scene = Scene.random(cfg.seed, n=cfg.n_primitives)
+        self.vehicle = Quadrotor(self.params, scene=self.scene, seed=cfg.seed)
+        self.pipeline = pipeline if pipeline is not None else default_pipeline(
+            self.params, self.scene, cfg.seed)
+        if recorder_factory is None:
+            from autocomplete3d.ui.recorder import FlightRecorder
+
+            recorder_factory = FlightRecorder
+        self.recorder = recorder_factory(Path(cfg.record_dir), self.scene, self.params)
+        self.dt = 1.0 / cfg.sim_rate_hz
+        self._start, self._start_yaw = start_pose(self.scene, self.params.radius_m)
+        self.counters: dict[str, float] = {
+            "ticks": 0, "inputs": 0, "dropped": 0, "suggestions": 0, "events": 0,
+            "states": 0, "saved": 0,
+        }
+        self._reset_requested = False
+        self._reset_flight(t=0.0)
+
+    # ----------------------------------------------------------------------- flight
+    def _reset_flight(self, t: float) -> None:
+        self.state = self.vehicle.initial_state(self._start, self._start_yaw, t=t)
+        self.pipeline.reset()
+        self._pilot: Command | None = None
+        self._last_input_t = -math.inf
+        self._ack_seq = 0
+        self._accept = self._reject = False
+        self._assistant_state = "manual"
+        self._probabilities: dict[str, float] | None = None
+        self._change_points: list[tuple[float, float, float]] = []
+        self._suggestion_id = self._completion_id = 0
+        self._suggestion_key: Any = None
+        self._suggestion_t = -math.inf
+        self._completion_key: Any = None
+        self._suggestion_msg: m.Suggestion | None = None
+        self._completion_msg: m.Completion | None = None
+
+    @property
+    def t(self) -> float:
+        """Sim time (s)."""
+        return self.state.t
+
+    def hello(self) -> m.Hello:
+        """The ``hello`` message opening every connection."""
+        p = self.params
+        vehicle = {
+            "name": p.name, "radius_m": p.radius_m,
+            "max_horizontal_speed_mps": p.max_horizontal_speed_mps,
+            "max_vertical_speed_mps": p.max_vertical_speed_mps,
+            "max_yaw_rate_radps": p.max_yaw_rate_radps,
+            "camera_hfov_deg": p.camera_hfov_deg, "camera_vfov_deg": p.camera_vfov_deg,
+            "start_position": list(_vec(self._start)), "start_yaw": self._start_yaw,
+        }
+        return m.Hello(
+            version=m.PROTOCOL_VERSION, session_id=self.session_id, seed=self.config.seed,
+            scene=json.loads(self.scene.to_json()), vehicle=vehicle,
+            sim_rate_hz=self.config.sim_rate_hz, state_rate_hz=self.config.state_rate_hz,
+            input_timeout_s=self.config.input.timeout_s, labels=SHAPE_NAMES,
+            colors=CLASS_COLORS,
+        )
+
+    def current_overlays(self) -> list[m.Suggestion | m.Completion]:
+        """The live suggestion / completion, for a client that connects mid-flight."""
+        return [x for x in (self._suggestion_msg, self._completion_msg) if x is not None]
+
+    def handle(self, msg: Any) -> list[Any]:
+        """Apply one decoded client message; returns direct replies (to that client)."""
+        out: list[Any] = []
+        if isinstance(msg, m.Input):
+            self._pilot = self.config.input.command(msg, self.params)
+            self._last_input_t = self.t
+            self._ack_seq = max(self._ack_seq, msg.seq)
+            self.counters["inputs"] += 1
+        elif isinstance(msg, m.Accept):
+            self._accept = True
+        elif isinstance(msg, m.Reject):
+            self._reject = True
+        elif isinstance(msg, m.Reset):
+            self._reset_requested = True
+        elif isinstance(msg, m.Record):
+            out.extend(self._record(msg))
+        elif isinstance(msg, m.Ping):
+            out.append(m.Pong(nonce=msg.nonce, t=_r(self.t, 4)))
+        else:
+            raise ValueError(f"not a client message: {type(msg).__name__}")
+        return out
+
+    def _event(self, kind: str, reason: str, state_from: str | None = None,
+               state_to: str | None = None) -> m.EventMsg:
+        self.counters["events"] += 1
+        return m.EventMsg(t=_r(self.t, 3), kind=kind, state_from=state_from or
+                          self._assistant_state, state_to=state_to or self._assistant_state,
+                          reason=reason)
+
+    def _record(self, msg: m.Record) -> list[Any]:
+        if msg.action == "start":
+            if msg.label not in SHAPE_NAMES:
+                raise ValueError(f"record label must be one of {list(SHAPE_NAMES)}; "
+                                 f"got {msg.label!r}")
+            if self.recorder.active:
+                self._stop_recording()
+            self.recorder.start(msg.label, self.t)
+            return [self._event("record_start", f"recording a {msg.label} flight")]
+        if not self.recorder.active:
+            return []
+        path = self._stop_recording()
+        return [self._event("record_stop", f"saved {path}")]
+
+    def _stop_recording(self) -> str:
+        path = self.recorder.stop()
+        self.counters["saved"] += 1
+        return str(path)
+
+    def step(self) -> list[Any]:
+        """Advance the flight by one fixed tick; returns messages to broadcast."""
+        out: list[Any] = []
+        if self._reset_requested:
+            self._reset_requested = False
+            if self.recorder.active:
+                out.append(self._event("record_stop", f"saved {self._stop_recording()}"))
+            self._reset_flight(t=self.t)
+            out.append(self._event("reset", "drone back at the start", "manual", "manual"))
+            out.append(m.Suggestion(id=0, active=False, shape=None, probabilities=None,
+                                    preview=(), display_angle_deg=None, display_axis=None,
+                                    anchor=None, reliable=False, reason="reset"))
+            out.append(m.Completion(id=0, active=False, shape=None, path=()))
+        t = self.t
+        lost = (t - self._last_input_t) > self.config.input.timeout_s
+        pilot = None if lost else self._pilot
+        res = self.pipeline.step(t, pilot, self.state, accept=self._accept, reject=self._reject)
+        self._accept = self._reject = False
+        self.state = self.vehicle.step(self.state, res.command, self.dt)
+        self.counters["ticks"] += 1
+        self._assistant_state = _name(res.state)
+        for ev in res.events:
+            self.counters["events"] += 1
+            out.append(m.EventMsg(t=_r(ev.t), kind=str(ev.kind), state_from=_name(ev.state_from),
+                                  state_to=_name(ev.state_to), reason=str(ev.reason)))
+        self._probabilities = _probs(res.probabilities)
+        for cp in res.change_points:
+            self._change_points.append(_vec(cp, 2))
+        out.extend(self._overlays(res))
+        if self.recorder.active:
+            self.recorder.add(self.state, pilot)
+        return out
+
+    def _overlays(self, res: Any) -> list[Any]:
+        out: list[Any] = []
+        sug = res.suggestion
+        if sug is None:
+            if self._suggestion_msg is not None:
+                self._suggestion_msg = None
+                self._suggestion_key = None
+                out.append(m.Suggestion(id=self._suggestion_id, active=False, shape=None,
+                                        probabilities=None, preview=(), display_angle_deg=None,
+                                        display_axis=None, anchor=None, reliable=False,
+                                        reason="withdrawn"))
+        else:
+            preview = np.asarray(sug.preview, dtype=float).reshape(-1, 3)
+            key = (_name(sug.shape), int(sug.display_angle_deg), len(preview),
+                   tuple(np.round(preview[[0, -1]], 1).ravel()) if len(preview) else ())
+            due = self.t - self._suggestion_t >= SUGGESTION_MIN_INTERVAL_S
+            if self._suggestion_msg is None or (key != self._suggestion_key and due):
+                new = self._suggestion_msg is None or key[0] != self._suggestion_key[0]
+                if new:
+                    self._suggestion_id += 1
+                    self.counters["suggestions"] += 1
+                self._suggestion_key = key
+                self._suggestion_t = self.t
+                self._suggestion_msg = m.Suggestion(
+                    id=self._suggestion_id, active=True, shape=_name(sug.shape),
+                    probabilities=_probs(sug.probabilities), preview=_path(preview),
+                    display_angle_deg=int(sug.display_angle_deg),
+                    display_axis=_vec(sug.display_axis), anchor=_vec(self.state.position),
+                    reliable=bool(sug.reliable), reason=str(sug.reason))
+                out.append(self._suggestion_msg)
+        comp = res.completion
+        if comp is None:
+            if self._completion_msg is not None:
+                self._completion_msg = None
+                self._completion_key = None
+                out.append(m.Completion(id=self._completion_id, active=False, shape=None,
+                                        path=()))
+        else:
+            path = np.asarray(comp, dtype=float).reshape(-1, 3)
+            key = (len(path), tuple(np.round(path[[0, -1]], 1).ravel()) if len(path) else ())
+            if key != self._completion_key:
+                self._completion_key = key
+                self._completion_id += 1
+                shape = self._suggestion_key[0] if self._suggestion_key else None
+                self._completion_msg = m.Completion(id=self._completion_id, active=True,
+                                                    shape=shape, path=_path(path))
+                out.append(self._completion_msg)
+        return out
+
+    def clearance_m(self) -> float | None:
+        """Gap (m) between the airframe and the nearest primitive; None in empty scenes."""
+        if not self.scene.primitives:
+            return None
+        return float(self.scene.signed_distance(self.state.position)) - self.params.radius_m
+
+    def state_message(self, extra_counters: dict[str, float] | None = None) -> m.State:
+        """The ``state`` message now; hands over the change points found since the last."""
+        s = self.state
+        self.counters["states"] += 1
+        counters = dict(self.counters)
+        if extra_counters:
+            counters.update(extra_counters)
+        cps, self._change_points = tuple(self._change_points), []
+        clearance = self.clearance_m()
+        return m.State(
+            seq=int(self.counters["states"]), t=_r(s.t, 4), position=_vec(s.position),
+            velocity=_vec(s.velocity), yaw=_r(s.yaw, 4), yaw_rate=_r(s.yaw_rate, 4), collided=s.collided,
+            assistant=self._assistant_state, probabilities=self._probabilities,
+            clearance_m=None if clearance is None else _r(clearance, 2),
+            suggestion_id=self._suggestion_id if self._suggestion_msg else 0,
+            completion_id=self._completion_id if self._completion_msg else 0,
+            change_points=cps, recording=bool(self.recorder.active),
+            record_label=self.recorder.label, recorded_samples=int(self.recorder.samples),
+            ack_seq=self._ack_seq,
+            pilot_active=(self.t - self._last_input_t) <= self.config.input.timeout_s,
+            counters={k: float(v) for k, v in counters.items()},
+        )
+
+    def close(self) -> None:
+        """Save a recording in progress."""
+        if self.recorder.active:
+            self._stop_recording()

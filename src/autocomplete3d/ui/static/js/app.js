@@ -1,0 +1,163 @@
+// autocomplete3d fly: connect, render, send input. The simulation runs in the server.
+import { VRButton } from "three/addons/webxr/VRButton.js";
+import { BUILDERS, PROTOCOL_VERSION, SERVER_TYPES, checkAgainst, examples, validate } from "./protocol.js";
+import { PilotInput } from "./input.js";
+import { World3D } from "./scene.js";
+import { Hud } from "./hud.js";
+
+const params = new URLSearchParams(location.search);
+const OBSERVER = params.has("observer"); // render and send buttons, but no stick input
+const INPUT_HZ = 30;
+
+const dbg = { connected: false, hellos: 0, sessionId: null, state: null, sent: 0, received: 0,
+              errors: [], events: [], suggestion: null, completion: null, buttons: [],
+              xrPresenting: false, protocolProblems: [], pongs: {} };
+window.__ac3d = dbg;
+
+let schema = null;
+let ws = null;
+let seq = 0;
+let backoff = 250;
+let suggestion = null;
+
+const world = new World3D(document.getElementById("view"));
+const hud = new Hud(["cylinder", "cone", "box"], { cylinder: "#3b82f6", cone: "#f97316", box: "#22c55e" });
+world.fpv.add(hud.mesh);
+dbg.world = world;
+
+function send(msg) {
+  if (!ws || ws.readyState !== WebSocket.OPEN) return false;
+  const problem = schema ? validate(msg, schema, "client") : null;
+  if (problem) { dbg.errors.push(problem); console.warn("not sent:", problem); return false; }
+  ws.send(JSON.stringify(msg));
+  dbg.sent++;
+  return true;
+}
+dbg.send = send;
+dbg.builders = BUILDERS;
+dbg.examples = examples;
+
+function onButton(name, device) {
+  dbg.buttons.push([name, device]);
+  if (name === "accept") send(BUILDERS.accept());
+  else if (name === "reject") send(BUILDERS.reject());
+  else if (name === "reset") send(BUILDERS.reset());
+  else if (name === "record") toggleRecord();
+  else if (name === "view") world.cycleView();
+}
+
+function toggleRecord() {
+  const recording = dbg.state && dbg.state.recording;
+  send(recording ? BUILDERS.record("stop") : BUILDERS.record("start", document.getElementById("label").value));
+}
+document.getElementById("rec").addEventListener("click", (e) => { e.target.blur(); toggleRecord(); });
+document.getElementById("label").addEventListener("change", (e) => e.target.blur());
+
+const input = new PilotInput(onButton);
+let lastAxes = "";
+function sendInput() {
+  if (OBSERVER) return;
+  const a = input.axes();
+  lastAxes = JSON.stringify(a);
+  send(BUILDERS.input(++seq, a));
+}
+input.onChange = sendInput; // key changes go out at once, the rest at INPUT_HZ
+setInterval(sendInput, 1000 / INPUT_HZ);
+
+const handlers = {
+  hello(msg) {
+    if (msg.version !== PROTOCOL_VERSION) {
+      hud.banner(`server speaks protocol ${msg.version}, this page ${PROTOCOL_VERSION}: reload`);
+      return;
+    }
+    dbg.hellos++;
+    if (msg.session_id !== dbg.sessionId) {
+      dbg.sessionId = msg.session_id;
+      world.build(msg);
+      hud.setClasses(msg.labels, msg.colors);
+      suggestion = null;
+    }
+    hud.banner(null);
+  },
+  state(msg) {
+    dbg.state = msg;
+    world.setState(msg, performance.now());
+    hud.update(msg, suggestion, world.viewName);
+  },
+  suggestion(msg) {
+    suggestion = msg.active ? msg : null;
+    dbg.suggestion = msg;
+    world.setSuggestion(msg);
+  },
+  completion(msg) {
+    dbg.completion = msg;
+    world.setCompletion(msg);
+  },
+  event(msg) {
+    dbg.events.push(msg);
+    if (msg.kind === "reset") world.clearTrail(), world.clearChangePoints();
+  },
+  pong(msg) { dbg.pongs[msg.nonce] = performance.now(); },
+  error(msg) { dbg.errors.push(msg.message); console.warn("server dropped a message:", msg.message); },
+};
+
+function connect() {
+  const url = `${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws`;
+  ws = new WebSocket(url);
+  ws.onopen = () => {
+    backoff = 250;
+    dbg.connected = true;
+    hud.setConnection(true, "connected");
+    sendInput();
+  };
+  ws.onmessage = (ev) => {
+    dbg.received++;
+    let msg;
+    try { msg = JSON.parse(ev.data); } catch { dbg.errors.push("bad JSON from server"); return; }
+    const h = handlers[msg.type];
+    if (!h) { dbg.errors.push(`unknown message ${msg.type}`); return; }
+    try { h(msg); } catch (err) { dbg.errors.push(String(err)); console.warn(err); }
+  };
+  ws.onclose = () => {
+    dbg.connected = false;
+    hud.setConnection(false, "disconnected: retrying…");
+    setTimeout(connect, backoff);
+    backoff = Math.min(2000, backoff * 2);
+  };
+  ws.onerror = () => {}; // onclose follows and retries
+}
+
+async function start() {
+  for (let i = 0; ; i++) {
+    try {
+      schema = await (await fetch("/protocol.json", { cache: "no-store" })).json();
+      break;
+    } catch {
+      hud.setConnection(false, "server unreachable: retrying…");
+      await new Promise((r) => setTimeout(r, Math.min(2000, 250 * (i + 1))));
+    }
+  }
+  dbg.protocol = schema;
+  dbg.protocolProblems = checkAgainst(schema);
+  if (dbg.protocolProblems.length) hud.banner(`protocol mismatch: ${dbg.protocolProblems.join("; ")}`);
+  if (SERVER_TYPES.some((t) => !(t in handlers))) hud.banner("a server message has no handler");
+  connect();
+}
+
+const vrButton = VRButton.createButton(world.renderer);
+document.body.appendChild(vrButton);
+world.renderer.xr.addEventListener("sessionstart", () => { dbg.xrPresenting = true; });
+world.renderer.xr.addEventListener("sessionend", () => { dbg.xrPresenting = false; input.pollXR(null); });
+
+world.renderer.setAnimationLoop((now) => {
+  const presenting = world.renderer.xr.isPresenting;
+  if (presenting) {
+    input.pollXR(world.renderer.xr.getSession());
+    const a = JSON.stringify(input.axes());
+    if (a !== lastAxes) sendInput();
+  }
+  hud.drawVR(now, presenting);
+  world.render(now);
+});
+
+start();
