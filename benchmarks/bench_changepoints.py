@@ -19,9 +19,13 @@ Downstream accuracy needs a classifier; :func:`downstream_accuracy` takes any
 ``classify((200, 3) array) -> shape name`` and scores the motions cut at each detector's
 decision and resampled by Algorithm 2.
 
+``--stick-noise`` and ``--burst-rate`` add seeded jitter and short reversed bursts to the
+commands (the thesis's named weakness: noisy sticks); the truth is unchanged.
+
 Usage::
 
     .venv/bin/python benchmarks/bench_changepoints.py --flights 20 --seed 0
+    .venv/bin/python benchmarks/bench_changepoints.py --stick-noise 0.15 --burst-rate 0.05
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ import argparse
 import math
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -106,9 +110,29 @@ def simulated_flights(
         yield simulated_flight(kind, flight_seed, revolutions, max_tilt_rad)
 
 
-def _score_all(job: tuple[str, int, float, float]) -> list[FlightScore]:
-    kind, flight_seed, revolutions, max_tilt_rad = job
+def noisy_stick(
+    flight: Flight, noise_mps: float, burst_rate_hz: float, burst_s: float = 0.35, seed: int = 0
+) -> Flight:
+    """The flight with a noisier stick: the commands the system sees get white jitter of
+    ``noise_mps`` per axis and, at ``burst_rate_hz`` (Poisson), bursts of ``burst_s`` where
+    the command is reversed (a slipping thumb). The truth (vehicle motion) is unchanged."""
+    if noise_mps == 0.0 and burst_rate_hz == 0.0:
+        return flight
+    rng = np.random.default_rng([seed, 7])
+    cmd = np.array(flight.command_world, dtype=float)
+    cmd += rng.normal(0.0, noise_mps, cmd.shape)
+    t = np.asarray(flight.t)
+    n_bursts = rng.poisson(burst_rate_hz * (t[-1] - t[0]))
+    for start in rng.uniform(t[0], t[-1], n_bursts):
+        sel = (t >= start) & (t < start + burst_s)
+        cmd[sel] = -cmd[sel]
+    return replace(flight, command_world=cmd)
+
+
+def _score_all(job: tuple[str, int, float, float, float, float]) -> list[FlightScore]:
+    kind, flight_seed, revolutions, max_tilt_rad, noise_mps, burst_rate_hz = job
     flight = simulated_flight(kind, flight_seed, revolutions, max_tilt_rad)
+    flight = noisy_stick(flight, noise_mps, burst_rate_hz, seed=flight_seed)
     return [score_flight(flight, name, f()) for name, f in DETECTOR_FACTORIES.items()]
 
 
@@ -238,9 +262,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--revolutions", type=float, default=1.25, help="task length, rev")
     parser.add_argument("--max-tilt-deg", type=float, default=0.0, help="primitive tilt")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes")
+    parser.add_argument("--stick-noise", type=float, default=0.0, help="extra jitter, m/s")
+    parser.add_argument("--burst-rate", type=float, default=0.0, help="reversal bursts, 1/s")
     args = parser.parse_args(argv)
     tilt = math.radians(args.max_tilt_deg)
-    jobs = [(k, s, args.revolutions, tilt) for k, s in flight_seeds(args.flights, args.seed)]
+    jobs = [
+        (k, s, args.revolutions, tilt, args.stick_noise, args.burst_rate)
+        for k, s in flight_seeds(args.flights, args.seed)
+    ]
     if args.jobs > 1:
         with ProcessPoolExecutor(args.jobs) as pool:
             per_flight = list(pool.map(_score_all, jobs))
@@ -249,7 +278,8 @@ def main(argv: list[str] | None = None) -> None:
     scores = [s for flight_scores in per_flight for s in flight_scores]
     print(
         f"{args.flights} flights per shape, seed {args.seed}, tasks of {args.revolutions} rev, "
-        f"tilt <= {args.max_tilt_deg} deg; decision = change point {DECISION_CHANGE}; "
+        f"tilt <= {args.max_tilt_deg} deg, extra stick noise {args.stick_noise} m/s, "
+        f"reversal bursts {args.burst_rate}/s; decision = change point {DECISION_CHANGE}; "
         f"spurious = < {math.degrees(MIN_SEPARATION_RAD):.0f} deg of orbit after the previous "
         f"or heading turned < {STRAIGHT_RATIO} x orbit angle in the {STRAIGHT_WINDOW_S} s before"
     )
