@@ -214,6 +214,20 @@ def test_pose_from_axis_and_random_tilt():
     np.testing.assert_allclose(upright.rotation[:, 2], [0, 0, 1], atol=1e-12)
 
 
+@pytest.mark.parametrize("eps", [1e-300, 1e-9, 1.5e-6, 3e-6, 7e-6, 1e-3])
+@pytest.mark.parametrize("up", [1.0, -1.0])
+def test_pose_from_axis_near_vertical_stays_a_rotation(eps, up):
+    # Axes a hair away from straight down once gave a non-orthonormal matrix (ValueError).
+    axis = np.array([eps, -0.5 * eps, up])
+    rot = Pose.from_axis([0, 0, 0], axis).rotation
+    np.testing.assert_allclose(rot.T @ rot, np.eye(3), atol=1e-14)
+    np.testing.assert_allclose(rot[:, 2], axis / np.linalg.norm(axis), atol=1e-14)
+    # Minimal rotation: the rotation axis is horizontal (perpendicular to z and to axis).
+    angle = math.acos(np.clip((np.trace(rot) - 1.0) / 2.0, -1.0, 1.0))
+    assert angle == pytest.approx(math.acos(np.clip(axis[2] / np.linalg.norm(axis), -1, 1)),
+                                  abs=1e-7)
+
+
 def test_pose_equality_hash_and_read_only():
     a = Pose.from_axis([1, 2, 3], [0, 1, 1])
     b = Pose.from_axis([1, 2, 3], [0, 1, 1])

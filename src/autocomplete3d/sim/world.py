@@ -194,14 +194,17 @@ class Pose:
         if norm < 1e-12:
             raise ValueError("axis must be a non-zero vector")
         a = a / norm
-        c = float(a[2])  # cos of the angle between +z and axis
-        if c < -1.0 + 1e-12:
-            # Antiparallel: half turn about x (any horizontal axis is minimal).
-            rot = np.diag([1.0, -1.0, -1.0])
+        s = math.hypot(a[0], a[1])  # sin of the angle between +z and axis
+        if s == 0.0:
+            # Parallel: identity; antiparallel: half turn about x (any horizontal axis is minimal).
+            rot = np.eye(3) if a[2] > 0.0 else np.diag([1.0, -1.0, -1.0])
         else:
-            v = np.array([-a[1], a[0], 0.0])  # z x a
-            vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-            rot = np.eye(3) + vx + vx @ vx / (1.0 + c)
+            # Rodrigues about the unit axis (z x a)/s with the angle from atan2: the
+            # 1/(1 + cos) form loses orthonormality for axes within ~1e-5 rad of -z.
+            k = np.array([-a[1], a[0], 0.0]) / s
+            kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+            angle = math.atan2(s, a[2])
+            rot = np.eye(3) + math.sin(angle) * kx + (1.0 - math.cos(angle)) * (kx @ kx)
         return Pose(_vector3(position, "position"), rot)
 
     @staticmethod
