@@ -1,0 +1,462 @@
+"""Simulated human pilots that fly round a primitive with a joystick, like the thesis's.
+
+A :class:`SimulatedPilot` sees only what a human sees: the vehicle's position, velocity and
+heading as they were ``reaction_delay_s`` ago (the video latency plus the human's reaction),
+and the task (:class:`~autocomplete3d.sim.orbits.OrbitTask`). Each sample it
+
+1. measures how far round it has come (the unwrapped angle about the primitive's axis);
+2. picks the point of the intended path at that angle, with its own slowly wandering
+   standoff and height errors (Ornstein-Uhlenbeck, ``standoff_error_m``/``height_error_m``),
+   and the path direction ``lookahead_s`` ahead (anticipating turns);
+3. wants ``cruise speed x tangent + correction_gain x position error`` (a pursuit law);
+4. swings the horizontal direction of that wish by at most ``max_turn_rate_radps``;
+5. turns it into stick deflections (body frame; yaw either faces the travel direction or the
+   object), adds hand tremor (band-limited noise, ``tremor_std`` of full stick), and the
+   joystick quantises each axis to ``quantisation_bits`` and applies its dead-zone (rescaled
+   so full deflection stays 1, as ROS ``joy`` does).
+
+The command is the stick times the vehicle's limits (``cmd_vel``). Everything random is drawn
+from ``numpy.random.default_rng(seed)`` with a fixed number of draws per sample, so the same
+seed and the same observations give the same commands.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import asdict, dataclass, fields, replace
+from enum import StrEnum
+
+import numpy as np
+
+from autocomplete3d.sim.orbits import OrbitTask
+from autocomplete3d.sim.vehicle import (
+    TUM_SIMULATOR,
+    Command,
+    VehicleParams,
+    VehicleState,
+    body_from_world,
+)
+
+__all__ = [
+    "Skill",
+    "SKILLS",
+    "YAW_MODES",
+    "STANDOFF_BAND_M",
+    "PilotParams",
+    "SimulatedPilot",
+    "quantise_stick",
+    "apply_deadzone",
+    "joystick_from_hand",
+]
+
+_TWO_PI = 2.0 * math.pi
+
+
+class Skill(StrEnum):
+    """How well a pilot flies; sets the defaults of :class:`PilotParams`."""
+
+    NOVICE = "novice"
+    INTERMEDIATE = "intermediate"
+    SKILLED = "skilled"
+    EXPERT = "expert"
+
+
+SKILLS: tuple[Skill, ...] = tuple(Skill)
+YAW_MODES: tuple[str, ...] = ("face_travel", "face_object")
+
+#: Half-width (m) of the band round the intended standoff a pilot of each skill keeps to:
+#: the distance from the surface stays within ``standoff +- band`` once under way.
+STANDOFF_BAND_M: dict[Skill, float] = {
+    Skill.NOVICE: 1.2,
+    Skill.INTERMEDIATE: 0.9,
+    Skill.SKILLED: 0.6,
+    Skill.EXPERT: 0.45,
+}
+
+
+def _parse_skill(skill) -> Skill:
+    if isinstance(skill, Skill):
+        return skill
+    try:
+        return Skill(str(skill).lower())
+    except ValueError:
+        names = ", ".join(s.value for s in SKILLS)
+        raise ValueError(f"unknown skill {skill!r}; expected one of {names}") from None
+
+
+@dataclass(frozen=True)
+class PilotParams:
+    """How one simulated pilot flies (SI units).
+
+    Parameters
+    ----------
+    skill : :class:`Skill`.
+    reaction_delay_s : how old the state the pilot acts on is, s.
+    correction_gain : speed asked per metre of position error, 1/s.
+    lookahead_s : how far ahead along the path (in time at cruise) it aims its direction, s.
+    tremor_std : standard deviation of hand tremor, fraction of full stick.
+    tremor_bandwidth_hz : corner frequency of the tremor (first-order), Hz.
+    deadzone : joystick dead-zone, fraction of full stick.
+    quantisation_bits : resolution of each stick axis, bits.
+    max_turn_rate_radps : fastest swing of the commanded horizontal direction, rad/s.
+    sample_rate_hz : how often the joystick is sampled (10-50 Hz).
+    cruise_speed_mps : speed along the path the pilot aims for, m/s.
+    speed_wander : standard deviation of the wandering cruise speed, fraction of cruise.
+    standoff_error_m : standard deviation of the wandering standoff error, m.
+    height_error_m : standard deviation of the wandering height error, m.
+    wander_time_s : correlation time of the wandering errors, s.
+    yaw_mode : "face_travel" (nose along the velocity) or "face_object" (nose at the axis).
+    yaw_gain : yaw rate asked per rad of heading error, 1/s.
+    """
+
+    skill: Skill
+    reaction_delay_s: float
+    correction_gain: float
+    lookahead_s: float
+    tremor_std: float
+    tremor_bandwidth_hz: float
+    deadzone: float
+    quantisation_bits: int = 8
+    max_turn_rate_radps: float = 1.0
+    sample_rate_hz: float = 20.0
+    cruise_speed_mps: float = 0.8
+    speed_wander: float = 0.1
+    standoff_error_m: float = 0.2
+    height_error_m: float = 0.15
+    wander_time_s: float = 6.0
+    yaw_mode: str = "face_travel"
+    yaw_gain: float = 1.5
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "skill", _parse_skill(self.skill))
+        nonneg = ("reaction_delay_s", "lookahead_s", "tremor_std", "speed_wander",
+                  "standoff_error_m", "height_error_m")
+        pos = ("correction_gain", "tremor_bandwidth_hz", "max_turn_rate_radps",
+               "cruise_speed_mps", "wander_time_s", "yaw_gain")
+        for name in nonneg + pos + ("deadzone", "sample_rate_hz"):
+            v = getattr(self, name)
+            try:
+                v = float(v)
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} must be a number, got {v!r}") from None
+            if not math.isfinite(v):
+                raise ValueError(f"{name} must be finite, got {v!r}")
+            if name in nonneg and v < 0.0:
+                raise ValueError(f"{name} must be >= 0, got {v!r}")
+            if name in pos and v <= 0.0:
+                raise ValueError(f"{name} must be > 0, got {v!r}")
+            object.__setattr__(self, name, v)
+        if not 0.0 <= self.deadzone < 0.5:
+            raise ValueError(f"deadzone must be in [0, 0.5), got {self.deadzone!r}")
+        if not 10.0 <= self.sample_rate_hz <= 50.0:
+            raise ValueError(f"sample_rate_hz must be in [10, 50] Hz, got {self.sample_rate_hz!r}")
+        if self.reaction_delay_s > 2.0:
+            raise ValueError(f"reaction_delay_s must be <= 2 s, got {self.reaction_delay_s!r}")
+        if self.tremor_std > 0.5:
+            raise ValueError(f"tremor_std must be <= 0.5 of full stick, got {self.tremor_std!r}")
+        bits = self.quantisation_bits
+        if isinstance(bits, bool) or not isinstance(bits, (int, np.integer)) or not 2 <= bits <= 16:
+            raise ValueError(f"quantisation_bits must be an integer in [2, 16], got {bits!r}")
+        object.__setattr__(self, "quantisation_bits", int(bits))
+        if self.yaw_mode not in YAW_MODES:
+            raise ValueError(f"yaw_mode must be one of {YAW_MODES}, got {self.yaw_mode!r}")
+
+    @property
+    def standoff_band_m(self) -> float:
+        """Half-width of the standoff band this pilot's skill keeps to, m."""
+        return STANDOFF_BAND_M[self.skill]
+
+    @staticmethod
+    def preset(skill: Skill | str) -> PilotParams:
+        """The typical pilot of ``skill``."""
+        return _PRESETS[_parse_skill(skill)]
+
+    @staticmethod
+    def random(rng: np.random.Generator | int, skill: Skill | str | None = None) -> PilotParams:
+        """A pilot varied round the preset of ``skill`` (random skill if ``None``): a cohort
+        member. Each parameter is scaled by a log-normal factor (about +-20 %); the sample
+        rate is uniform in 10-50 Hz and the yaw mode either one."""
+        gen = np.random.default_rng(rng)
+        sk = SKILLS[int(gen.integers(len(SKILLS)))] if skill is None else _parse_skill(skill)
+        base = _PRESETS[sk]
+        f = np.exp(0.2 * gen.standard_normal(12))
+        band = STANDOFF_BAND_M[sk]
+        return replace(
+            base,
+            reaction_delay_s=min(0.6, base.reaction_delay_s * f[0]),
+            correction_gain=base.correction_gain * f[1],
+            lookahead_s=base.lookahead_s * f[2],
+            tremor_std=base.tremor_std * f[3],
+            tremor_bandwidth_hz=base.tremor_bandwidth_hz * f[4],
+            deadzone=min(0.15, base.deadzone * f[5]),
+            max_turn_rate_radps=base.max_turn_rate_radps * f[6],
+            cruise_speed_mps=base.cruise_speed_mps * f[7] ** 0.5,
+            speed_wander=base.speed_wander * f[8],
+            standoff_error_m=min(0.3 * band, base.standoff_error_m * f[9]),
+            height_error_m=min(0.3 * band, base.height_error_m * f[10]),
+            wander_time_s=base.wander_time_s * f[11],
+            sample_rate_hz=float(gen.uniform(10.0, 50.0)),
+            yaw_mode=YAW_MODES[int(gen.integers(2))],
+        )
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict; :meth:`from_dict` restores it."""
+        d = asdict(self)
+        d["skill"] = self.skill.value
+        return d
+
+    @staticmethod
+    def from_dict(d: dict) -> PilotParams:
+        """Inverse of :meth:`to_dict`; unknown keys raise ``ValueError``."""
+        names = {f.name for f in fields(PilotParams)}
+        unknown = set(d) - names
+        if unknown:
+            raise ValueError(f"unknown pilot parameter(s): {', '.join(sorted(unknown))}")
+        return PilotParams(**d)
+
+
+_PRESETS: dict[Skill, PilotParams] = {
+    Skill.NOVICE: PilotParams(
+        Skill.NOVICE, reaction_delay_s=0.4, correction_gain=0.45, lookahead_s=1.0,
+        tremor_std=0.05, tremor_bandwidth_hz=1.5, deadzone=0.08, max_turn_rate_radps=0.8,
+        sample_rate_hz=20.0, cruise_speed_mps=0.85, speed_wander=0.15, standoff_error_m=0.3,
+        height_error_m=0.25, wander_time_s=5.0, yaw_gain=1.0,
+    ),
+    Skill.INTERMEDIATE: PilotParams(
+        Skill.INTERMEDIATE, reaction_delay_s=0.3, correction_gain=0.6, lookahead_s=0.9,
+        tremor_std=0.035, tremor_bandwidth_hz=1.5, deadzone=0.06, max_turn_rate_radps=1.0,
+        sample_rate_hz=20.0, cruise_speed_mps=0.85, speed_wander=0.1, standoff_error_m=0.2,
+        height_error_m=0.18, wander_time_s=6.0, yaw_gain=1.3,
+    ),
+    Skill.SKILLED: PilotParams(
+        Skill.SKILLED, reaction_delay_s=0.22, correction_gain=0.8, lookahead_s=0.8,
+        tremor_std=0.02, tremor_bandwidth_hz=2.0, deadzone=0.05, max_turn_rate_radps=1.4,
+        sample_rate_hz=30.0, cruise_speed_mps=0.9, speed_wander=0.06, standoff_error_m=0.12,
+        height_error_m=0.1, wander_time_s=7.0, yaw_gain=1.6,
+    ),
+    Skill.EXPERT: PilotParams(
+        Skill.EXPERT, reaction_delay_s=0.15, correction_gain=1.0, lookahead_s=0.7,
+        tremor_std=0.01, tremor_bandwidth_hz=2.0, deadzone=0.04, max_turn_rate_radps=2.0,
+        sample_rate_hz=40.0, cruise_speed_mps=1.0, speed_wander=0.04, standoff_error_m=0.06,
+        height_error_m=0.05, wander_time_s=8.0, yaw_gain=2.0,
+    ),
+}
+
+
+# ----------------------------------------------------------------------- the joystick
+def quantise_stick(u, bits: int = 8) -> np.ndarray:
+    """Quantise stick deflections ``u`` in [-1, 1] to ``2**bits`` levels spanning [-1, 1]
+    (an unsigned ADC code, so 0 itself is not a level; the dead-zone restores it)."""
+    levels = (1 << int(bits)) - 1
+    code = np.rint((np.clip(np.asarray(u, dtype=float), -1.0, 1.0) + 1.0) * 0.5 * levels)
+    return code * (2.0 / levels) - 1.0
+
+
+def apply_deadzone(u, deadzone: float) -> np.ndarray:
+    """Zero deflections with ``|u| <= deadzone`` and rescale the rest so +-1 stays +-1."""
+    u = np.asarray(u, dtype=float)
+    a = np.abs(u)
+    return np.where(a <= deadzone, 0.0, np.sign(u) * (a - deadzone) / (1.0 - deadzone))
+
+
+def joystick_from_hand(u, deadzone: float, bits: int = 8) -> np.ndarray:
+    """What the joystick reports for hand deflections ``u``: clip, quantise, dead-zone."""
+    return apply_deadzone(quantise_stick(u, bits), deadzone)
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % _TWO_PI - math.pi
+
+
+# ----------------------------------------------------------------------- the pilot
+class SimulatedPilot:
+    """A streaming simulated pilot: one :meth:`step` per joystick sample.
+
+    Parameters
+    ----------
+    params : how this pilot flies.
+    task : the orbit it means to fly.
+    vehicle_params : limits that scale the stick to a command (``cmd_vel``).
+    seed : seed of the tremor and wander processes.
+    """
+
+    def __init__(
+        self,
+        params: PilotParams,
+        task: OrbitTask,
+        vehicle_params: VehicleParams = TUM_SIMULATOR,
+        seed: int | None = 0,
+    ) -> None:
+        if not isinstance(params, PilotParams):
+            raise ValueError(f"params must be a PilotParams, got {type(params).__name__}")
+        if not isinstance(task, OrbitTask):
+            raise ValueError(f"task must be an OrbitTask, got {type(task).__name__}")
+        if not isinstance(vehicle_params, VehicleParams):
+            raise ValueError(
+                f"vehicle_params must be a VehicleParams, got {type(vehicle_params).__name__}"
+            )
+        self.params = params
+        self.task = task
+        self.vehicle_params = vehicle_params
+        self.seed = seed
+        v = vehicle_params
+        self._scale = np.array(
+            [v.max_horizontal_speed_mps, v.max_horizontal_speed_mps, v.max_vertical_speed_mps,
+             v.max_yaw_rate_radps]
+        )
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything: back to before the first sample, engaged, same seed."""
+        self._rng = np.random.default_rng(self.seed)
+        self._seen: deque[tuple[float, np.ndarray, np.ndarray, float]] = deque()
+        self._t_last: float | None = None
+        self._phi: float | None = None
+        self._theta_last = 0.0
+        self._dir: float | None = None  # heading of the commanded horizontal velocity, rad
+        pts = self.task.local_point(np.array([-1e-3, 1e-3]))
+        self._rate = float(np.linalg.norm(pts[1] - pts[0])) / 2e-3  # m of path per rad
+        self._tremor = np.zeros(4)
+        self._wander = np.zeros(3)  # standoff error m, height error m, speed fraction
+        self._stick = np.zeros(4)
+        self._engaged = True
+        self._done = False
+
+    # ------------------------------------------------------------------ state
+    @property
+    def stick(self) -> np.ndarray:
+        """(4,) last joystick reading in [-1, 1] (forward, left, up, yaw left), after the
+        dead-zone and quantisation; zero while handed over."""
+        return self._stick.copy()
+
+    @property
+    def progress_rad(self) -> float:
+        """Angle travelled round the axis so far as the pilot perceives it, rad."""
+        return 0.0 if self._phi is None else self._phi
+
+    @property
+    def done(self) -> bool:
+        """Whether the pilot has seen the task's revolutions covered."""
+        return self._done
+
+    @property
+    def engaged(self) -> bool:
+        """Whether the pilot is flying (False while an autopilot has the vehicle)."""
+        return self._engaged
+
+    def hand_over(self) -> None:
+        """Give the vehicle to an autopilot: the pilot keeps watching but issues no command."""
+        self._engaged = False
+        self._stick = np.zeros(4)
+
+    def take_back(self) -> None:
+        """Take the vehicle back; flying resumes from wherever it is, in the direction it
+        is moving."""
+        self._engaged = True
+        self._dir = None
+
+    # ------------------------------------------------------------------ stepping
+    def _perceive(self, t: float, state: VehicleState) -> tuple[np.ndarray, np.ndarray, float]:
+        self._seen.append((t, state.position.copy(), state.velocity.copy(), float(state.yaw)))
+        cutoff = t - self.params.reaction_delay_s
+        while len(self._seen) > 1 and self._seen[1][0] <= cutoff:
+            self._seen.popleft()
+        _, p, v, yaw = self._seen[0]
+        return p, v, yaw
+
+    def _update_progress(self, p: np.ndarray) -> None:
+        task = self.task
+        local = task.primitive.pose.local_from_world(p.reshape(1, 3))[0]
+        theta = math.atan2(local[1], local[0])
+        if self._phi is None:
+            self._phi = _wrap(task.direction * (theta - task.start_angle_rad))
+        else:
+            self._phi += task.direction * _wrap(theta - self._theta_last)
+        self._theta_last = theta
+        if self._phi >= task.total_angle_rad:
+            self._done = True
+
+    def _advance_noise(self, dt: float) -> None:
+        """Advance tremor and wander by ``dt`` s (always 7 normal draws)."""
+        pp = self.params
+        z = self._rng.standard_normal(7)
+        a = math.exp(-_TWO_PI * pp.tremor_bandwidth_hz * dt)
+        std = pp.tremor_std * np.array([1.0, 1.0, 0.6, 0.4])
+        self._tremor = a * self._tremor + math.sqrt(1.0 - a * a) * std * z[:4]
+        b = math.exp(-dt / pp.wander_time_s)
+        wstd = np.array([pp.standoff_error_m, pp.height_error_m, pp.speed_wander])
+        self._wander = b * self._wander + math.sqrt(1.0 - b * b) * wstd * z[4:]
+
+    def step(self, t: float, state: VehicleState) -> Command | None:
+        """The pilot's command at time ``t`` s given the vehicle's true ``state`` (of which
+        it only uses what it saw ``reaction_delay_s`` ago); ``None`` while handed over, the
+        hover command once done."""
+        if not isinstance(state, VehicleState):
+            raise ValueError(f"state must be a VehicleState, got {type(state).__name__}")
+        t = float(t)
+        if not math.isfinite(t):
+            raise ValueError(f"t must be finite, got {t!r}")
+        if self._t_last is not None and t <= self._t_last:
+            raise ValueError(f"t must increase between samples: {t!r} after {self._t_last!r}")
+        dt = 1.0 / self.params.sample_rate_hz if self._t_last is None else t - self._t_last
+        self._t_last = t
+        p, v, yaw = self._perceive(t, state)
+        self._update_progress(p)
+        self._advance_noise(dt)
+        if not self._engaged:
+            return None
+        if self._done:
+            self._stick = np.zeros(4)
+            return Command.hover()
+        hand = self._hand(p, v, yaw, dt)
+        self._stick = joystick_from_hand(
+            hand, self.params.deadzone, self.params.quantisation_bits
+        )
+        c = self._stick * self._scale
+        return Command(vx=float(c[0]), vy=float(c[1]), vz=float(c[2]), yaw_rate=float(c[3]))
+
+    def _hand(self, p: np.ndarray, v: np.ndarray, yaw: float, dt: float) -> np.ndarray:
+        """Hand deflections (4,) before the joystick: the guidance law plus tremor."""
+        pp, task = self.params, self.task
+        phi = float(self._phi)
+        standoff = max(0.2, task.standoff_m + self._wander[0])
+        dh = self._wander[1]
+        cruise = pp.cruise_speed_mps * max(0.3, 1.0 + self._wander[2])
+        # Path point at the current angle and the direction a little ahead (the metres of
+        # path per radian there come from the previous sample: one path evaluation a step).
+        ahead = phi + cruise * pp.lookahead_s / max(self._rate, 0.1)
+        d = 1e-3
+        pts = task.local_point(np.array([phi, ahead - d, ahead + d]), standoff, dh)
+        rot = task.primitive.pose.rotation
+        target = rot @ pts[0] + task.primitive.pose.position
+        chord = rot @ (pts[2] - pts[1])
+        self._rate = float(np.linalg.norm(chord)) / (2.0 * d)
+        tangent = chord / max(float(np.linalg.norm(chord)), 1e-12)
+        want = cruise * tangent + pp.correction_gain * (target - p)
+        speed = float(np.linalg.norm(want))
+        if speed > 1.6 * cruise:
+            want *= 1.6 * cruise / speed
+        # Swing the horizontal direction no faster than the pilot can.
+        h = math.hypot(want[0], want[1])
+        if h > 1e-3:
+            heading = math.atan2(want[1], want[0])
+            if self._dir is None:
+                vh = math.hypot(v[0], v[1])
+                self._dir = math.atan2(v[1], v[0]) if vh > 0.2 else heading
+            step = pp.max_turn_rate_radps * dt
+            self._dir = _wrap(self._dir + min(max(_wrap(heading - self._dir), -step), step))
+            want[0], want[1] = h * math.cos(self._dir), h * math.sin(self._dir)
+        # Yaw: keep the nose along the travel or on the object's axis.
+        if pp.yaw_mode == "face_travel" and h > 1e-3 and self._dir is not None:
+            yaw_goal = self._dir
+        else:
+            axis = rot[:, 2]
+            base = task.primitive.pose.position
+            foot = base + float(np.dot(p - base, axis)) * axis
+            to_axis = foot - p
+            yaw_goal = math.atan2(to_axis[1], to_axis[0])
+        yaw_rate = pp.yaw_gain * _wrap(yaw_goal - yaw)
+        body = body_from_world(want, yaw)
+        hand = np.array([body[0], body[1], body[2], yaw_rate]) / self._scale
+        return hand + self._tremor
