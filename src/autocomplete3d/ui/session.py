@@ -287,7 +287,7 @@ class FlySession:
         self.dt = 1.0 / cfg.sim_rate_hz
         self._start, self._start_yaw = start_pose(self.scene, self.params.radius_m)
         self.counters: dict[str, float] = {
-            "ticks": 0, "inputs": 0, "dropped": 0, "suggestions": 0, "events": 0,
+            "ticks": 0, "inputs": 0, "accepts": 0, "rejects": 0, "resets": 0, "suggestions": 0, "events": 0,
             "states": 0, "saved": 0,
         }
         self._reset_requested = False
@@ -349,10 +349,13 @@ class FlySession:
             self.counters["inputs"] += 1
         elif isinstance(msg, m.Accept):
             self._accept = True
+            self.counters["accepts"] += 1
         elif isinstance(msg, m.Reject):
             self._reject = True
+            self.counters["rejects"] += 1
         elif isinstance(msg, m.Reset):
             self._reset_requested = True
+            self.counters["resets"] += 1
         elif isinstance(msg, m.Record):
             out.extend(self._record(msg))
         elif isinstance(msg, m.Ping):

@@ -288,18 +288,19 @@ export class World3D {
       this.preview = tube(msg.preview.map(enu), 0.06, color, 0.75);
       this.overlays.add(this.preview);
     }
-    // the helix of the class, in front of the camera, turned to the nearest of 8 orientations
+    // the helix of the class, shown ahead of the drone with its axis up and its start
+    // heading along the nearest of the 8 display orientations (deg anticlockwise from east)
     this.icon = new THREE.Group();
     const helix = tube(helixPoints(msg.shape), 0.035, color);
     helix.position.z = -0.5;
-    const holder = new THREE.Group(); // helix axis (+z) -> view up, then roll by the angle
-    holder.rotation.x = -Math.PI / 2;
-    holder.add(helix);
-    this.icon.add(holder);
-    this.icon.rotation.z = THREE.MathUtils.degToRad(msg.display_angle_deg || 0);
-    this.icon.position.set(0, 0.55, -3.2);
-    this.icon.scale.setScalar(0.7);
-    this.fpv.add(this.icon);
+    const arrow = new THREE.Mesh(new THREE.ConeGeometry(0.09, 0.25, 12),
+      new THREE.MeshBasicMaterial({ color }));
+    arrow.rotation.z = 0; // cone points +y: the helix's start tangent
+    arrow.position.set(0.5, 0.12, -0.5);
+    this.icon.add(helix, arrow);
+    this.icon.rotation.z = THREE.MathUtils.degToRad((msg.display_angle_deg || 0) - 90);
+    this.icon.scale.setScalar(0.8);
+    this.overlays.add(this.icon);
   }
 
   setCompletion(msg) {
@@ -341,9 +342,12 @@ export class World3D {
       this.map.position.copy(toThree(e.x, e.y - 0.01, e.z + 45));
       this.map.lookAt(p);
     }
+    if (this.icon) { // keep the icon 3.5 m ahead of the drone, 0.7 m up
+      const e = this.rig.position;
+      this.icon.position.set(e.x + 3.5 * Math.cos(yaw), e.y + 3.5 * Math.sin(yaw), e.z + 0.7);
+    }
     const cam = this.activeCamera();
     this.drone.visible = cam !== this.fpv;
-    if (this.icon) this.icon.visible = cam === this.fpv;
     this.renderer.render(this.scene, cam);
     this.frames++;
   }

@@ -1,0 +1,131 @@
+"""The real server process: HTTP routes, the WebSocket protocol, dropping bad messages."""
+
+from __future__ import annotations
+
+import json
+import urllib.request
+
+import pytest
+from websockets.sync.client import connect
+
+from autocomplete3d.ui import messages as m
+
+
+def _recv_until(ws, pred, limit: int = 400):
+    """Receive parsed server messages until ``pred(msg)``; returns (msg, all received)."""
+    seen = []
+    for _ in range(limit):
+        msg = m.parse_server(ws.recv(timeout=10))
+        seen.append(msg)
+        if pred(msg):
+            return msg, seen
+    raise AssertionError(f"condition not met in {limit} messages: {[x.type for x in seen]}")
+
+
+def _ws(server):
+    return connect(f"ws://127.0.0.1:{server.port}/ws", open_timeout=10)
+
+
+def test_http_routes(fly_server):
+    srv = fly_server(3)
+    assert srv.get("/protocol.json") == m.schema()
+    with urllib.request.urlopen(srv.url + "/", timeout=5) as r:
+        html = r.read().decode()
+    assert '"three": "/static/vendor/three/three.module.js"' in html
+    for path in ("/static/js/app.js", "/static/vendor/three/three.module.js",
+                 "/static/vendor/three/three.core.js", "/static/vendor/three/VRButton.js"):
+        with urllib.request.urlopen(srv.url + path, timeout=5) as r:
+            assert "javascript" in r.headers["content-type"], path
+    with urllib.request.urlopen(srv.url + "/static/vendor/three/LICENSE", timeout=5) as r:
+        assert "MIT" in r.read().decode()
+    st = srv.state()
+    assert st["type"] == "state" and m.parse_server(st)
+
+
+def test_hello_then_states_at_the_state_rate(fly_server):
+    srv = fly_server(3)
+    with _ws(srv) as ws:
+        hello = m.parse_server(ws.recv(timeout=10))
+        assert isinstance(hello, m.Hello)
+        assert hello.version == m.PROTOCOL_VERSION and hello.seed == 3
+        assert hello.vehicle["camera_hfov_deg"] == 73.5
+        assert hello.vehicle["camera_vfov_deg"] == 58.5
+        assert len(hello.scene["primitives"]) == 3
+        assert hello.sim_rate_hz >= 50
+        states = []
+        while len(states) < 12:
+            msg = m.parse_server(ws.recv(timeout=10))
+            if isinstance(msg, m.State):
+                states.append(msg)
+    dts = [b.t - a.t for a, b in zip(states, states[1:], strict=False)]
+    # sim time: one state every 2 ticks of 1/60 s (a late loop may merge, never split)
+    assert all(dt == pytest.approx(2 / 60, abs=1e-3) or dt > 2 / 60 for dt in dts)
+    assert sorted(dts)[len(dts) // 2] == pytest.approx(2 / 60, abs=1e-3)
+    last = states[-1]
+    assert last.counters["ticks"] == pytest.approx(last.t * 60, abs=1)
+    for key in ("jitter_p50_ms", "jitter_p99_ms", "overruns", "dropped"):
+        assert key in last.counters
+
+
+def test_websocket_input_moves_the_drone_and_is_acknowledged(fly_server):
+    srv = fly_server(3)
+    with _ws(srv) as ws:
+        hello = m.parse_server(ws.recv(timeout=10))
+        start = hello.vehicle["start_position"]
+        for seq in range(1, 41):
+            ws.send(m.dumps(m.Input(seq=seq, forward=1.0, left=0, up=0.5, yaw=0)))
+            _recv_until(ws, lambda x: isinstance(x, m.State))
+        st, _ = _recv_until(ws, lambda x: isinstance(x, m.State) and x.ack_seq == 40)
+    assert st.pilot_active
+    assert st.position[1] > start[1] + 0.5  # flew north
+    assert st.position[2] > start[2] + 0.1  # climbed
+
+
+def test_bad_messages_are_dropped_counted_and_answered(fly_server):
+    srv = fly_server(3)
+    with _ws(srv) as ws:
+        m.parse_server(ws.recv(timeout=10))
+        bad = ["{", "[]", '{"type": "warp"}',
+               '{"type": "input", "seq": 1, "forward": 9, "left": 0, "up": 0, "yaw": 0}',
+               '{"type": "record", "action": "start", "label": "sphere"}']
+        for text in bad:
+            ws.send(text)
+        ws.send(b"\x00\x01binary")
+        errors = []
+        while len(errors) < len(bad) + 1:
+            msg = m.parse_server(ws.recv(timeout=10))
+            if isinstance(msg, m.ErrorMsg):
+                errors.append(msg)
+        assert [e.dropped for e in errors] == list(range(1, len(bad) + 2))
+        assert "unknown message type 'warp'" in errors[2].message
+        assert "sphere" in errors[4].message
+        ws.send(m.dumps(m.Ping(nonce=123)))  # the connection still works
+        pong, _ = _recv_until(ws, lambda x: isinstance(x, m.Pong))
+        assert pong.nonce == 123
+        st, _ = _recv_until(ws, lambda x: isinstance(x, m.State))
+        assert st.counters["dropped"] == len(bad) + 1
+
+
+def test_every_client_gets_states_and_input_loss_hovers(fly_server):
+    srv = fly_server(3, "--input-timeout-s", "0.2")
+    with _ws(srv) as a, _ws(srv) as b:
+        for ws in (a, b):
+            m.parse_server(ws.recv(timeout=10))
+        a.send(m.dumps(m.Input(seq=1, forward=0.5, left=0, up=0, yaw=0)))
+        st, _ = _recv_until(a, lambda x: isinstance(x, m.State) and x.ack_seq == 1)
+        assert st.pilot_active
+        later, _ = _recv_until(b, lambda x: isinstance(x, m.State) and x.t > st.t + 0.3)
+        assert not later.pilot_active
+        assert later.assistant == "hover"
+        assert later.counters["clients"] == 2
+
+
+def test_state_endpoint_reflects_the_simulation(fly_server):
+    srv = fly_server(3)
+    a = srv.state()
+    for _ in range(50):
+        b = srv.state()
+        if b["t"] > a["t"]:
+            break
+    assert b["t"] > a["t"]
+    assert json.dumps(b)

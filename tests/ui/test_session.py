@@ -1,0 +1,134 @@
+"""The fixed-rate session: stick input flies the drone, input loss hovers, reset, ping."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command
+from autocomplete3d.ui import messages as m
+from autocomplete3d.ui.session import (
+    FlySession,
+    InputConfig,
+    ManualPipeline,
+    SessionConfig,
+    start_pose,
+)
+
+
+def _session(tmp_path, **kw) -> FlySession:
+    cfg = SessionConfig(seed=3, record_dir=str(tmp_path), **kw)
+    return FlySession(cfg, pipeline=ManualPipeline())
+
+
+def _fly(s: FlySession, seconds: float, inp: m.Input | None = None) -> None:
+    """Step for ``seconds``, sending ``inp`` every tick like a 60 Hz client would."""
+    for _ in range(round(seconds / s.dt)):
+        if inp is not None:
+            s.handle(inp)
+        s.step()
+
+
+def test_forward_stick_flies_along_the_heading(tmp_path):
+    s = _session(tmp_path)
+    p0 = s.state.position.copy()
+    assert s.state.yaw == pytest.approx(math.pi / 2)  # facing north
+    _fly(s, 2.0, m.Input(seq=5, forward=1.0, left=0, up=0, yaw=0))
+    d = s.state.position - p0
+    assert d[1] > 2.5 and abs(d[0]) < 0.05  # north, at up to 2 m/s
+    st = s.state_message()
+    assert st.ack_seq == 5 and st.pilot_active and st.assistant == "manual"
+    assert st.velocity[1] == pytest.approx(TUM_SIMULATOR.max_horizontal_speed_mps, rel=0.05)
+
+
+def test_sim_time_advances_by_the_fixed_step(tmp_path):
+    s = _session(tmp_path, sim_rate_hz=50.0)
+    _fly(s, 1.0)
+    assert s.counters["ticks"] == 50
+    assert s.t == pytest.approx(1.0)
+
+
+def test_stick_within_the_dead_zone_does_nothing(tmp_path):
+    s = _session(tmp_path, input=InputConfig(dead_zone=0.2))
+    p0 = s.state.position.copy()
+    _fly(s, 1.0, m.Input(seq=1, forward=0.19, left=-0.19, up=0.1, yaw=0.2))
+    assert np.allclose(s.state.position, p0, atol=1e-9)
+
+
+def test_input_mapping_rates_and_inverse():
+    cfg = InputConfig(dead_zone=0.1, max_speed_mps=1.0, max_climb_mps=0.4, max_yaw_rate_radps=1.0)
+    cmd = cfg.command(m.Input(seq=0, forward=1, left=-1, up=0.55, yaw=-0.1), TUM_SIMULATOR)
+    assert (cmd.vx, cmd.vy, cmd.yaw_rate) == (1.0, -1.0, 0.0)
+    assert cmd.vz == pytest.approx(0.4 * 0.5)
+    want = Command(vx=0.3, vy=-0.7, vz=0.1, yaw_rate=0.25)
+    back = cfg.command(cfg.axes(want, TUM_SIMULATOR), TUM_SIMULATOR)
+    assert back.as_array() == pytest.approx(want.as_array())
+
+
+def test_input_loss_hands_the_assistant_no_pilot(tmp_path):
+    s = _session(tmp_path, input=InputConfig(timeout_s=0.3))
+    s.handle(m.Input(seq=1, forward=1.0, left=0, up=0, yaw=0))
+    _fly(s, 0.25)
+    assert s.state_message().assistant == "manual"
+    _fly(s, 0.2)  # no input for 0.45 s > 0.3 s
+    st = s.state_message()
+    assert st.assistant == "hover" and not st.pilot_active
+    _fly(s, 2.0)
+    assert np.linalg.norm(s.state.velocity) < 0.05  # hovering
+
+
+def test_reset_returns_to_the_start_and_says_so(tmp_path):
+    s = _session(tmp_path)
+    start = s.state.position.copy()
+    _fly(s, 1.0, m.Input(seq=1, forward=1.0, left=0, up=1.0, yaw=0.5))
+    assert np.linalg.norm(s.state.position - start) > 1.0
+    s.handle(m.Reset())
+    out = s.step()
+    kinds = [x.kind for x in out if isinstance(x, m.EventMsg)]
+    assert kinds == ["reset"]
+    assert np.linalg.norm(s.state.position - start) < 0.01
+    assert s.state_message().ack_seq == 0
+
+
+def test_ping_answers_pong_with_the_nonce(tmp_path):
+    s = _session(tmp_path)
+    (reply,) = s.handle(m.Ping(nonce=77))
+    assert isinstance(reply, m.Pong) and reply.nonce == 77
+
+
+def test_change_points_are_handed_over_once(tmp_path):
+    s = _session(tmp_path)
+    s._change_points.append((1.0, 2.0, 3.0))
+    assert s.state_message().change_points == ((1.0, 2.0, 3.0),)
+    assert s.state_message().change_points == ()
+
+
+def test_start_pose_sees_every_primitive():
+    s = SessionConfig(seed=0)
+    sess = FlySession(s, pipeline=ManualPipeline())
+    pos, yaw = start_pose(sess.scene, 0.3)
+    for prim in sess.scene.primitives:
+        rel = prim.base_center[:2] - pos[:2]
+        bearing = math.atan2(rel[1], rel[0])
+        assert abs(bearing - yaw) < math.radians(30)
+    assert float(sess.scene.signed_distance(pos)) > 3.0
+
+
+@pytest.mark.parametrize("kw, needle", [
+    ({"sim_rate_hz": 30.0}, "sim_rate_hz must be in [50, 1000]"),
+    ({"state_rate_hz": 60.0}, "state_rate_hz must be <= 30"),
+    ({"seed": 1.5}, "seed must be an int"),
+    ({"n_primitives": 9}, "n_primitives"),
+])
+def test_bad_config_is_refused(kw, needle):
+    with pytest.raises(ValueError, match=needle.replace("[", r"\[").replace("]", r"\]")):
+        SessionConfig(**kw)
+
+
+def test_bad_input_config_is_refused():
+    with pytest.raises(ValueError, match="dead_zone"):
+        InputConfig(dead_zone=0.7)
+    with pytest.raises(ValueError, match="timeout_s"):
+        InputConfig(timeout_s=0)
