@@ -1,0 +1,373 @@
+"""Classifier inputs: resampling, pilot-invariant normalisation and train-time augmentation.
+
+Input: variable-length velocity commands ``(m, 3)`` (world ENU, m/s, equally spaced in time).
+Output: the network input ``(b, n, c)`` float32, ``n = 200`` by default.
+
+What varies between pilots and places and must not change the class:
+
+* **sample rate and duration** -- :func:`autocomplete3d.resample.interpolate` over normalised
+  time (after a box anti-alias filter when the motion is much longer than ``n``), or the
+  thesis's Algorithm 2 (:func:`autocomplete3d.resample.resample`, PAA down / zero pad up);
+* **speed and shape size** -- velocities are divided by the mean speed;
+* **heading** -- rotation about z so that the initial horizontal heading is +x;
+* **turning direction** -- a mirror (y -> -y) so that the net turning is counter-clockwise.
+
+The climb (vz) keeps its sign: climbing round a cone is a cue. Axis tilt is not normalised
+(the vertical is known); robustness to small tilts comes from augmentation.
+
+Channels: ``"velocity"`` is the thesis's three (vx, vy, vz), ``"kinematic"`` adds the
+horizontal speed and the turning rate, two quantities that separate the shapes directly
+(a box turns in bursts, a cone's horizontal speed or turning rate drifts).
+
+Everything here is pure NumPy so that inference needs no torch import.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from autocomplete3d.resample import DEFAULT_LENGTH, interpolate, resample
+
+RESAMPLINGS: tuple[str, ...] = ("interpolate", "paa")
+CHANNELS: dict[str, int] = {"velocity": 3, "kinematic": 5}
+
+#: Samples of the resampled motion averaged to find the initial heading.
+_HEADING_SAMPLES = 5
+
+
+@dataclass(frozen=True)
+class FeatureConfig:
+    """How a motion becomes a network input.
+
+    Parameters
+    ----------
+    length : int
+        Network input length ``n`` (200 in the thesis).
+    resampling : {"interpolate", "paa"}
+        Linear interpolation over normalised time (anti-aliased), or Algorithm 2 of the thesis.
+    normalise : bool
+        Divide by the mean speed, rotate the initial heading to +x, mirror to counter-clockwise.
+    channels : {"velocity", "kinematic"}
+        Three velocity channels (thesis) or five (plus horizontal speed and turning rate).
+    """
+
+    length: int = DEFAULT_LENGTH
+    resampling: str = "interpolate"
+    normalise: bool = True
+    channels: str = "kinematic"
+
+    def __post_init__(self) -> None:
+        if isinstance(self.length, bool) or not isinstance(self.length, (int, np.integer)):
+            raise ValueError(f"length must be an integer, got {self.length!r}")
+        if self.length < 8:
+            raise ValueError(f"length must be >= 8, got {self.length}")
+        if self.resampling not in RESAMPLINGS:
+            raise ValueError(
+                f"resampling must be one of {', '.join(RESAMPLINGS)}, got {self.resampling!r}"
+            )
+        if self.channels not in CHANNELS:
+            raise ValueError(
+                f"channels must be one of {', '.join(CHANNELS)}, got {self.channels!r}"
+            )
+        object.__setattr__(self, "length", int(self.length))
+        object.__setattr__(self, "normalise", bool(self.normalise))
+
+    @property
+    def n_channels(self) -> int:
+        """Number of input channels ``c``."""
+        return CHANNELS[self.channels]
+
+
+@dataclass(frozen=True)
+class AugmentConfig:
+    """Train-time random perturbations of a raw motion (all seeded through a Generator).
+
+    Parameters
+    ----------
+    yaw : bool
+        Rotate about z by a uniform random angle.
+    mirror : bool
+        Reflect y -> -y with probability 1/2 (the other turning direction).
+    tilt_max_rad : float
+        Rotate about a random horizontal axis by up to this angle, rad (axis tilt).
+    speed_scale : (float, float)
+        Log-uniform range of a global speed factor (speed and shape size).
+    time_stretch : (float, float)
+        Log-uniform range of a length factor (sample-rate change, by linear resampling).
+    speed_wobble : float
+        Amplitude of a slow random speed modulation ``1 + a sin(...)``, fraction.
+    noise : float
+        Standard deviation of white noise, as a fraction of the mean speed.
+    """
+
+    yaw: bool = True
+    mirror: bool = True
+    tilt_max_rad: float = 0.15
+    speed_scale: tuple[float, float] = (0.5, 2.0)
+    time_stretch: tuple[float, float] = (0.5, 2.0)
+    speed_wobble: float = 0.2
+    noise: float = 0.05
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.tilt_max_rad) or not 0.0 <= self.tilt_max_rad <= np.pi / 2:
+            raise ValueError(f"tilt_max_rad must be in [0, pi/2], got {self.tilt_max_rad!r}")
+        for name in ("speed_scale", "time_stretch"):
+            lo, hi = (float(x) for x in getattr(self, name))
+            if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 < lo <= hi):
+                raise ValueError(
+                    f"{name} must be a range 0 < lo <= hi, got {getattr(self, name)!r}"
+                )
+            object.__setattr__(self, name, (lo, hi))
+        if not np.isfinite(self.speed_wobble) or not 0.0 <= self.speed_wobble < 1.0:
+            raise ValueError(f"speed_wobble must be in [0, 1), got {self.speed_wobble!r}")
+        if not np.isfinite(self.noise) or self.noise < 0.0:
+            raise ValueError(f"noise must be >= 0, got {self.noise!r}")
+
+
+def check_motion(v, name: str = "motion") -> np.ndarray:
+    """Return ``v`` as a float ``(m, 3)`` array, ``m >= 1``; raise ``ValueError`` otherwise."""
+    arr = np.asarray(v, dtype=float)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"{name} must be a (m, 3) velocity array, got shape {arr.shape}")
+    if arr.shape[0] < 1:
+        raise ValueError(f"{name} is empty: a motion needs at least one sample")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains NaN or infinite values")
+    return arr
+
+
+def as_motion_list(X) -> list[np.ndarray]:
+    """Accept one motion ``(m, 3)``, a batch ``(b, m, 3)`` or a sequence of ``(m_i, 3)``."""
+    if isinstance(X, np.ndarray):
+        if X.ndim == 2:
+            return [check_motion(X)]
+        if X.ndim == 3:
+            return [check_motion(x, f"motion {i}") for i, x in enumerate(X)]
+        raise ValueError(f"X must be (m, 3), (b, m, 3) or a list of (m, 3), got shape {X.shape}")
+    if isinstance(X, (str, bytes)) or not isinstance(X, Sequence):
+        raise ValueError(
+            f"X must be an array or a sequence of (m, 3) arrays, got {type(X).__name__}"
+        )
+    if len(X) == 0:
+        raise ValueError("X is empty: give at least one motion")
+    return [check_motion(x, f"motion {i}") for i, x in enumerate(X)]
+
+
+def _rot_z(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _rot_axis(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rodrigues rotation matrix about a unit ``axis``."""
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+
+
+def stretch_time(v: np.ndarray, factor: float) -> np.ndarray:
+    """Linearly resample ``(m, 3)`` to ``max(2, round(m * factor))`` samples (sample-rate change)."""
+    m = v.shape[0]
+    if m < 2:
+        return v.copy()
+    m_new = max(2, int(round(m * factor)))
+    s_in = np.linspace(0.0, 1.0, m)
+    s_out = np.linspace(0.0, 1.0, m_new)
+    return np.stack([np.interp(s_out, s_in, v[:, k]) for k in range(3)], axis=1)
+
+
+def augment(v, rng: np.random.Generator, config: AugmentConfig | None = None) -> np.ndarray:
+    """One random perturbation of a raw motion (rotation, scale, stretch, wobble, noise).
+
+    Parameters
+    ----------
+    v : array_like, (m, 3)
+        Velocity commands, m/s.
+    rng : numpy.random.Generator
+        Source of randomness (seeded by the caller).
+    config : AugmentConfig, optional
+        Ranges; the defaults when omitted.
+
+    Returns
+    -------
+    np.ndarray
+        ``(m', 3)``, a new array; ``m'`` differs from ``m`` when time is stretched.
+    """
+    cfg = config or AugmentConfig()
+    x = check_motion(v)
+    rot = np.eye(3)
+    if cfg.yaw:
+        rot = _rot_z(rng.uniform(0.0, 2.0 * np.pi)) @ rot
+    if cfg.mirror and rng.random() < 0.5:
+        rot = np.diag([1.0, -1.0, 1.0]) @ rot
+    if cfg.tilt_max_rad > 0.0:
+        phi = rng.uniform(0.0, 2.0 * np.pi)
+        axis = np.array([np.cos(phi), np.sin(phi), 0.0])
+        rot = _rot_axis(axis, rng.uniform(0.0, cfg.tilt_max_rad)) @ rot
+    lo, hi = cfg.speed_scale
+    scale = float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
+    x = (x @ rot.T) * scale
+    lo, hi = cfg.time_stretch
+    if hi > lo or lo != 1.0:
+        x = stretch_time(x, float(np.exp(rng.uniform(np.log(lo), np.log(hi)))))
+    m = x.shape[0]
+    if cfg.speed_wobble > 0.0:
+        s = np.linspace(0.0, 1.0, m)
+        cycles = rng.uniform(0.3, 3.0)
+        gain = 1.0 + rng.uniform(0.0, cfg.speed_wobble) * np.sin(
+            2.0 * np.pi * cycles * s + rng.uniform(0.0, 2.0 * np.pi)
+        )
+        x = x * gain[:, None]
+    if cfg.noise > 0.0:
+        sigma = cfg.noise * float(np.mean(np.linalg.norm(x, axis=1)))
+        x = x + rng.normal(0.0, sigma, size=x.shape)
+    return x
+
+
+def _box_filter(v: np.ndarray, width: int) -> np.ndarray:
+    """Centred moving average over ``2 (width // 2) + 1`` samples, narrowed symmetrically at
+    the ends so every output stays centred on its own sample."""
+    c = np.cumsum(np.vstack([np.zeros((1, 3)), v]), axis=0)
+    m = v.shape[0]
+    idx = np.arange(m)
+    half = np.minimum(np.minimum(width // 2, idx), m - 1 - idx)
+    lo, hi = idx - half, idx + half + 1
+    return (c[hi] - c[lo]) / (hi - lo)[:, None]
+
+
+def resample_motion(v: np.ndarray, config: FeatureConfig) -> tuple[np.ndarray, int]:
+    """Resample one motion to ``(n, 3)``; also return how many leading samples are real."""
+    n = config.length
+    if config.resampling == "paa":
+        return resample(v, n), min(v.shape[0], n)
+    m = v.shape[0]
+    if m > 2 * n:
+        v = _box_filter(v, m // n)
+    return interpolate(v, n), n
+
+
+def normalise_batch(x: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Speed, heading and turning-direction normalisation of resampled motions.
+
+    Parameters
+    ----------
+    x : np.ndarray, (b, n, 3)
+        Resampled velocities, m/s; samples at or after ``valid[i]`` are padding (zeros).
+    valid : np.ndarray, (b,)
+        Number of real leading samples of each motion.
+
+    Returns
+    -------
+    np.ndarray
+        ``(b, n, 3)``: divided by the mean speed over the real samples, rotated about z so
+        the initial horizontal heading is +x, mirrored so the net turning is
+        counter-clockwise. A motion with no speed is returned unchanged.
+    """
+    b, n, _ = x.shape
+    mask = np.arange(n)[None, :] < valid[:, None]
+    speed = np.linalg.norm(x, axis=2)
+    mean_speed = (speed * mask).sum(axis=1) / np.maximum(mask.sum(axis=1), 1)
+    scale = np.where(mean_speed > 1e-9, mean_speed, 1.0)
+    u = x / scale[:, None, None]
+    # Initial heading: the first samples whose horizontal speed is a fair part of the typical
+    # one (a pilot may climb or hover before orbiting, where the heading means nothing).
+    h = np.linalg.norm(u[:, :, :2], axis=2)
+    h_masked = np.where(mask, h, np.nan)
+    with np.errstate(all="ignore"):
+        typical = np.nanmedian(np.where(mask.any(axis=1)[:, None], h_masked, 0.0), axis=1)
+    moving = mask & (h >= 0.3 * typical[:, None]) & (h > 1e-9)
+    rank = np.cumsum(moving, axis=1)
+    first = moving & (rank <= _HEADING_SAMPLES)
+    head = (u[:, :, :2] * first[:, :, None]).sum(axis=1)
+    angle = np.where(np.linalg.norm(head, axis=1) > 1e-12, np.arctan2(head[:, 1], head[:, 0]), 0.0)
+    c, s = np.cos(-angle)[:, None], np.sin(-angle)[:, None]
+    out = np.empty_like(u)
+    out[:, :, 0] = c * u[:, :, 0] - s * u[:, :, 1]
+    out[:, :, 1] = s * u[:, :, 0] + c * u[:, :, 1]
+    out[:, :, 2] = u[:, :, 2]
+    turning = _turn(out).sum(axis=1)
+    out[:, :, 1] *= np.where(turning < 0.0, -1.0, 1.0)[:, None]
+    return out
+
+
+def _turn(u: np.ndarray) -> np.ndarray:
+    """Horizontal cross product of consecutive samples, ``(b, n)`` (0 at the first sample)."""
+    cross = np.zeros(u.shape[:2])
+    cross[:, 1:] = u[:, :-1, 0] * u[:, 1:, 1] - u[:, :-1, 1] * u[:, 1:, 0]
+    return cross
+
+
+def _smooth_rows(a: np.ndarray, width: int, valid: np.ndarray) -> np.ndarray:
+    """Centred moving average of width ``width`` along axis 1 within each row's valid part."""
+    b, n = a.shape
+    mask = np.arange(n)[None, :] < valid[:, None]
+    c = np.concatenate([np.zeros((b, 1)), np.cumsum(a * mask, axis=1)], axis=1)
+    cnt = np.concatenate([np.zeros((b, 1)), np.cumsum(mask, axis=1)], axis=1)
+    idx = np.arange(n)
+    lo = np.clip(idx - width // 2, 0, n)
+    hi = np.clip(idx - width // 2 + width, 0, n)
+    out = (c[:, hi] - c[:, lo]) / np.maximum(cnt[:, hi] - cnt[:, lo], 1)
+    return out * mask
+
+
+def features(
+    X,
+    config: FeatureConfig | None = None,
+    *,
+    rng: np.random.Generator | None = None,
+    augmentation: AugmentConfig | None = None,
+) -> np.ndarray:
+    """Network input of one or more motions.
+
+    Parameters
+    ----------
+    X : array_like (m, 3) or (b, m, 3), or sequence of (m_i, 3)
+        Raw velocity commands, m/s, equally spaced in time.
+    config : FeatureConfig, optional
+        Resampling, normalisation and channels; the defaults when omitted.
+    rng : numpy.random.Generator, optional
+        Needed with ``augmentation``.
+    augmentation : AugmentConfig, optional
+        When given, each motion is first perturbed by :func:`augment`.
+
+    Returns
+    -------
+    np.ndarray
+        ``(b, n, c)`` float32.
+    """
+    cfg = config or FeatureConfig()
+    motions = as_motion_list(X)
+    if augmentation is not None:
+        if rng is None:
+            raise ValueError("augmentation needs rng, a seeded numpy Generator")
+        motions = [augment(v, rng, augmentation) for v in motions]
+    b, n = len(motions), cfg.length
+    x = np.empty((b, n, 3))
+    valid = np.empty(b, dtype=np.int64)
+    raw_len = np.empty(b, dtype=np.int64)
+    for i, v in enumerate(motions):
+        x[i], valid[i] = resample_motion(v, cfg)
+        raw_len[i] = v.shape[0]
+    if cfg.normalise:
+        x = normalise_batch(x, valid)
+    if cfg.channels == "velocity":
+        return x.astype(np.float32)
+    if cfg.normalise:
+        u = x
+    else:  # the extra channels are always scale-free, else they would dwarf the velocities
+        mask = np.arange(n)[None, :] < valid[:, None]
+        sp = (np.linalg.norm(x, axis=2) * mask).sum(axis=1) / np.maximum(valid, 1)
+        u = x / np.where(sp > 1e-9, sp, 1.0)[:, None, None]
+    hspeed = np.linalg.norm(u[:, :, :2], axis=2)
+    turn = _turn(u) * (n / (2.0 * np.pi))
+    turn[:, 0] = turn[:, 1]  # the first sample has no predecessor: repeat the next turn
+    # Linear interpolation of a sparse motion puts all its turning at the raw samples; a box
+    # filter spanning a few raw samples spreads it again, so the channel does not depend on
+    # the sample rate (and stick noise is damped).
+    width = np.where(raw_len < n, 2 * np.ceil(n / np.maximum(raw_len, 1)) + 1, 3).astype(int)
+    for w in np.unique(width):
+        rows = width == w
+        turn[rows] = _smooth_rows(turn[rows], int(w), valid[rows])
+    return np.concatenate([x, hspeed[:, :, None], turn[:, :, None]], axis=2).astype(np.float32)
