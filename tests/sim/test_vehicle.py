@@ -375,18 +375,30 @@ def test_random_flights_never_enter_obstacles_or_the_ground():
 
 
 class _CountingScene:
-    """The real scene, counting its distance queries."""
+    """The real scene, counting distance evaluations (one per primitive queried)."""
 
     def __init__(self, scene: Scene):
         self.scene, self.ground_z, self.queries = scene, scene.ground_z, 0
+        self.primitives = tuple(_CountingPrimitive(p, self) for p in scene.primitives)
 
     def signed_distance(self, points):
-        self.queries += 1
+        self.queries += len(self.primitives)
         return self.scene.signed_distance(points)
 
 
+class _CountingPrimitive:
+    def __init__(self, primitive, counter: _CountingScene):
+        self.primitive, self.counter = primitive, counter
+
+    def signed_distance(self, points):
+        self.counter.queries += 1
+        return self.primitive.signed_distance(points)
+
+
 def test_reusing_clearance_gives_the_same_flight_with_fewer_queries():
-    scene = Scene(primitives=(Cylinder(2.0, 6.0, Pose.from_axis([0.0, 0.0, 0.0], [0, 0, 1])),),
+    up = [0, 0, 1]
+    scene = Scene(primitives=(Cylinder(2.0, 6.0, Pose.from_axis([0.0, 0.0, 0.0], up)),
+                              Box(1.0, 1.0, 3.0, Pose.from_axis([6.0, 0.0, 0.0], up))),
                   ground_z=0.0)
     runs = {}
     for reuse in (False, True):

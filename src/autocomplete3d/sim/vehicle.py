@@ -403,18 +403,34 @@ class Quadrotor:
         # the radius, the airframe overlaps an obstacle by at most spacing / 2 = radius / 4.
         self._spacing = 0.5 * params.radius_m
         self._reuse_clearance = bool(reuse_clearance)
-        # Last exactly measured point and its clearance (valid for any later query: the
-        # scene is static). None until the first query.
-        self._ref: tuple[float, float, float, float] | None = None
+        # Obstacles queried separately, so that a step near one obstacle does not pay for the
+        # others: the scene's primitives when it exposes them, else the scene as a whole.
+        self._obstacles: tuple = ()
+        if scene is not None:
+            prims = tuple(getattr(scene, "primitives", ()) or ())
+            if reuse_clearance and prims and all(hasattr(q, "signed_distance") for q in prims):
+                self._obstacles = prims
+            else:
+                self._obstacles = (scene,)
+        # Per obstacle, the last exactly measured point and its distance (x, y, z, d): valid
+        # for any later query because the scene is static. None until first measured.
+        self._refs: list[tuple[float, float, float, float] | None] = [None] * len(
+            self._obstacles
+        )
 
     # ----------------------------------------------------------------------------- helpers
-    def _clearance(self, points: np.ndarray) -> np.ndarray:
-        """Signed distance (n,) m from points (n, 3) to the scene's primitives (not the ground)."""
-        d = np.asarray(self.scene.signed_distance(points), dtype=float).reshape(-1)
-        if d.shape[0] != points.shape[0]:
-            raise ValueError(
-                f"scene.signed_distance returned {d.shape[0]} distances for {points.shape[0]} points"
-            )
+    def _clearance(self, points: np.ndarray, obstacles=None) -> np.ndarray:
+        """Signed distance (n,) m from points (n, 3) to the nearest of ``obstacles`` (default:
+        the whole scene; the ground is not an obstacle here)."""
+        d = None
+        for ob in (self.scene,) if obstacles is None else obstacles:
+            dj = np.asarray(ob.signed_distance(points), dtype=float).reshape(-1)
+            if dj.shape[0] != points.shape[0]:
+                raise ValueError(
+                    f"signed_distance returned {dj.shape[0]} distances for "
+                    f"{points.shape[0]} points"
+                )
+            d = dj if d is None else np.minimum(d, dj)
         return d
 
     def _transitions(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -585,29 +601,40 @@ class Quadrotor:
                           False, wind_new, np.array([ax1, ay1]))
 
     def _sweep(self, x0, y0, z0, x1, y1, z1) -> tuple[bool, tuple[float, float, float]]:
-        """Sweep the airframe sphere from the old to the new position.
+        """Sweep the airframe sphere along the chord from the old to the new position.
 
-        Returns whether it hit and the last safe position along the segment.
+        Returns whether it hit and the last safe position along the chord.
         """
         r = self.params.radius_m
-        ref = self._ref
-        if ref is not None:
-            # The farthest point of the segment from the reference is an end point.
-            far = max(math.sqrt((x0 - ref[0]) ** 2 + (y0 - ref[1]) ** 2 + (z0 - ref[2]) ** 2),
-                      math.sqrt((x1 - ref[0]) ** 2 + (y1 - ref[1]) ** 2 + (z1 - ref[2]) ** 2))
-            if ref[3] - far >= r:
-                return False, (x1, y1, z1)
+        # Obstacles a previous measurement does not prove clear along the whole chord (the
+        # farthest chord point from a reference point is an end point).
+        near = []
+        for j, ref in enumerate(self._refs):
+            if ref is not None:
+                far = max(
+                    math.sqrt((x0 - ref[0]) ** 2 + (y0 - ref[1]) ** 2 + (z0 - ref[2]) ** 2),
+                    math.sqrt((x1 - ref[0]) ** 2 + (y1 - ref[1]) ** 2 + (z1 - ref[2]) ** 2),
+                )
+                if ref[3] - far >= r:
+                    continue
+            near.append(j)
+        if not near:
+            return False, (x1, y1, z1)
+        obstacles = [self._obstacles[j] for j in near]
         length = math.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2 + (z1 - z0) ** 2)
         n = max(1, math.ceil(length / self._spacing))
         frac = np.linspace(0.0, 1.0, n + 1)
         a = np.array([x0, y0, z0])
         b = np.array([x1, y1, z1])
         pts = a + frac[:, None] * (b - a)
-        d = self._clearance(pts)
+        d = None
+        for j, ob in zip(near, obstacles, strict=True):
+            dj = self._clearance(pts, (ob,))
+            if self._reuse_clearance:
+                self._refs[j] = (x1, y1, z1, float(dj[-1]))
+            d = dj if d is None else np.minimum(d, dj)
         bad = np.flatnonzero(d < r)
         if bad.size == 0:
-            if self._reuse_clearance:
-                self._ref = (x1, y1, z1, float(d[-1]))
             return False, (x1, y1, z1)
         i = int(bad[0])
         if i == 0:
@@ -616,7 +643,7 @@ class Quadrotor:
         lo, hi = float(frac[i - 1]), float(frac[i])
         for _ in range(12):
             mid = 0.5 * (lo + hi)
-            if self._clearance((a + mid * (b - a)).reshape(1, 3))[0] < r:
+            if self._clearance((a + mid * (b - a)).reshape(1, 3), obstacles)[0] < r:
                 hi = mid
             else:
                 lo = mid
