@@ -326,7 +326,7 @@ def test_flying_into_a_cylinder_stops_at_the_surface():
     s = states[hit]
     np.testing.assert_array_equal(s.velocity, np.zeros(3))
     clearance = float(scene.signed_distance(s.position.reshape(1, 3))[0])
-    assert TUM_SIMULATOR.radius_m - 0.01 <= clearance <= TUM_SIMULATOR.radius_m + 0.05
+    assert TUM_SIMULATOR.radius_m - 1e-9 <= clearance <= TUM_SIMULATOR.radius_m + 0.01
     # It stays stopped and never gets closer.
     for later in states[hit:]:
         assert later.collided
@@ -348,7 +348,7 @@ def test_no_tunnelling_through_a_thin_wall_at_large_steps(thickness):
     assert xs.max() < 3.05 - thickness / 2
     assert states[-1].collided
     wall_clearance = scene.signed_distance(np.array([s.position for s in states]))
-    assert wall_clearance.min() >= params.radius_m - 0.01
+    assert wall_clearance.min() >= params.radius_m - 1e-9
     # Without the wall the same flight goes far past it.
     free = Quadrotor(params)
     end = fly(free, free.initial_state([0.0, 0.0, 2.0]), Command(vx=10.0), 1.0, dt=0.1)[-1]
@@ -356,22 +356,33 @@ def test_no_tunnelling_through_a_thin_wall_at_large_steps(thickness):
 
 
 def test_random_flights_never_enter_obstacles_or_the_ground():
+    """Seeded flights aimed at random primitives (and the ground), with noisy commands."""
     scene = Scene.random(seed=3, n=3)
     rng = np.random.default_rng(11)
-    for params in (TUM_SIMULATOR, ARDRONE2):
-        quad = Quadrotor(params, scene=scene, seed=1)
+    crashes = 0
+    for episode in range(16):
+        params = (TUM_SIMULATOR, ARDRONE2)[episode % 2]
+        quad = Quadrotor(params, scene=scene, seed=episode)
         s = None
         while s is None:
             try:
-                s = quad.initial_state(np.r_[rng.uniform(-15, 15, 2), rng.uniform(0.5, 5.0)])
+                s = quad.initial_state(np.r_[rng.uniform(-20, 20, 2), rng.uniform(0.5, 5.0)])
             except ValueError:
                 s = None
-        for _ in range(300):
-            cmd = Command(*rng.uniform(-3, 3, 3), rng.uniform(-2, 2))
-            s = quad.step(s, cmd, 0.1)
+        target = scene.primitives[episode % 3].centroid() + rng.normal(0.0, 1.0, 3)
+        dt = (0.02, 0.1)[episode % 4 // 2]
+        for _ in range(round(20.0 / dt)):
+            v = target - s.position
+            v = 3.0 * v / max(np.linalg.norm(v), 1e-9) + rng.normal(0.0, 0.5, 3)
+            s = quad.step(s, command_from_world_velocity(v, s.yaw, rng.uniform(-2, 2)), dt)
             assert s.position[2] >= scene.ground_z
             clearance = float(scene.signed_distance(s.position.reshape(1, 3))[0])
-            assert clearance >= params.radius_m * 0.75
+            # Every state is clear by the radius (sampled, then bisected, on the chord).
+            assert clearance >= params.radius_m - 1e-9
+            if s.collided:
+                crashes += 1
+                break
+    assert crashes >= 12  # the flights did reach the obstacles and stopped at their surface
 
 
 class _CountingScene:
