@@ -260,32 +260,26 @@ class Pose:
         return Pose(d["position"], d["rotation"])
 
 
-# --------------------------------------------------------------------- 2D polyline kernel
-def _closest_on_polyline(q: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distance ``(n,)`` and closest point ``(n, 2)`` of 2D points ``q`` to a polyline."""
-    a = vertices[:-1]  # (s, 2) segment starts
-    ab = vertices[1:] - a  # (s, 2) segment vectors
-    rel = q[:, None, :] - a  # (n, s, 2)
-    t = np.clip(np.einsum("nsk,sk->ns", rel, ab) / np.einsum("sk,sk->s", ab, ab), 0.0, 1.0)
-    c = a + t[:, :, None] * ab  # (n, s, 2) closest point of each segment
-    d = np.linalg.norm(q[:, None, :] - c, axis=2)
-    best = np.argmin(d, axis=1)
-    rows = np.arange(q.shape[0])
-    return d[rows, best], c[rows, best]
-
-
-def _revolution_sd_closest(
-    local: np.ndarray, meridian: np.ndarray, inside: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Signed distance and local closest surface point of a solid of revolution about z."""
-    rho = np.hypot(local[:, 0], local[:, 1])
-    dist, c2 = _closest_on_polyline(np.column_stack([rho, local[:, 2]]), meridian)
+# ------------------------------------------------------------------ meridian kernels
+# Kernels take local coordinate rows x, y, z, each (n,): elementwise work on contiguous
+# rows is several times faster than on the columns of an (n, 3) array.
+def _radial(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distance ``rho`` (n,) from the local z axis and the unit radial direction (n,), (n,)."""
+    rho = np.sqrt(x * x + y * y)
     on_axis = rho < 1e-300
     safe = np.where(on_axis, 1.0, rho)
-    ux = np.where(on_axis, 1.0, local[:, 0] / safe)  # any azimuth will do on the axis
-    uy = np.where(on_axis, 0.0, local[:, 1] / safe)
-    closest = np.column_stack([c2[:, 0] * ux, c2[:, 0] * uy, c2[:, 1]])
-    return np.where(inside, -dist, dist) + 0.0, closest  # + 0.0 turns -0.0 into 0.0
+    # Any azimuth will do on the axis.
+    return rho, np.where(on_axis, 1.0, x / safe), np.where(on_axis, 0.0, y / safe)
+
+
+def _closest_on_segment(
+    rho: np.ndarray, z: np.ndarray, a: tuple[float, float], b: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Closest point ``(rho, z)`` and squared distance of meridian points to segment a-b."""
+    er, ez = b[0] - a[0], b[1] - a[1]
+    t = np.clip(((rho - a[0]) * er + (z - a[1]) * ez) / (er * er + ez * ez), 0.0, 1.0)
+    cr, cz = a[0] + t * er, a[1] + t * ez
+    return cr, cz, (rho - cr) ** 2 + (z - cz) ** 2
 
 
 # -------------------------------------------------------------------------- primitives
@@ -295,7 +289,8 @@ class _PrimitiveMixin:
     kind: ClassVar[Shape]
     pose: Pose
 
-    # subclasses: height, _centroid_height, bounding_radius, half_extent_at, _sd_closest_local
+    # subclasses: height, _centroid_height, bounding_radius, half_extent_at, and the local
+    # kernels _sd_local(x, y, z) -> (n,) and _closest_local(x, y, z) -> (3, n)
     @property
     def axis(self) -> np.ndarray:
         """(3,) world unit vector of the local ``+z`` axis."""
@@ -330,15 +325,21 @@ class _PrimitiveMixin:
         sd = self._signed_distance_valid(p)
         return float(sd[0]) if single else sd
 
+    def _local_rows(self, p: np.ndarray) -> np.ndarray:
+        """(3, n) local coordinates of validated ``(n, 3)`` world points."""
+        rot = self.pose.rotation
+        return rot.T @ p.T - (rot.T @ self.pose.position)[:, None]
+
     def _signed_distance_valid(self, p: np.ndarray) -> np.ndarray:
         """Signed distance of already validated ``(n, 3)`` world points."""
-        return self._sd_closest_local((p - self.pose.position) @ self.pose.rotation)[0]
+        x, y, z = self._local_rows(p)
+        return self._sd_local(x, y, z) + 0.0  # + 0.0 turns -0.0 into 0.0
 
     def closest_point(self, points: Any) -> np.ndarray:
         """Closest point on the surface ``(n, 3)`` (m, world) of points ``(n, 3)``, inside or out."""
         p, single = _as_points(points)
-        _, c = self._sd_closest_local(self.pose.local_from_world(p))
-        out = self.pose.world_from_local(c)
+        x, y, z = self._local_rows(p)
+        out = (self.pose.rotation @ self._closest_local(x, y, z)).T + self.pose.position
         return out[0] if single else out
 
     def collides(self, points: Any, margin: float = 0.0) -> np.ndarray | bool:
@@ -384,12 +385,25 @@ class Cylinder(_PrimitiveMixin):
         self._check_height(h)
         return self.radius
 
-    def _sd_closest_local(self, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _sd_local(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        # Meridian rectangle [0, r] x [0, h]: exact outside (corner = rim) and inside.
+        dr = np.sqrt(x * x + y * y) - self.radius
+        dz = np.abs(z - 0.5 * self.height) - 0.5 * self.height
+        pr, pz = np.maximum(dr, 0.0), np.maximum(dz, 0.0)
+        return np.sqrt(pr * pr + pz * pz) + np.minimum(np.maximum(dr, dz), 0.0)
+
+    def _closest_local(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
         r, h = self.radius, self.height
-        meridian = np.array([[0.0, 0.0], [r, 0.0], [r, h], [0.0, h]])
-        z = local[:, 2]
-        inside = (np.hypot(local[:, 0], local[:, 1]) <= r) & (z >= 0.0) & (z <= h)
-        return _revolution_sd_closest(local, meridian, inside)
+        rho, ux, uy = _radial(x, y)
+        cr, cz = np.minimum(rho, r), np.clip(z, 0.0, h)  # outside: clamp to the solid
+        inside = (rho <= r) & (z >= 0.0) & (z <= h)
+        # Inside: go to the nearest of the side, the base and the top.
+        side = inside & (r - rho <= np.minimum(z, h - z))
+        base = inside & ~side & (z <= h - z)
+        top = inside & ~side & ~base
+        cr = np.where(side, r, cr)
+        cz = np.where(base, 0.0, np.where(top, h, cz))
+        return np.stack([cr * ux, cr * uy, cz])
 
     def to_dict(self) -> dict:
         return {"kind": self.kind.value, "radius": self.radius, "height": self.height,
@@ -425,13 +439,29 @@ class Cone(_PrimitiveMixin):
         hv = self._check_height(h)
         return self.base_radius * (1.0 - hv / self.height)
 
-    def _sd_closest_local(self, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _meridian(self, x: np.ndarray, y: np.ndarray, z: np.ndarray):
+        """Nearest of the base segment (0,0)-(r,0) and the slant (r,0)-(0,h) in (rho, z).
+
+        For rho >= 0 these two segments are the whole boundary of the symmetric section
+        nearest the point; the axis itself is not surface.
+        """
         r, h = self.base_radius, self.height
-        meridian = np.array([[0.0, 0.0], [r, 0.0], [0.0, h]])
-        rho = np.hypot(local[:, 0], local[:, 1])
-        z = local[:, 2]
+        rho, ux, uy = _radial(x, y)
+        br, bz, bd2 = _closest_on_segment(rho, z, (0.0, 0.0), (r, 0.0))
+        sr, sz, sd2 = _closest_on_segment(rho, z, (r, 0.0), (0.0, h))
+        base = bd2 <= sd2
+        return rho, ux, uy, np.where(base, br, sr), np.where(base, bz, sz), np.minimum(bd2, sd2)
+
+    def _sd_local(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        r, h = self.base_radius, self.height
+        rho, _, _, _, _, d2 = self._meridian(x, y, z)
         inside = (z >= 0.0) & (rho * h <= r * (h - z))
-        return _revolution_sd_closest(local, meridian, inside)
+        d = np.sqrt(d2)
+        return np.where(inside, -d, d)
+
+    def _closest_local(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        _, ux, uy, cr, cz, _ = self._meridian(x, y, z)
+        return np.stack([cr * ux, cr * uy, cz])
 
     def to_dict(self) -> dict:
         return {"kind": self.kind.value, "base_radius": self.base_radius, "height": self.height,
@@ -473,19 +503,24 @@ class Box(_PrimitiveMixin):
         self._check_height(h)
         return np.array([0.5 * self.size_x, 0.5 * self.size_y])
 
-    def _sd_closest_local(self, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        half = 0.5 * np.array([self.size_x, self.size_y, self.size_z])
-        center = np.array([0.0, 0.0, half[2]])
-        q = local - center
+    def _sd_local(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        hx, hy, hz = 0.5 * self.size_x, 0.5 * self.size_y, 0.5 * self.size_z
+        dx, dy, dz = np.abs(x) - hx, np.abs(y) - hy, np.abs(z - hz) - hz
+        px, py, pz = np.maximum(dx, 0.0), np.maximum(dy, 0.0), np.maximum(dz, 0.0)
+        inner = np.minimum(np.maximum(np.maximum(dx, dy), dz), 0.0)
+        return np.sqrt(px * px + py * py + pz * pz) + inner
+
+    def _closest_local(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        half = 0.5 * np.array([[self.size_x], [self.size_y], [self.size_z]])  # (3, 1)
+        q = np.stack([x, y, z - half[2, 0]])
         d = np.abs(q) - half
-        sd = np.linalg.norm(np.maximum(d, 0.0), axis=1) + np.minimum(d.max(axis=1), 0.0)
-        outside = np.any(d > 0.0, axis=1)
         closest = np.clip(q, -half, half)
         # Inside: push the coordinate of the nearest face onto that face.
-        rows = np.flatnonzero(~outside)
-        k = np.argmax(d[rows], axis=1)
-        closest[rows, k] = np.where(q[rows, k] >= 0.0, half[k], -half[k])
-        return sd, closest + center
+        cols = np.flatnonzero((d <= 0.0).all(axis=0))
+        k = np.argmax(d[:, cols], axis=0)
+        closest[k, cols] = np.where(q[k, cols] >= 0.0, half[k, 0], -half[k, 0])
+        closest[2] += half[2, 0]
+        return closest
 
     def to_dict(self) -> dict:
         return {"kind": self.kind.value, "size_x": self.size_x, "size_y": self.size_y,
