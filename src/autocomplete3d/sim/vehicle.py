@@ -368,12 +368,15 @@ class Quadrotor:
     scene : obstacles and ground; ``None`` means free space above the ground plane z = 0.
     wind : optional wind; gusts are drawn from ``numpy.random.default_rng(seed)``.
     seed : seed of the gust process; equal seeds and calls give identical flights.
-    reuse_clearance : skip the scene query when a clearance measured earlier proves the step
-        safe. Exact distances are 1-Lipschitz, so a point at distance ``d`` from an obstacle
-        has every point within ``d - r`` of it clear by ``r``; the answers are the same as
-        with a query every step (``False``, kept as the benchmark baseline), only cheaper.
-        Needs ``scene.signed_distance`` to be a true (1-Lipschitz) distance, as
-        :class:`~autocomplete3d.sim.world.Scene`'s is.
+    reuse_clearance : skip the distance query when a clearance measured earlier proves the
+        step safe: distances are 1-Lipschitz, so a point at distance ``d`` (or at least ``d``)
+        from an obstacle has every point within ``d - r`` of it clear by ``r``. The answers
+        are those of a query every step (``False``, kept as the benchmark baseline), only
+        cheaper. When the scene exposes ``primitives`` (each with ``signed_distance``), they
+        are queried one by one, so only those near the vehicle cost anything; the scene's
+        ``signed_distance`` must then be their minimum, as in
+        :class:`~autocomplete3d.sim.world.Scene`. Otherwise ``scene.signed_distance`` is
+        queried and may be exact or a lower bound of the distance.
     """
 
     def __init__(
