@@ -81,3 +81,11 @@ def fly_server(tmp_path: Path) -> Iterator:
     yield make
     for s in servers:
         s.stop()
+
+
+@pytest.fixture(scope="module")
+def shared_fly_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[FlyServer]:
+    """One server (seed 3) shared by the tests of a module."""
+    s = FlyServer(free_port(), 3, tmp_path_factory.mktemp("recordings")).start()
+    yield s
+    s.stop()

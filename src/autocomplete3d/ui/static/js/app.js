@@ -71,6 +71,7 @@ const handlers = {
       return;
     }
     dbg.hellos++;
+    dbg.hello = msg;
     if (msg.session_id !== dbg.sessionId) {
       dbg.sessionId = msg.session_id;
       world.build(msg);

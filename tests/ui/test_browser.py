@@ -1,0 +1,291 @@
+"""The page in a real browser: Debian's chromium, headless, driven by Playwright.
+
+Software WebGL comes from chromium's default flags (SwiftShader). The WebXR tests inject
+the IWER emulator (tests/ui/vendor/iwer, test-only). Set ``AC3D_SCREENSHOTS=1`` to write the
+README screenshots to docs/img/.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from autocomplete3d.ui import messages as m
+
+CHROMIUM = "/usr/bin/chromium"
+pytestmark = [
+    pytest.mark.browser,
+    pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="needs Debian chromium"),
+]
+sync_api = pytest.importorskip("playwright.sync_api")
+Image = pytest.importorskip("PIL.Image")
+
+VIEWPORT = {"width": 480, "height": 360}
+ARGS = ["--no-sandbox", "--disable-background-networking", "--disable-component-update",
+        "--no-first-run", "--disable-sync"]
+IWER = Path(__file__).parent / "vendor" / "iwer" / "iwer.min.js"
+DOCS_IMG = Path(__file__).resolve().parents[2] / "docs" / "img"
+#: Hue (deg) of each class colour of the page (cylinder #3b82f6, cone #f97316, box #22c55e).
+CLASS_HUES = {"cylinder": 217.0, "cone": 25.0, "box": 142.0}
+
+PAD_STUB = """
+window.__pad = { axes: [0, 0, 0, 0],
+                 buttons: Array.from({ length: 17 }, () => ({ pressed: false, value: 0 })) };
+navigator.getGamepads = () => [{ id: "stub pad", index: 0, connected: true, mapping: "standard",
+  axes: window.__pad.axes, buttons: window.__pad.buttons, timestamp: performance.now() }];
+"""
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator:
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        yield b
+        b.close()
+
+
+class Page:
+    """A page of the fly UI with its console errors collected."""
+
+    def __init__(self, browser, url: str, init_scripts: tuple[str, ...] = (),
+                 query: str = "") -> None:
+        self.ctx = browser.new_context(viewport=VIEWPORT)
+        for script in init_scripts:
+            self.ctx.add_init_script(script)
+        self.page = self.ctx.new_page()
+        self.errors: list[str] = []
+        self.page.on("console", lambda msg: msg.type == "error" and self.errors.append(msg.text))
+        self.page.on("pageerror", lambda exc: self.errors.append(str(exc)))
+        self.page.goto(url + "/" + query)
+        self.wait("window.__ac3d && window.__ac3d.state && window.__ac3d.world.frames > 2")
+
+    def wait(self, expr: str, timeout_s: float = 20.0) -> None:
+        self.page.wait_for_function(expr, timeout=timeout_s * 1000)
+
+    def js(self, expr: str):
+        return self.page.evaluate(expr)
+
+    def close(self) -> None:
+        self.ctx.close()
+
+
+@pytest.fixture
+def open_page(browser) -> Iterator:
+    pages: list[Page] = []
+
+    def make(url: str, *init_scripts: str, query: str = "") -> Page:
+        pg = Page(browser, url, init_scripts, query)
+        pages.append(pg)
+        return pg
+
+    yield make
+    for pg in pages:
+        pg.close()
+
+
+def _wait_state(server, pred, timeout_s: float = 15.0) -> dict:
+    """Poll the server's state until ``pred(state)``."""
+    deadline = time.monotonic() + timeout_s
+    st = server.state()
+    while not pred(st):
+        if time.monotonic() > deadline:
+            raise AssertionError(f"server state never satisfied the condition: {st}")
+        time.sleep(0.05)
+        st = server.state()
+    return st
+
+
+def _class_pixels(png: bytes) -> dict[str, int]:
+    """Pixels per class colour (by hue, saturated, not too dark), plus sky and ground."""
+    rgb = np.asarray(Image.open(io.BytesIO(png)).convert("RGB").resize((160, 120)), dtype=float)
+    r, g, b = (rgb[..., i] for i in range(3))
+    mx, mn = rgb.max(axis=-1), rgb.min(axis=-1)
+    sat = np.where(mx > 0, (mx - mn) / np.maximum(mx, 1), 0.0)
+    val = mx / 255
+    hue = np.degrees(np.arctan2(np.sqrt(3) * (g - b), 2 * r - g - b)) % 360
+    sky = (np.abs(r - 0xA9) < 14) & (np.abs(g - 0xCB) < 14) & (np.abs(b - 0xE8) < 14)
+    counts = {"sky": int(sky.sum()),
+              "ground": int(((sat < 0.25) & (val > 0.15) & (val < 0.6) & ~sky).sum())}
+    vivid = (sat > 0.45) & (val > 0.2) & ~sky
+    for name, h in CLASS_HUES.items():
+        counts[name] = int((vivid & (np.abs((hue - h + 180) % 360 - 180) < 15)).sum())
+    return counts
+
+
+def test_page_renders_the_scene_without_console_errors(shared_fly_server, open_page):
+    pg = open_page(shared_fly_server.url)
+    hello_kinds = set(pg.js("window.__ac3d.hello.scene.primitives.map((p) => p.kind)"))
+    assert hello_kinds == {"box", "cylinder"}  # seed 3: no cone, so no orange either
+    pg.js("document.getElementById('hud').style.visibility = 'hidden';"
+          "document.getElementById('VRButton').style.visibility = 'hidden'")
+    pg.wait("window.__ac3d.world.frames > 8")
+    png = pg.page.locator("#view canvas").screenshot()
+    counts = _class_pixels(png)
+    total = 160 * 120
+    assert counts["sky"] > 0.2 * total, counts
+    assert counts["ground"] > 0.2 * total, counts
+    for kind in CLASS_HUES:  # the scene's primitives show in their class colour, only those
+        if kind in hello_kinds:
+            assert counts[kind] > 0.005 * total, (kind, counts)
+        else:
+            assert counts[kind] < 0.0005 * total, (kind, counts)
+    assert pg.js("window.__ac3d.connected") is True
+    assert pg.js("window.__ac3d.protocolProblems") == []
+    assert pg.errors == []
+    if os.environ.get("AC3D_SCREENSHOTS"):
+        pg.js("document.getElementById('hud').style.visibility = 'visible'")
+        DOCS_IMG.mkdir(parents=True, exist_ok=True)
+        pg.page.screenshot(path=str(DOCS_IMG / "fly_fpv.png"))
+
+
+def test_js_protocol_agrees_with_the_python_schema(shared_fly_server, open_page):
+    pg = open_page(shared_fly_server.url)
+    out = pg.js("""async () => {
+        const p = await import('/static/js/protocol.js');
+        const schema = window.__ac3d.protocol;
+        const candidates = [
+          {type: 'input', seq: 1, forward: 0, left: 0, up: 0, yaw: 0},
+          {type: 'input', seq: 1.5, forward: 0, left: 0, up: 0, yaw: 0},
+          {type: 'input', seq: 1, forward: '0', left: 0, up: 0, yaw: 0},
+          {type: 'input', seq: 1, forward: 0, left: 0, up: 0},
+          {type: 'input', seq: 1, forward: 0, left: 0, up: 0, yaw: 0, roll: 0},
+          {type: 'record', action: 'start', label: 'cone'},
+          {type: 'record', action: 'pause'},
+          {type: 'record', action: 'stop', label: null},
+          {type: 'record', label: 'box'},
+          {type: 'ping'}, {type: 'ping', nonce: 'x'}, {type: 'accept', now: true},
+          {type: 'warp'},
+        ];
+        return {
+          examples: p.examples(),
+          builders: Object.keys(p.BUILDERS), serverTypes: p.SERVER_TYPES,
+          problems: p.checkAgainst(schema),
+          verdicts: candidates.map((c) => [c, p.validate(c, schema, 'client') === null]),
+          stateOk: p.validate(window.__ac3d.state, schema, 'server'),
+          version: p.PROTOCOL_VERSION,
+        };
+    }""")
+    assert out["version"] == m.PROTOCOL_VERSION
+    assert sorted(out["builders"]) == sorted(m.CLIENT_MESSAGES)
+    assert sorted(out["serverTypes"]) == sorted(m.SERVER_MESSAGES)
+    assert out["problems"] == []
+    assert out["stateOk"] is None  # what the server sent validates in JS too
+    types_built = set()
+    for msg in out["examples"]:  # every JS builder's output is valid for Python
+        parsed = m.parse_client(msg)
+        assert parsed.to_dict() == {**parsed.to_dict(), **msg}
+        types_built.add(parsed.type)
+    assert types_built == set(m.CLIENT_MESSAGES)
+    for candidate, js_ok in out["verdicts"]:  # JS validate() and Python agree
+        try:
+            m.parse_client(candidate)
+            py_ok = True
+        except ValueError:
+            py_ok = False
+        assert js_ok == py_ok, candidate
+    assert pg.errors == []
+
+
+def test_keyboard_flies_the_drone(shared_fly_server, open_page):
+    srv = shared_fly_server
+    pg = open_page(srv.url)
+    s0 = srv.state()
+    pg.page.keyboard.down("KeyW")
+    pg.page.keyboard.down("ArrowUp")
+    try:
+        s1 = _wait_state(srv, lambda s: s["position"][1] > s0["position"][1] + 1.0
+                         and s["position"][2] > s0["position"][2] + 0.2)
+    finally:
+        pg.page.keyboard.up("KeyW")
+        pg.page.keyboard.up("ArrowUp")
+    assert s1["pilot_active"]
+    pg.page.keyboard.down("KeyQ")  # yaw left (anticlockwise)
+    try:
+        _wait_state(srv, lambda s: s["yaw_rate"] > 0.5)
+    finally:
+        pg.page.keyboard.up("KeyQ")
+    s2 = _wait_state(srv, lambda s: abs(s["yaw_rate"]) < 0.05 and
+                     s["counters"]["inputs"] > s1["counters"]["inputs"])
+    assert s2["yaw"] > s1["yaw"] + 0.1
+    accepts = s2["counters"]["accepts"]
+    pg.page.keyboard.press("Enter")
+    _wait_state(srv, lambda s: s["counters"]["accepts"] == accepts + 1)
+    pg.page.keyboard.press("KeyX")  # reset: back to the start
+    st = _wait_state(srv, lambda s: s["counters"]["resets"] >= 1 and
+                     abs(s["position"][1] - s0["position"][1]) < 0.3)
+    assert st["position"][2] == pytest.approx(2.0, abs=0.1)
+    assert pg.errors == []
+
+
+def test_stubbed_gamepad_flies_the_drone(shared_fly_server, open_page):
+    srv = shared_fly_server
+    pg = open_page(srv.url, PAD_STUB)
+    s0 = srv.state()
+    pg.js("window.__pad.axes[3] = -1; window.__pad.axes[0] = -0.6")  # right up, left left
+    s1 = _wait_state(srv, lambda s: s["yaw_rate"] > 0.5 and
+                     abs(s["velocity"][0]) + abs(s["velocity"][1]) > 1.0)
+    pg.js("window.__pad.axes[3] = 0; window.__pad.axes[0] = 0")
+    s2 = _wait_state(srv, lambda s: abs(s["yaw_rate"]) < 0.05)
+    assert s2["yaw"] != pytest.approx(s0["yaw"], abs=0.05)
+    assert s1["pilot_active"]
+    accepts = s2["counters"]["accepts"]
+    pg.js("window.__pad.buttons[0].pressed = true")  # A / cross: accept
+    _wait_state(srv, lambda s: s["counters"]["accepts"] == accepts + 1)
+    pg.js("window.__pad.buttons[0].pressed = false")
+    assert ["accept", "gamepad"] in pg.js("window.__ac3d.buttons")
+    pg.js("window.__pad.buttons[8].pressed = true")  # back / share: reset
+    _wait_state(srv, lambda s: abs(s["position"][1] - s0["position"][1]) < 0.3
+                and abs(s["yaw"] - s0["yaw"]) < 0.01)
+    pg.js("window.__pad.buttons[8].pressed = false")
+    assert pg.errors == []
+
+
+def test_page_recovers_after_the_server_restarts(fly_server, open_page):
+    srv = fly_server(3)
+    pg = open_page(srv.url)
+    first = pg.js("window.__ac3d.sessionId")
+    srv.restart()
+    pg.wait(f"window.__ac3d.sessionId && window.__ac3d.sessionId !== '{first}' && "
+            "window.__ac3d.connected", timeout_s=30)
+    # chromium itself logs the refused connections of the outage; nothing else may fail
+    outage = [e for e in pg.errors if "ERR_CONNECTION_REFUSED" in e]
+    assert outage and len(outage) == len(pg.errors), pg.errors
+    pg.errors.clear()
+    pg.wait("window.__ac3d.state.t < 20 && window.__ac3d.hellos >= 2")
+    pg.page.keyboard.down("KeyW")
+    try:
+        s0 = srv.state()
+        _wait_state(srv, lambda s: s["position"][1] > s0["position"][1] + 0.5)
+    finally:
+        pg.page.keyboard.up("KeyW")
+    assert pg.errors == []
+
+
+def test_enter_vr_with_the_iwer_emulator_and_accept_by_controller(shared_fly_server, open_page):
+    srv = shared_fly_server
+    install = ("window.__xrdevice = new IWER.XRDevice(IWER.metaQuest3);"
+               "window.__xrdevice.installRuntime({ forceInstall: true });")
+    pg = open_page(srv.url, IWER.read_text(), install)
+    pg.wait("document.getElementById('VRButton').textContent === 'ENTER VR'")
+    pg.page.click("#VRButton")
+    pg.wait("window.__ac3d.xrPresenting === true")
+    frames = pg.js("window.__ac3d.world.frames")
+    pg.wait(f"window.__ac3d.world.frames > {frames + 3}")  # XR frames are rendered
+    assert pg.js("window.__ac3d.world.renderer.xr.isPresenting") is True
+    s0 = srv.state()
+    accepts = s0["counters"]["accepts"]
+    pg.js("window.__xrdevice.controllers.right.updateButtonValue('a-button', 1)")
+    _wait_state(srv, lambda s: s["counters"]["accepts"] == accepts + 1)
+    pg.js("window.__xrdevice.controllers.right.updateButtonValue('a-button', 0)")
+    assert ["accept", "xr"] in pg.js("window.__ac3d.buttons")
+    pg.js("window.__xrdevice.controllers.right.updateAxes('thumbstick', 0, -1)")  # forward
+    s1 = _wait_state(srv, lambda s: abs(s["velocity"][0]) + abs(s["velocity"][1]) > 1.0)
+    pg.js("window.__xrdevice.controllers.right.updateAxes('thumbstick', 0, 0)")
+    assert s1["pilot_active"]
+    assert pg.errors == []
