@@ -48,15 +48,18 @@ _PREFIX = {
 _COMMON = ("centre_x_m", "centre_y_m", "height_m", "phase0_rad", "angular_rate_radps")
 _SHAPE_NAMES = {
     Shape.CYLINDER: ("radius_m", "pitch_m_per_rad"),
-    Shape.CONE: ("radius_m", "pitch_m_per_rad", "taper_per_rad"),
+    Shape.CONE: ("radius_m", "pitch_m_per_rad", "radius_slope"),
     Shape.BOX: ("half_size_a_m", "half_size_b_m", "corner_fraction", "pitch_m_per_rad"),
 }
 
 
-def parameter_names(shape: Shape | str) -> tuple[str, ...]:
-    """Names of the entries of :attr:`FitResult.x` for ``shape``."""
+def parameter_names(shape: Shape | str, cone_model: str = "linear") -> tuple[str, ...]:
+    """Names of the entries of :attr:`FitResult.x` for ``shape`` (and cone model)."""
     sh = parse_shape(shape)
-    return _PREFIX[sh] + _COMMON + _SHAPE_NAMES[sh]
+    names = _PREFIX[sh] + _COMMON + _SHAPE_NAMES[sh]
+    if sh is Shape.CONE and cone_model == "exponential":
+        names = names[:-1] + ("taper_per_rad",)
+    return names
 
 
 @dataclass(frozen=True)
@@ -176,9 +179,9 @@ def _local_jac(shape: Shape, cone_model: str, d: int, sx: np.ndarray, phase: flo
         e = np.exp(-sx[2] * s)
         rho = r * e
         drho_dr, drho_ds, drho_dk = e, -sx[2] * rho, -s * rho
-    else:
-        rho = r * (1.0 - sx[2] * s)
-        drho_dr, drho_ds, drho_dk = 1.0 - sx[2] * s, np.full(n, -r * sx[2]), -r * s
+    else:  # r + c p s
+        rho = r + sx[2] * p * s
+        drho_dr, drho_ds, drho_dk = np.ones(n), np.full(n, sx[2] * p), p * s
     loc = np.stack([rho * c, rho * sn, p * s], axis=-1)
     out[:, 0, 0], out[:, 1, 0] = -rho * sn, rho * c
     out[:, 0, 1] = (drho_ds * c - rho * d * sn) * tau
@@ -186,6 +189,8 @@ def _local_jac(shape: Shape, cone_model: str, d: int, sx: np.ndarray, phase: flo
     out[:, 2, 1] = p * tau
     out[:, 0, 2], out[:, 1, 2] = drho_dr * c, drho_dr * sn
     out[:, 2, 3] = s
+    if shape is Shape.CONE and cone_model == "linear":  # the radius depends on the pitch too
+        out[:, 0, 3], out[:, 1, 3] = sx[2] * s * c, sx[2] * s * sn
     if shape is Shape.CONE:
         out[:, 0, 4], out[:, 1, 4] = drho_dk * c, drho_dk * sn
     return loc, out
@@ -255,7 +260,7 @@ def _params_from_x(model: _Model, x: np.ndarray, origin: np.ndarray, t_ref: floa
             sp[3] = -sp[3]
         else:
             sp[1] = -sp[1]
-            if model.shape is Shape.CONE:
+            if model.shape is Shape.CONE and model.cone_model == "exponential":
                 sp[2] = -sp[2]
     common = dict(shape=model.shape, rotation=rot, translation=tr + origin, direction=d,
                   angular_rate_radps=omega, t_ref_s=t_ref)
@@ -266,11 +271,14 @@ def _params_from_x(model: _Model, x: np.ndarray, origin: np.ndarray, t_ref: floa
                         phase0_rad=float(np.mod(phase, TWO_PI)), **common)
     else:
         r = sp[0]
-        if r < 0:
+        if r < 0:  # a negative radius is the opposite side of the axis
             r, phase = -r, phase + math.pi
+            if model.shape is Shape.CONE and model.cone_model == "linear":
+                sp[2] = -sp[2]
         extra = {}
         if model.shape is Shape.CONE:
-            extra = dict(taper_per_rad=sp[2], cone_model=model.cone_model)
+            key = "radius_slope" if model.cone_model == "linear" else "taper_per_rad"
+            extra = {key: sp[2], "cone_model": model.cone_model}
         p = HelixParams(radius_m=r, pitch_m_per_rad=sp[1], phase0_rad=float(np.mod(phase, TWO_PI)),
                         **extra, **common)
     return p.canonical()
@@ -333,12 +341,17 @@ def _derived_std(shape: Shape, std: dict[str, float], params: HelixParams) -> di
 
 def finish(shape: Shape, params: HelixParams, x: np.ndarray, fun: np.ndarray, jac: np.ndarray,
            positions: np.ndarray, cost: float, success: bool, message: str, nfev: int,
-           names: tuple[str, ...], method: str, loss: str, config: ReliabilityConfig) -> FitResult:
-    """Assemble a :class:`FitResult` (shared with the thesis baseline)."""
+           names: tuple[str, ...], method: str, loss: str, config: ReliabilityConfig,
+           fun_w: np.ndarray | None = None) -> FitResult:
+    """Assemble a :class:`FitResult` (shared with the thesis baseline).
+
+    ``fun`` (3n,) are the plain residuals (model - data); ``jac`` and ``fun_w`` the Jacobian
+    and residuals the solver saw (robustly weighted, if so), used for ``param_std``.
+    """
     res3 = fun.reshape(-1, 3)
     dist = np.sqrt(np.sum(res3**2, axis=1))
     rmse = float(np.sqrt(np.mean(dist**2)))
-    std = param_std_from_jacobian(jac, fun, names)
+    std = param_std_from_jacobian(jac, fun if fun_w is None else fun_w, names)
     if shape is not None and "rot_x_rad" in std:
         std = _derived_std(shape, std, params)
     arc = _data_arc(params, positions)
@@ -347,6 +360,61 @@ def finish(shape: Shape, params: HelixParams, x: np.ndarray, fun: np.ndarray, ja
                      rmse=rmse, success=bool(success), message=str(message), nfev=int(nfev),
                      param_std=std, reliable=not reason, reason=reason, arc_rad=arc,
                      residual_m=dist, method=method, loss=loss)
+
+
+# -- robust loss per point ---------------------------------------------------------------------
+def _loss_weight(loss: str, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``w2 = rho(z) / z`` and ``d w2 / dz`` for SciPy's loss functions ``rho``, stable at 0."""
+    if loss == "soft_l1":  # rho = 2 (sqrt(1 + z) - 1)
+        q = np.sqrt(1.0 + z)
+        return 2.0 / (1.0 + q), -1.0 / (q * (1.0 + q) ** 2)
+    if loss == "huber":  # rho = z (z <= 1), 2 sqrt(z) - 1
+        big = z > 1.0
+        rz = np.sqrt(np.where(big, z, 1.0))
+        zz = np.where(big, z, 1.0)
+        return np.where(big, (2.0 * rz - 1.0) / zz, 1.0), np.where(big, (1.0 - rz) / zz**2, 0.0)
+    if loss == "cauchy":  # rho = log(1 + z)
+        small = z < 1e-4
+        zs = np.where(small, 1.0, z)
+        w2 = np.where(small, 1.0 - z / 2.0 + z * z / 3.0, np.log1p(zs) / zs)
+        dw2 = np.where(small, -0.5 + 2.0 * z / 3.0, (zs / (1.0 + zs) - np.log1p(zs)) / zs**2)
+        return w2, dw2
+    small = z < 1e-4  # arctan: rho = arctan(z)
+    zs = np.where(small, 1.0, z)
+    w2 = np.where(small, 1.0 - z * z / 3.0, np.arctan(zs) / zs)
+    dw2 = np.where(small, -2.0 * z / 3.0, (zs / (1.0 + zs * zs) - np.arctan(zs)) / zs**2)
+    return w2, dw2
+
+
+def _robust_problem(model: _Model, xc: np.ndarray, loss: str, f_scale: float):
+    """Residuals and Jacobian whose squared norm is ``sum_i f^2 rho(d_i^2 / f^2)``.
+
+    ``d_i`` is the 3D distance of sample i from the model, so the loss acts on whole points
+    and the fit stays equivariant under rotations (SciPy's ``loss`` acts per coordinate).
+    Each residual vector ``e_i`` is scaled by ``w(d_i) = sqrt(rho(z) / z)``, ``z = d^2 / f^2``.
+    """
+    f2 = f_scale * f_scale
+
+    def parts(p):
+        e = model.positions(p) - xc
+        z = np.sum(e * e, axis=1) / f2
+        w2, dw2 = _loss_weight(loss, z)
+        return e, np.sqrt(w2), dw2
+
+    def fun(p):
+        e, w, _ = parts(p)
+        return (e * w[:, None]).ravel()
+
+    def jac(p):
+        e, w, dw2 = parts(p)
+        je = model.jac(p).reshape(len(e), 3, -1)
+        # d(w e) = w de + e (dw/dz)(dz/dd)(e . de)/d, with dw/dz = dw2 / (2 w), dz/dd = 2 d / f^2.
+        c = dw2 / (w * f2)
+        proj = np.einsum("ni,nik->nk", e, je)
+        out = je * w[:, None, None] + (c[:, None] * e)[:, :, None] * proj[:, None, :]
+        return out.reshape(3 * len(e), -1)
+
+    return fun, jac
 
 
 # -- the fitter ---------------------------------------------------------------------------------
@@ -367,8 +435,10 @@ def fit_helix(
     ----------
     t : (n,) s, strictly increasing.  positions : (n, 3) m, world frame.
     shape : ``"cylinder"``, ``"cone"`` or ``"box"``.
-    method : ``"trf"`` or ``"lm"`` (``lm`` only with ``loss="linear"``).
-    loss : SciPy loss: ``"linear"``, ``"soft_l1"``, ``"huber"``, ``"cauchy"``, ``"arctan"``.
+    method : ``"trf"``, ``"lm"`` or ``"dogbox"`` (SciPy ``least_squares``).
+    loss : ``"linear"``, ``"soft_l1"``, ``"huber"``, ``"cauchy"`` or ``"arctan"``, SciPy's
+        functions applied to each sample's 3D distance (not per coordinate), with the scale
+        set to the median distance after a first plain pass.
     cone_model : ``"linear"`` or ``"exponential"`` cone radius.
     n_starts : at most this many starts are optimised (best initial error first); later ones
         only run while the fit so far looks poor (rmse > 5 % of the size).
@@ -378,8 +448,6 @@ def fit_helix(
         raise ValueError(f"method must be 'trf', 'lm' or 'dogbox', got {method!r}")
     if loss not in ("linear", "soft_l1", "huber", "cauchy", "arctan"):
         raise ValueError(f"unknown loss {loss!r}")
-    if method == "lm" and loss != "linear":
-        raise ValueError("method='lm' supports only loss='linear' (SciPy); use method='trf'")
     if cone_model not in ("linear", "exponential"):
         raise ValueError(f"cone_model must be 'linear' or 'exponential', got {cone_model!r}")
     if int(n_starts) < 1:
@@ -389,10 +457,11 @@ def fit_helix(
     origin = x.mean(axis=0)
     xc = x - origin
     tau = t - t[-1]
-    names = parameter_names(sh)
+    names = parameter_names(sh, cone_model)
     # trf's exact solver takes an SVD of the (3n, m) Jacobian every step, which multi-threaded
     # BLAS makes slow on a busy machine; lsmr needs only products with it.
     tr_solver = "lsmr" if method != "lm" else None
+    tol = 1e-10
 
     starts: list[tuple[float, _Model, np.ndarray]] = []
     for src, axis in axis_candidates(tau, xc):
@@ -412,33 +481,34 @@ def fit_helix(
 
     best = None
     nfev = 0
+    f_scale = None
     for _, m, x0 in starts[: int(n_starts)]:
-        def fun(p, m=m):
-            return (m.positions(p) - xc).ravel()
-
-        def jac(p, m=m):
-            return m.jac(p)
-
-        r = least_squares(fun, x0, jac=jac, method=method, x_scale="jac", loss="linear",
-                          tr_solver=tr_solver)
+        r = least_squares(lambda p, m=m: (m.positions(p) - xc).ravel(), x0,
+                          jac=lambda p, m=m: m.jac(p), method=method, x_scale="jac",
+                          tr_solver=tr_solver, ftol=tol, xtol=tol, gtol=tol)
         nfev += r.nfev
         if loss != "linear":
-            f_scale = max(1.4826 * float(np.median(np.abs(r.fun))), 1e-4 * (1 + np.ptp(xc)))
-            r = least_squares(fun, r.x, jac=jac, method=method, x_scale="jac", loss=loss,
-                              f_scale=f_scale, tr_solver=tr_solver)
+            if f_scale is None:  # one scale for every start, so their costs compare
+                d = np.linalg.norm(r.fun.reshape(-1, 3), axis=1)
+                f_scale = max(float(np.median(d)), 1e-6 * (1.0 + float(np.ptp(xc))))
+            fun, jac = _robust_problem(m, xc, loss, f_scale)
+            r = least_squares(fun, r.x, jac=jac, method=method, x_scale="jac",
+                              tr_solver=tr_solver, ftol=tol, xtol=tol, gtol=tol)
             nfev += r.nfev
         cost = float(r.fun @ r.fun)
         if best is None or cost < best[0]:
             best = (cost, m, r)
+        e = best[1].positions(best[2].x) - xc
         j = best[1].nrot + 5  # first shape parameter: radius, or box half size a (then b)
         bx = best[2].x
         size = float(abs(bx[j]) if sh is not Shape.BOX else 0.5 * (abs(bx[j]) + abs(bx[j + 1])))
-        if math.sqrt(best[0] / len(t)) < 0.05 * max(size, 1e-9) and best[2].success:
+        if math.sqrt(float(np.sum(e * e)) / len(t)) < 0.05 * max(size, 1e-9) and best[2].success:
             break
     _, m, r = best
     params = _params_from_x(m, r.x, origin, float(t[-1]))
-    return finish(sh, params, r.x, r.fun, r.jac, x, r.cost, r.success, r.message, nfev,
-                  names, method, loss, config)
+    resid = (m.positions(r.x) - xc).ravel()
+    return finish(sh, params, r.x, resid, r.jac, x, r.cost, r.success, r.message, nfev,
+                  names, method, loss, config, fun_w=r.fun)
 
 
 def fit_helix_thesis(t: np.ndarray, positions: np.ndarray, shape: Shape | str) -> FitResult:

@@ -5,9 +5,10 @@ All three kinds are written in a *helix frame* (z along the orbit axis) as funct
 in the direction of travel, whichever way the vehicle turns. In the helix frame
 
 - cylinder (thesis eq. 3.2): ``(r cos th, r sin th, p s)`` with ``th = phase0 + direction * s``;
-- cone (eq. 3.4 placed and generalised): radius ``r(s) = r0 (1 - k s)`` (``cone_model="linear"``,
-  radius linear in height: the path at a constant standoff from a cone's surface) or
-  ``r0 exp(-k s)`` (``"exponential"``, the thesis's model); ``k > 0`` shrinks as ``s`` grows;
+- cone (eq. 3.4 placed and generalised): radius linear in height, ``r = r0 + c z`` with
+  ``c = radius_slope`` (dr/dz, ``cone_model="linear"``: the path at a constant standoff from a
+  cone's surface; a level orbit keeps its radius) or ``r0 exp(-k s)`` with
+  ``k = taper_per_rad`` (``"exponential"``, the thesis's model, shrinking with travel);
 - box (eq. 3.5 generalised): a rectangle of half sizes ``a`` (helix x) and ``b`` (helix y) with
   corners rounded to ``corner_radius_m`` (0 = the thesis's sharp rectangle; a vehicle keeping a
   standoff ``d`` from a box's faces flies exactly such a rectangle with corner radius ``d``).
@@ -53,7 +54,8 @@ class HelixParams:
     rotation : (3, 3) world_from_helix.  translation : (3,) m, helix origin in the world.
     radius_m : cylinder radius, cone radius at ``s = 0`` (m).
     pitch_m_per_rad : signed climb along helix +z per rad travelled (m/rad).
-    taper_per_rad : cone ``k`` (1/rad); meaning set by ``cone_model``.
+    radius_slope : linear cone ``dr/dz`` along helix +z (m/m; negative narrows upward).
+    taper_per_rad : exponential cone ``k`` (1/rad; positive shrinks as it travels).
     cone_model : ``"linear"`` or ``"exponential"``.
     half_sizes_m : box half sizes ``(a, b)`` along helix x and y (m).
     corner_radius_m : box corner radius, ``0 <= rc <= min(a, b)`` (m).
@@ -67,6 +69,7 @@ class HelixParams:
     translation: np.ndarray
     radius_m: float = 0.0
     pitch_m_per_rad: float = 0.0
+    radius_slope: float = 0.0
     taper_per_rad: float = 0.0
     cone_model: str = "linear"
     half_sizes_m: tuple[float, float] = (0.0, 0.0)
@@ -87,7 +90,7 @@ class HelixParams:
             raise ValueError(f"translation must be a finite (3,) vector, got {self.translation!r}")
         tr.flags.writeable = False
         set_(self, "translation", tr)
-        for name in ("radius_m", "pitch_m_per_rad", "taper_per_rad", "corner_radius_m",
+        for name in ("radius_m", "pitch_m_per_rad", "radius_slope", "taper_per_rad", "corner_radius_m",
                      "phase0_rad", "angular_rate_radps", "t_ref_s"):
             set_(self, name, _finite(name, getattr(self, name)))
         hs = tuple(_finite("half_sizes_m", v) for v in self.half_sizes_m)
@@ -140,11 +143,20 @@ class HelixParams:
         else:
             out["radius_m"] = self.radius_m
         if self.shape is Shape.CONE:
-            out.update(taper_per_rad=self.taper_per_rad, cone_model=self.cone_model)
+            out["cone_model"] = self.cone_model
+            if self.cone_model == "linear":
+                out["radius_slope"] = self.radius_slope
+            else:
+                out["taper_per_rad"] = self.taper_per_rad
         out.update(pitch_m_per_rad=self.pitch_m_per_rad, climb_per_rev_m=self.climb_per_rev_m,
                    phase0_rad=self.phase0_rad, direction=self.direction,
                    angular_rate_radps=self.angular_rate_radps, t_ref_s=self.t_ref_s)
         return out
+
+    @property
+    def cone_taper(self) -> float:
+        """The taper parameter of ``cone_model``: ``radius_slope`` or ``taper_per_rad``."""
+        return self.radius_slope if self.cone_model == "linear" else self.taper_per_rad
 
     def local_points(self, s: np.ndarray) -> np.ndarray:
         """Points (n, 3) in the helix frame at travelled angles ``s`` (n,) rad."""
@@ -153,7 +165,7 @@ class HelixParams:
             return cylinder_local(self.radius_m, self.pitch_m_per_rad, self.phase0_rad,
                                   self.direction, s)
         if self.shape is Shape.CONE:
-            return cone_local(self.radius_m, self.pitch_m_per_rad, self.taper_per_rad,
+            return cone_local(self.radius_m, self.pitch_m_per_rad, self.cone_taper,
                               self.cone_model, self.phase0_rad, self.direction, s, clamp=True)
         a, b = self.half_sizes_m
         return box_local(a, b, self.corner_radius_m, self.pitch_m_per_rad, self.phase0_rad,
@@ -172,15 +184,24 @@ class HelixParams:
         return self.points(self.s_at(t))
 
     def canonical(self) -> HelixParams:
-        """The same curve with helix +z pointing up (world z component >= 0)."""
-        z = self.rotation[:, 2]
+        """The same curve with helix +z pointing up (world z component >= 0) and, for a box,
+        helix x along the longer side (``a >= b``)."""
+        out = self
+        if self.shape is Shape.BOX and self.half_sizes_m[0] < self.half_sizes_m[1]:
+            # Quarter turn about helix z: the +y side's middle (u = pi/2) becomes u' = 0.
+            quarter = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+            out = replace(self, rotation=self.rotation @ quarter,
+                          half_sizes_m=(self.half_sizes_m[1], self.half_sizes_m[0]),
+                          phase0_rad=self.phase0_rad - 0.5 * math.pi)
+        z = out.rotation[:, 2]
         flip = z[2] < -1e-12 or (abs(z[2]) <= 1e-12 and (z[1] < 0 or (z[1] == 0 and z[0] < 0)))
         if not flip:
-            return self
+            return out
         # Half turn about helix x: (x, y, z) -> (x, -y, -z); th -> -th, height -> -height.
-        rot = self.rotation @ np.diag([1.0, -1.0, -1.0])
-        return replace(self, rotation=rot, direction=-self.direction,
-                       pitch_m_per_rad=-self.pitch_m_per_rad, phase0_rad=-self.phase0_rad)
+        rot = out.rotation @ np.diag([1.0, -1.0, -1.0])
+        return replace(out, rotation=rot, direction=-out.direction,
+                       pitch_m_per_rad=-out.pitch_m_per_rad, phase0_rad=-out.phase0_rad,
+                       radius_slope=-out.radius_slope)
 
 
 # -- local curves (vectorised; used by the fitters with raw parameter values) ------------------
@@ -190,11 +211,13 @@ def cylinder_local(r: float, p: float, phase: float, d: float, s: np.ndarray) ->
     return np.stack([r * np.cos(th), r * np.sin(th), p * s], axis=-1)
 
 
-def cone_radius(r0: float, k: float, model: str, s: np.ndarray, clamp: bool = False) -> np.ndarray:
-    """Cone radius (n,) m at travelled angles ``s``; ``clamp`` stops a linear cone at its apex."""
+def cone_radius(r0: float, p: float, k: float, model: str, s: np.ndarray,
+                clamp: bool = False) -> np.ndarray:
+    """Cone radius (n,) m at travelled angles ``s``: ``r0 + k p s`` (linear, ``k = dr/dz``) or
+    ``r0 exp(-k s)``; ``clamp`` stops a linear cone at its apex."""
     if model == "exponential":
         return r0 * np.exp(-k * s)
-    rad = r0 * (1.0 - k * s)
+    rad = r0 + k * p * s
     return np.maximum(rad, 0.0) if clamp else rad
 
 
@@ -202,7 +225,7 @@ def cone_local(r0: float, p: float, k: float, model: str, phase: float, d: float
                s: np.ndarray, clamp: bool = False) -> np.ndarray:
     """Conical helix (n, 3) in the helix frame."""
     th = phase + d * s
-    rad = cone_radius(r0, k, model, s, clamp)
+    rad = cone_radius(r0, p, k, model, s, clamp)
     return np.stack([rad * np.cos(th), rad * np.sin(th), p * s], axis=-1)
 
 
@@ -280,3 +303,37 @@ def sample_by_arc_length(params: HelixParams, s0: float, s1: float, spacing_m: f
     n_dense = int(min(max(8 * length / spacing_m, 256), 2_000_000)) + 1
     dense = params.points(np.linspace(s0, s1, n_dense))
     return resample_polyline(dense, spacing_m)
+
+
+def random_helix(
+    rng: np.random.Generator,
+    shape: Shape | str,
+    *,
+    cone_model: str = "linear",
+    tilt: bool = True,
+    t_ref_s: float = 0.0,
+) -> HelixParams:
+    """A random plausible orbit of kind ``shape`` (radius 2-8 m, climb -2..2 m per rev,
+    rate 0.15-0.6 rad/s, either direction); tilted uniformly at random when ``tilt``, else
+    with a vertical axis. Seeded through ``rng``."""
+    from autocomplete3d.geometry.frames import random_rotation
+
+    sh = parse_shape(shape)
+    rot = random_rotation(rng) if tilt else np.eye(3)
+    kw: dict = dict(
+        shape=sh, rotation=rot, translation=rng.uniform(-20, 20, 3),
+        pitch_m_per_rad=float(rng.uniform(-2, 2)) / TWO_PI, phase0_rad=float(rng.uniform(0, TWO_PI)),
+        direction=int(rng.choice([-1, 1])), angular_rate_radps=float(rng.uniform(0.15, 0.6)),
+        t_ref_s=t_ref_s,
+    )
+    if sh is Shape.CYLINDER:
+        kw["radius_m"] = float(rng.uniform(2, 8))
+    elif sh is Shape.CONE:
+        kw.update(radius_m=float(rng.uniform(3, 8)), cone_model=cone_model,
+                  taper_per_rad=float(rng.uniform(0.01, 0.05)),
+                  radius_slope=float(rng.choice([-1, 1]) * rng.uniform(0.1, 0.8)))
+    else:
+        a, b = rng.uniform(2, 8, 2)
+        kw.update(half_sizes_m=(float(a), float(b)),
+                  corner_radius_m=float(rng.uniform(0.1, 0.6) * min(a, b)))
+    return HelixParams(**kw)

@@ -125,9 +125,11 @@ def guess_for_axis(t: np.ndarray, positions: np.ndarray, axis: np.ndarray, shape
         if cone_model == "exponential":
             c, lr = _line(s, np.log(np.maximum(rho, 1e-9)))
             k, r_end = -c, math.exp(lr)
-        else:
-            c, r_end = _line(s, rho)
-            k = -c / r_end if r_end > 0 else 0.0
+        else:  # radius linear in height: slope of rho against the height along the axis
+            _, r_end = _line(s, rho)
+            h = q[:, 2]
+            k = _line(h, rho)[0] if np.ptp(h) > 0.05 * max(rad, 1e-9) else 0.0
+            r_end = float(r_end)
         if not r_end > 0:
             r_end, k = rad, 0.0
         return [Guess(r0, r0 @ np.array([cx, cy, h0]), direction, omega, theta_end,

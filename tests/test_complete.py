@@ -1,0 +1,146 @@
+"""Completion: starts at the vehicle, no jump, spacing, direction/climb kept, timing, CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from autocomplete3d import cli
+from autocomplete3d.complete import complete_motion, completion_error, current_speed
+from autocomplete3d.geometry.helices import HelixParams, sample_by_arc_length
+from autocomplete3d.logs import write_log
+from autocomplete3d.types import Shape
+
+
+def _orbit(direction=1, climb=0.6, shape=Shape.CYLINDER, arc_deg=250.0, noise=0.03, seed=0):
+    kw = dict(radius_m=4.0) if shape is not Shape.BOX else dict(half_sizes_m=(4.0, 3.0),
+                                                               corner_radius_m=1.0)
+    true = HelixParams(shape, np.eye(3), [2.0, -1.0, 6.0], pitch_m_per_rad=climb / (2 * math.pi),
+                       direction=direction, angular_rate_radps=0.3, t_ref_s=0.0, **kw)
+    dur = math.radians(arc_deg) / 0.3
+    t = np.linspace(-dur, 0.0, 400)
+    x = true.positions_at(t) + np.random.default_rng(seed).normal(scale=noise, size=(400, 3))
+    return true, t, x
+
+
+def _turn_sense(points: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    r, v = points[:-1, :2] - centre[:2], np.diff(points[:, :2], axis=0)
+    return np.sign(r[:, 0] * v[:, 1] - r[:, 1] * v[:, 0])
+
+
+def test_completion_starts_at_the_vehicle_without_a_jump():
+    true, t, x = _orbit()
+    here = x[-1] + np.array([0.4, -0.3, 0.2])  # the vehicle is off the fitted curve
+    c = complete_motion(t, x, "cylinder", current_position=here)
+    np.testing.assert_array_equal(c.positions[0], here)
+    gaps = np.linalg.norm(np.diff(c.positions, axis=0), axis=1)
+    assert gaps.max() <= 0.1 + 1e-9 and gaps.min() > 0.05
+    seg = np.diff(c.positions, axis=0)
+    cos = np.sum(seg[1:] * seg[:-1], axis=1) / (gaps[1:] * gaps[:-1])
+    assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 3.0  # no kink anywhere
+    # After the blend the completion lies on the orbit.
+    far = c.positions[len(c.positions) // 3:]
+    assert np.abs(np.hypot(far[:, 0] - 2.0, far[:, 1] + 1.0) - 4.0).max() < 0.1
+
+
+@pytest.mark.parametrize("direction", [1, -1])
+@pytest.mark.parametrize("climb", [1.0, 0.0, -1.0])
+def test_completion_keeps_the_direction_and_climb(direction, climb):
+    true, t, x = _orbit(direction=direction, climb=climb)
+    c = complete_motion(t, x, "cylinder")
+    assert np.all(_turn_sense(c.positions, true.translation) == direction)
+    dz = c.positions[-1, 2] - c.positions[0, 2]
+    if climb == 0.0:
+        assert abs(dz) < 0.15
+    else:
+        assert abs(dz - climb) < 0.15
+    # One revolution about the axis.
+    ang = np.unwrap(np.arctan2(c.positions[:, 1] + 1.0, c.positions[:, 0] - 2.0))
+    assert abs(abs(ang[-1] - ang[0]) - 2 * math.pi) < 0.05
+
+
+def test_more_revolutions_and_box_completion():
+    true, t, x = _orbit(shape=Shape.BOX, climb=0.5)
+    c = complete_motion(t, x, "box", revolutions=2.0)
+    ang = np.unwrap(np.arctan2(c.positions[:, 1] + 1.0, c.positions[:, 0] - 2.0))
+    assert abs(abs(ang[-1] - ang[0]) - 4 * math.pi) < 0.1
+    intended = sample_by_arc_length(true, 0.0, 4 * math.pi, 0.05)
+    assert completion_error(c.positions, intended, true.size_m) < 0.03
+
+
+def test_timing_follows_the_current_speed():
+    true, t, x = _orbit(noise=0.01)
+    speed = 4.0 * 0.3  # r omega, plus a little climb
+    assert current_speed(t, x) == pytest.approx(math.hypot(speed, 0.6 / (2 * math.pi) * 0.3), rel=0.02)
+    c = complete_motion(t, x, "cylinder")
+    assert c.t[0] == t[-1]
+    assert np.all(np.diff(c.t) > 0)
+    np.testing.assert_allclose(np.linalg.norm(c.velocities, axis=1), c.speed_mps)
+    gaps = np.linalg.norm(np.diff(c.positions, axis=0), axis=1)
+    np.testing.assert_allclose(np.diff(c.t) * c.speed_mps, gaps, rtol=1e-9)
+    slow = complete_motion(t, x, "cylinder", speed_mps=0.5)
+    assert slow.t[-1] - slow.t[0] == pytest.approx(2 * math.pi * 4.0 / 0.5, rel=0.05)
+    # The velocity points along the path.
+    assert float(c.velocities[5] @ (c.positions[6] - c.positions[5])) > 0
+
+
+def test_completion_error_metric():
+    a = np.stack([np.cos(np.linspace(0, 6.28, 500)), np.sin(np.linspace(0, 6.28, 500)),
+                  np.zeros(500)], axis=1) * 3.0
+    assert completion_error(a, a, 3.0) == 0.0
+    assert completion_error(a + [0, 0, 0.3], a, 3.0) == pytest.approx(0.1, rel=1e-6)
+    with pytest.raises(ValueError, match="radius_m"):
+        completion_error(a, a, 0.0)
+
+
+def test_completion_rejects_bad_arguments():
+    _, t, x = _orbit()
+    with pytest.raises(ValueError, match="revolutions"):
+        complete_motion(t, x, "cylinder", revolutions=0.0)
+    with pytest.raises(ValueError, match="spacing_m"):
+        complete_motion(t, x, "cylinder", spacing_m=-1.0)
+    with pytest.raises(ValueError, match="speed_mps"):
+        complete_motion(t, x, "cylinder", speed_mps=float("nan"))
+    with pytest.raises(ValueError, match="current_position"):
+        complete_motion(t, x, "cylinder", current_position=[0.0, 1.0])
+
+
+# ------------------------------------------------------------------ CLI
+def test_cli_complete_json_and_errors(tmp_path, capsys):
+    _, t, x = _orbit(direction=-1)
+    good = tmp_path / "good.csv"
+    write_log(good, t - t[0], x, ("t", "x", "y", "z"))
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,x,y\n0,1,2\n1,2,3\n")
+    line = tmp_path / "line.csv"
+    write_log(line, t - t[0], np.outer(t, [1.0, 0.5, 0.0]), ("t", "x", "y", "z"))
+    files = [str(good), str(bad), str(tmp_path / "missing.csv"), str(line), str(good)]
+    status = cli.main(["complete", "--json", "--shape", "cylinder", *files])
+    out = [json.loads(s) for s in capsys.readouterr().out.strip().splitlines()]
+    assert status == 1
+    assert [o["file"] for o in out] == files
+    ok = out[0]
+    assert set(ok) == {"file", "shape", "params", "rotation", "translation", "rmse", "reliable",
+                       "completion"}
+    assert ok["shape"] == "cylinder" and ok["reliable"] is True
+    assert ok["params"]["radius_m"] == pytest.approx(4.0, abs=0.05)
+    assert np.array(ok["rotation"]).shape == (3, 3) and len(ok["translation"]) == 3
+    comp = np.array(ok["completion"])
+    assert comp.shape[1] == 3 and np.allclose(comp[0], x[-1], atol=1e-3)
+    for o in out[1:4]:
+        assert set(o) == {"file", "error"} and "\n" not in o["error"]
+    assert "missing column" in out[1]["error"] and "no such file" in out[2]["error"]
+    assert "collinear" in out[3]["error"]
+    assert out[4] == ok
+
+
+def test_cli_complete_table(tmp_path, capsys):
+    _, t, x = _orbit()
+    good = tmp_path / "good.csv"
+    write_log(good, t - t[0], x, ("t", "x", "y", "z"))
+    assert cli.main(["complete", "--shape", "cylinder", str(good)]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[0].split()[:2] == ["file", "shape"] and "cylinder" in lines[1]
