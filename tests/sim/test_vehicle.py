@@ -296,7 +296,7 @@ def test_gusts_are_deterministic_per_seed_and_have_their_std():
     def run(seed):
         quad = Quadrotor(TUM_SIMULATOR, wind=wind, seed=seed)
         s = quad.initial_state([0.0, 0.0, 20.0])
-        return fly(quad, s, Command(vx=0.5, yaw_rate=0.2), 200.0, dt=0.05)
+        return fly(quad, s, Command(vx=0.5, yaw_rate=0.2), 120.0, dt=0.05)
 
     a, b, c = run(7), run(7), run(8)
     pa = np.array([s.position for s in a])
