@@ -1,0 +1,158 @@
+"""Recogniser: streaming equals offline, bad samples dropped and counted, abstention."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from autocomplete3d.classify.classifier import MotionClassifier
+from autocomplete3d.recognise import (
+    Recogniser,
+    RecogniserConfig,
+    classify_whole,
+    label_from_positions,
+    recognise,
+    velocities_from_positions,
+)
+from autocomplete3d.sim.orbits import random_task
+from autocomplete3d.sim.pilots import PilotParams, Skill
+from autocomplete3d.sim.runner import fly
+from autocomplete3d.sim.world import Box, Cone, Cylinder, Pose
+from autocomplete3d.types import SHAPES
+
+
+def _flight(kind: str, seed: int):
+    rng = np.random.default_rng(seed)
+    prim = {
+        "cylinder": Cylinder(2.0, 6.0, Pose.identity()),
+        "cone": Cone(3.0, 8.0, Pose.identity()),
+        "box": Box(3.0, 4.0, 6.0, Pose.identity()),
+    }[kind]
+    task = random_task(rng, prim, revolutions=1.0)
+    return fly(task, PilotParams.preset(Skill.SKILLED), seed=seed)
+
+
+@pytest.fixture(scope="module")
+def flights():
+    return [_flight(k, s) for s in range(2) for k in ("cylinder", "cone", "box")]
+
+
+@pytest.fixture(scope="module")
+def classifier(flights):
+    """A small real classifier trained for a few epochs on real simulated flights."""
+    X = [f.command_world for f in flights]
+    y = [f.task.primitive.kind for f in flights]
+    clf = MotionClassifier(
+        conv_channels=8, hidden_size=8, epochs=2, batch_size=8, seed=0, patience=3
+    )
+    return clf.fit(X, y, X, y)
+
+
+def test_streaming_equals_offline(flights, classifier):
+    cfg = RecogniserConfig(threshold=0.999)
+    for f in flights[:3]:
+        rec = Recogniser(classifier, cfg)
+        steps = (rec.step(t, v) for t, v in zip(f.t, f.command_world, strict=True))
+        streamed = [r for r in steps if r]
+        offline = recognise(f.t, f.command_world, classifier, cfg)
+        assert [r.index for r in streamed] == [r.index for r in offline.recognitions]
+        for a, b in zip(streamed, offline.recognitions, strict=True):
+            np.testing.assert_allclose(a.probabilities, b.probabilities, atol=1e-9)
+            assert a.label == b.label
+        assert offline.change_points == tuple(cp.index for cp in rec.change_points)
+        assert len(offline.change_points) >= 2  # one revolution gives decision points
+        assert offline.recognitions, "a one-revolution flight must reach a decision"
+
+
+def test_probabilities_reported_and_sum_to_one(flights, classifier):
+    res = recognise(flights[0].t, flights[0].command_world, classifier)
+    for r in res.recognitions:
+        assert r.probabilities.shape == (3,)
+        assert math.isclose(float(r.probabilities.sum()), 1.0, abs_tol=1e-6)
+        assert set(r.as_dict()) == {s.value for s in SHAPES}
+
+
+def test_threshold_one_abstains_unless_certain(flights, classifier):
+    res = recognise(flights[1].t, flights[1].command_world, classifier,
+                    RecogniserConfig(threshold=1.0))
+    for r in res.recognitions:
+        if r.probabilities.max() < 1.0:
+            assert r.label is None
+    assert res.label is None or res.probabilities.max() >= 1.0
+
+
+def test_bad_samples_dropped_and_counted(flights, classifier):
+    f = flights[2]
+    t, v = list(f.t), [np.asarray(x) for x in f.command_world]
+    # Insert bad samples at known places: NaN, inf, huge, wrong shape, a repeated time.
+    bad = [
+        (t[10], np.array([np.nan, 0.0, 0.0])),
+        (t[20], np.array([np.inf, 0.0, 0.0])),
+        (t[30], np.array([1e6, 0.0, 0.0])),
+        (t[40], np.array([1.0, 2.0])),
+        (float("nan"), np.array([0.1, 0.1, 0.0])),
+    ]
+    stream_t, stream_v = [], []
+    for i, (ti, vi) in enumerate(zip(t, v, strict=True)):
+        stream_t.append(ti)
+        stream_v.append(vi)
+        if i in (10, 20, 30, 40, 50):
+            bt, bv = bad[(i // 10) - 1]
+            stream_t.append(bt)  # same time as the previous sample -> also not increasing
+            stream_v.append(bv)
+    rec = Recogniser(classifier)
+    for ti, vi in zip(stream_t, stream_v, strict=True):
+        rec.step(ti, vi)  # never raises
+    assert rec.dropped == 5
+    clean = recognise(f.t, f.command_world, classifier)
+    # Same decisions as the clean stream, indices shifted by the dropped samples before them.
+    assert len(rec.recognitions) == len(clean.recognitions)
+    for a, b in zip(rec.recognitions, clean.recognitions, strict=True):
+        shift = sum(1 for k in (10, 20, 30, 40, 50) if k < b.index)
+        assert a.index == b.index + shift
+        np.testing.assert_allclose(a.probabilities, b.probabilities, atol=1e-9)
+
+
+def test_zero_and_garbage_samples_never_raise(classifier):
+    rec = Recogniser(classifier)
+    for i, v in enumerate([[0, 0, 0], "abc", None, [1, 2, 3, 4], [[1, 2, 3]], [0.5, 0, 0]]):
+        rec.step(float(i), v)
+    assert rec.dropped == 3  # "abc", None and the 4-vector; zero and (1,3) are fine
+
+
+def test_rearm_keeps_stream_index(flights, classifier):
+    f = flights[0]
+    rec = Recogniser(classifier)
+    half = len(f.t) // 2
+    for ti, vi in zip(f.t[:half], f.command_world[:half], strict=True):
+        rec.step(ti, vi)
+    rec.rearm()
+    assert rec.change_points == [] and rec.label is None
+    for ti, vi in zip(f.t[half:], f.command_world[half:], strict=True):
+        rec.step(ti, vi)
+    assert all(cp.index >= half for cp in rec.change_points)
+
+
+def test_whole_and_positions(flights, classifier):
+    f = flights[0]
+    p = classify_whole(f.command_world, classifier)
+    assert p.shape == (3,) and math.isclose(float(p.sum()), 1.0, abs_tol=1e-6)
+    v = velocities_from_positions(f.t, f.position)
+    assert v.shape == f.position.shape
+    label = label_from_positions(f.t, f.position, classifier, RecogniserConfig(threshold=1 / 3 + 1e-9))
+    assert label in SHAPES
+    with pytest.raises(ValueError, match="motion"):
+        classify_whole(np.zeros((1, 3)), classifier)
+    with pytest.raises(ValueError, match="NaN"):
+        classify_whole(np.full((5, 3), np.nan), classifier)
+
+
+def test_config_validation():
+    with pytest.raises(ValueError, match="detector"):
+        RecogniserConfig(detector="magic")
+    with pytest.raises(ValueError, match="threshold"):
+        RecogniserConfig(threshold=0.2)
+    with pytest.raises(ValueError, match="min_change_points"):
+        RecogniserConfig(min_change_points=0)
