@@ -304,7 +304,9 @@ def test_gusts_are_deterministic_per_seed_and_have_their_std():
     assert np.abs(pa - np.array([s.position for s in c])).max() > 0.1
     gust = np.array([s.wind_mps for s in a]) - wind.mean_mps
     np.testing.assert_allclose(gust.std(axis=0), 0.8, rtol=0.15)
-    np.testing.assert_allclose(gust.mean(axis=0), 0.0, atol=0.2)
+    # The mean of an OU process over T has std ~ sigma * sqrt(2 tau / T): allow 4.5 of those.
+    mean_tol = 4.5 * 0.8 * math.sqrt(2 * 0.5 / 120.0)
+    np.testing.assert_allclose(gust.mean(axis=0), 0.0, atol=mean_tol)
 
 
 # --------------------------------------------------------------------- collisions, ground
