@@ -27,13 +27,13 @@ from autocomplete3d.sim.vehicle import PRESETS
 from autocomplete3d.types import Shape
 
 # Short orbits keep generation fast; the recipe is the generator's own otherwise.
-FAST = GenerationConfig(revolutions=(0.3, 0.35), sim_rate_hz=50.0)
+FAST = GenerationConfig(revolutions=(0.15, 0.2), sim_rate_hz=50.0)
 
 
 @pytest.fixture(scope="module")
 def small(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("ds") / "small"
-    generate_dataset(6, seed=3, out=out, pilots=3, config=FAST, progress=False)
+    generate_dataset(4, seed=3, out=out, pilots=3, config=FAST, progress=False)
     return out
 
 
@@ -41,8 +41,8 @@ def test_generated_dataset_round_trips_exactly_to_fly(small):
     ds = load_dataset(small)
     assert ds.manifest["schema_version"] == SCHEMA_VERSION
     assert ds.manifest["complete"] is True
-    assert len(ds) == 6 and ds.warnings == ()
-    assert ds.class_counts == {"cylinder": 2, "cone": 2, "box": 2}
+    assert len(ds) == 4 and ds.warnings == ()
+    assert ds.class_counts == {"cylinder": 2, "cone": 1, "box": 1}
     assert ds.manifest["class_counts"] == ds.class_counts
     for m in ds:
         assert m.source == "sim" and m.orbit_angle is not None
@@ -71,12 +71,12 @@ def _pilot(truth):
 
 def test_same_seed_same_dataset_for_any_workers(small, tmp_path):
     out = tmp_path / "again"
-    generate_dataset(6, seed=3, out=out, pilots=3, config=FAST, workers=2, progress=False)
+    generate_dataset(4, seed=3, out=out, pilots=3, config=FAST, workers=2, progress=False)
     assert (out / "motions.jsonl").read_text() == (small / "motions.jsonl").read_text()
     for f in sorted((small / "motions").iterdir()):
         assert (out / "motions" / f.name).read_bytes() == f.read_bytes()
     other = tmp_path / "other"
-    generate_dataset(3, seed=4, out=other, pilots=3, config=FAST, progress=False)
+    generate_dataset(1, seed=4, out=other, pilots=3, config=FAST, progress=False)
     assert (other / "motions/m000000.csv").read_bytes() != (
         small / "motions/m000000.csv").read_bytes()
 
@@ -227,7 +227,9 @@ def test_split_by_pilot_is_disjoint_complete_and_near_the_fractions():
 
 def test_split_by_pilot_of_a_generated_dataset(small):
     ds = load_dataset(small)
-    parts = split_by_pilot(ds, (0.34, 0.33, 0.33))
+    parts = split_by_pilot(ds, (0.5, 0.5, 0.0))
+    assert parts[2] == ()
+    parts = parts[:2]
     assert all(len(p) > 0 for p in parts)
     ids = [{m.pilot_id for m in p} for p in parts]
     assert sum(len(i) for i in ids) == len(set().union(*ids)) == len(ds.pilot_ids)

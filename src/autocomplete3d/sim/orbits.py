@@ -182,6 +182,31 @@ class OrbitTask:
         t_corner = uc + np.sqrt(np.maximum(uc * uc - (a * a + b * b) + s * s, 0.0))
         return np.where(corner, t_corner, t)
 
+    def local_point_scalar(
+        self, phi: float, standoff_m: float, height_offset_m: float = 0.0
+    ) -> tuple[float, float, float]:
+        """:meth:`local_point` of one angle with plain floats (the pilots' fast path)."""
+        theta = self.start_angle_rad + self.direction * phi
+        h = (self.start_height_m + self.vertical * self.climb_per_rev_m * phi / _TWO_PI
+             + height_offset_m)
+        c, sn = math.cos(theta), math.sin(theta)
+        p, st = self.primitive, standoff_m
+        if isinstance(p, Cylinder):
+            rho = p.radius + st
+        elif isinstance(p, Cone):
+            cos_alpha = p.height / math.hypot(p.base_radius, p.height)
+            rho = p.base_radius * max(1.0 - h / p.height, 0.0) + st / cos_alpha
+        else:
+            a, b = 0.5 * p.size_x, 0.5 * p.size_y
+            ac, asn = abs(c), abs(sn)
+            tx = (a + st) / ac if ac > 1e-12 else math.inf
+            ty = (b + st) / asn if asn > 1e-12 else math.inf
+            rho = min(tx, ty)
+            if rho * ac > a and rho * asn > b:
+                uc = ac * a + asn * b
+                rho = uc + math.sqrt(max(uc * uc - (a * a + b * b) + st * st, 0.0))
+        return rho * c, rho * sn, h
+
     def intended_point(self, phi: float) -> np.ndarray:
         """World point (3,) m of the intended path after travelling ``phi`` rad."""
         return self.intended_path(np.array([float(phi)]))[0]

@@ -35,7 +35,6 @@ from autocomplete3d.sim.vehicle import (
     Command,
     VehicleParams,
     VehicleState,
-    body_from_world,
 )
 
 __all__ = [
@@ -265,6 +264,16 @@ def joystick_from_hand(u, deadzone: float, bits: int = 8) -> np.ndarray:
     return apply_deadzone(quantise_stick(u, bits), deadzone)
 
 
+def _joystick_scalar(u: float, deadzone: float, levels: int) -> float:
+    """:func:`joystick_from_hand` of one deflection with plain floats (same results)."""
+    u = min(max(u, -1.0), 1.0)
+    q = round((u + 1.0) * 0.5 * levels) * (2.0 / levels) - 1.0
+    a = abs(q)
+    if a <= deadzone:
+        return 0.0
+    return math.copysign((a - deadzone) / (1.0 - deadzone), q)
+
+
 def _wrap(a: float) -> float:
     return (a + math.pi) % _TWO_PI - math.pi
 
@@ -305,6 +314,11 @@ class SimulatedPilot:
             [v.max_horizontal_speed_mps, v.max_horizontal_speed_mps, v.max_vertical_speed_mps,
              v.max_yaw_rate_radps]
         )
+        self._dz = params.deadzone
+        self._levels = (1 << params.quantisation_bits) - 1
+        pose = task.primitive.pose
+        self._rot = tuple(tuple(float(x) for x in row) for row in pose.rotation)
+        self._origin = tuple(float(x) for x in pose.position)
         self.reset()
 
     def reset(self) -> None:
@@ -367,8 +381,12 @@ class SimulatedPilot:
 
     def _update_progress(self, p: np.ndarray) -> None:
         task = self.task
-        local = task.primitive.pose.local_from_world(p.reshape(1, 3))[0]
-        theta = math.atan2(local[1], local[0])
+        (r00, _, _), (r10, _, _), (r20, _, _) = self._rot
+        (_, r01, _), (_, r11, _), (_, r21, _) = self._rot
+        dx, dy, dz = (float(p[0]) - self._origin[0], float(p[1]) - self._origin[1],
+                      float(p[2]) - self._origin[2])
+        # Local x and y: rotation^T (p - origin).
+        theta = math.atan2(r01 * dx + r11 * dy + r21 * dz, r00 * dx + r10 * dy + r20 * dz)
         if self._phi is None:
             self._phi = _wrap(task.direction * (theta - task.start_angle_rad))
         else:
@@ -410,9 +428,8 @@ class SimulatedPilot:
             self._stick = np.zeros(4)
             return Command.hover()
         hand = self._hand(p, v, yaw, dt)
-        self._stick = joystick_from_hand(
-            hand, self.params.deadzone, self.params.quantisation_bits
-        )
+        self._stick = np.array([_joystick_scalar(float(u), self._dz, self._levels)
+                                for u in hand])
         c = self._stick * self._scale
         return Command(vx=float(c[0]), vy=float(c[1]), vz=float(c[2]), yaw_rate=float(c[3]))
 
@@ -420,43 +437,52 @@ class SimulatedPilot:
         """Hand deflections (4,) before the joystick: the guidance law plus tremor."""
         pp, task = self.params, self.task
         phi = float(self._phi)
-        standoff = max(0.2, task.standoff_m + self._wander[0])
-        dh = self._wander[1]
-        cruise = pp.cruise_speed_mps * max(0.3, 1.0 + self._wander[2])
+        standoff = max(0.2, task.standoff_m + float(self._wander[0]))
+        dh = float(self._wander[1])
+        cruise = pp.cruise_speed_mps * max(0.3, 1.0 + float(self._wander[2]))
         # Path point at the current angle and the direction a little ahead (the metres of
         # path per radian there come from the previous sample: one path evaluation a step).
         ahead = phi + cruise * pp.lookahead_s / max(self._rate, 0.1)
         d = 1e-3
-        pts = task.local_point(np.array([phi, ahead - d, ahead + d]), standoff, dh)
-        rot = task.primitive.pose.rotation
-        target = rot @ pts[0] + task.primitive.pose.position
-        chord = rot @ (pts[2] - pts[1])
-        self._rate = float(np.linalg.norm(chord)) / (2.0 * d)
-        tangent = chord / max(float(np.linalg.norm(chord)), 1e-12)
-        want = cruise * tangent + pp.correction_gain * (target - p)
-        speed = float(np.linalg.norm(want))
+        p0 = task.local_point_scalar(phi, standoff, dh)
+        pa = task.local_point_scalar(ahead - d, standoff, dh)
+        pb = task.local_point_scalar(ahead + d, standoff, dh)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self._rot
+        ox, oy, oz = self._origin
+        tx = r00 * p0[0] + r01 * p0[1] + r02 * p0[2] + ox
+        ty = r10 * p0[0] + r11 * p0[1] + r12 * p0[2] + oy
+        tz = r20 * p0[0] + r21 * p0[1] + r22 * p0[2] + oz
+        cx, cy, cz = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
+        chord = math.sqrt(cx * cx + cy * cy + cz * cz)
+        self._rate = chord / (2.0 * d)
+        k = cruise / max(chord, 1e-12)
+        g = pp.correction_gain
+        px, py, pz = float(p[0]), float(p[1]), float(p[2])
+        wx = k * (r00 * cx + r01 * cy + r02 * cz) + g * (tx - px)
+        wy = k * (r10 * cx + r11 * cy + r12 * cz) + g * (ty - py)
+        wz = k * (r20 * cx + r21 * cy + r22 * cz) + g * (tz - pz)
+        speed = math.sqrt(wx * wx + wy * wy + wz * wz)
         if speed > 1.6 * cruise:
-            want *= 1.6 * cruise / speed
+            f = 1.6 * cruise / speed
+            wx, wy, wz = wx * f, wy * f, wz * f
         # Swing the horizontal direction no faster than the pilot can.
-        h = math.hypot(want[0], want[1])
+        h = math.hypot(wx, wy)
         if h > 1e-3:
-            heading = math.atan2(want[1], want[0])
+            heading = math.atan2(wy, wx)
             if self._dir is None:
-                vh = math.hypot(v[0], v[1])
-                self._dir = math.atan2(v[1], v[0]) if vh > 0.2 else heading
+                vh = math.hypot(float(v[0]), float(v[1]))
+                self._dir = math.atan2(float(v[1]), float(v[0])) if vh > 0.2 else heading
             step = pp.max_turn_rate_radps * dt
             self._dir = _wrap(self._dir + min(max(_wrap(heading - self._dir), -step), step))
-            want[0], want[1] = h * math.cos(self._dir), h * math.sin(self._dir)
+            wx, wy = h * math.cos(self._dir), h * math.sin(self._dir)
         # Yaw: keep the nose along the travel or on the object's axis.
         if pp.yaw_mode == "face_travel" and h > 1e-3 and self._dir is not None:
             yaw_goal = self._dir
         else:
-            axis = rot[:, 2]
-            base = task.primitive.pose.position
-            foot = base + float(np.dot(p - base, axis)) * axis
-            to_axis = foot - p
-            yaw_goal = math.atan2(to_axis[1], to_axis[0])
+            ax, ay, az = r02, r12, r22
+            along = (px - ox) * ax + (py - oy) * ay + (pz - oz) * az
+            yaw_goal = math.atan2(oy + along * ay - py, ox + along * ax - px)
         yaw_rate = pp.yaw_gain * _wrap(yaw_goal - yaw)
-        body = body_from_world(want, yaw)
-        hand = np.array([body[0], body[1], body[2], yaw_rate]) / self._scale
-        return hand + self._tremor
+        c, sn = math.cos(yaw), math.sin(yaw)
+        body = np.array([c * wx + sn * wy, -sn * wx + c * wy, wz, yaw_rate])
+        return body / self._scale + self._tremor
