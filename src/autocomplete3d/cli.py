@@ -52,7 +52,10 @@ def _add_fly(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-climb-mps", type=float, default=None, help="climb at full stick")
     p.add_argument("--max-yaw-rate-radps", type=float, default=None, help="yaw at full stick")
     p.add_argument("--input-timeout-s", type=float, default=0.5, help="input loss -> hover")
-    p.add_argument("--record-dir", default="recordings", help="where recorded flights go")
+    p.add_argument("--record-dir", default="recordings", help="dataset directory of recordings")
+    p.add_argument("--pilot", default="ui-pilot", help="pilot id written with recordings")
+    p.add_argument("--model", default=None, metavar="MODEL",
+                   help="classifier directory (autocomplete3d train); default: the shipped one")
     p.set_defaults(func=_cmd_fly)
 
 
@@ -64,7 +67,7 @@ def _cmd_fly(args: argparse.Namespace) -> int:
         raise ValueError(f"--port must be in 1..65535; got {args.port}")
     config = SessionConfig(
         seed=args.seed, n_primitives=args.primitives, sim_rate_hz=args.sim_rate_hz,
-        record_dir=args.record_dir,
+        record_dir=args.record_dir, pilot_id=args.pilot, model=args.model,
         input=InputConfig(dead_zone=args.dead_zone, max_speed_mps=args.max_speed_mps,
                           max_climb_mps=args.max_climb_mps,
                           max_yaw_rate_radps=args.max_yaw_rate_radps,

@@ -17,7 +17,7 @@ def _example(cls: type) -> object:
         m.Hello: m.Hello(version=1, session_id="abc", seed=3, scene={"primitives": []},
                          vehicle={"camera_vfov_deg": 58.5}, sim_rate_hz=60.0, state_rate_hz=30.0,
                          input_timeout_s=0.5, labels=("cylinder", "cone", "box"),
-                         colors={"cone": "#f97316"}),
+                         colors={"cone": "#f97316"}, assistant="manual"),
         m.State: m.State(seq=1, t=0.5, position=(1, 2, 3), velocity=(0, 0, 0), yaw=0.1,
                          yaw_rate=0.0, collided=False, assistant="manual",
                          probabilities={"cone": 0.7}, clearance_m=None, suggestion_id=0,

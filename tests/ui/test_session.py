@@ -132,3 +132,51 @@ def test_bad_input_config_is_refused():
         InputConfig(dead_zone=0.7)
     with pytest.raises(ValueError, match="timeout_s"):
         InputConfig(timeout_s=0)
+
+
+def test_recording_writes_a_labelled_motion_that_loads(tmp_path):
+    from autocomplete3d.dataset.io import load_dataset
+
+    s = _session(tmp_path)
+    s.handle(m.Record(action="start", label="cone"))
+    out = s.step()
+    assert [e.kind for e in out if isinstance(e, m.EventMsg)] == ["record_start"]
+    _fly(s, 1.0, m.Input(seq=1, forward=1.0, left=0, up=0, yaw=0))
+    st = s.state_message()
+    assert st.recording and st.record_label == "cone" and st.recorded_samples == 61
+    s.handle(m.Record(action="stop"))
+    (ev,) = [e for e in s.step() if isinstance(e, m.EventMsg)]
+    assert ev.kind == "record_stop" and ".csv" in ev.reason
+    ds = load_dataset(tmp_path)
+    assert ds.warnings == ()
+    (motion,) = ds.motions
+    assert motion.shape.value == "cone" and motion.source == "ui"
+    assert motion.pilot_id == "ui-pilot" and len(motion) == 61
+    assert np.all(np.diff(motion.t) > 0)
+    # the world-frame command points north (the heading) at 2 m/s once the stick is held
+    assert motion.velocity[-1] == pytest.approx([0.0, 2.0, 0.0], abs=1e-6)
+    assert motion.position[-1, 1] > motion.position[0, 1] + 1.0
+    assert motion.truth["scene"]["primitives"] == [p.to_dict() for p in s.scene.primitives]
+    assert motion.truth["assistant_states"] == ["hover", "manual"]  # no input before the stick
+
+
+def test_recording_survives_without_stop(tmp_path):
+    from autocomplete3d.dataset.io import load_dataset
+
+    s = _session(tmp_path)
+    s.handle(m.Record(action="start", label="box"))
+    _fly(s, 0.5, m.Input(seq=1, forward=0.5, left=0, up=0, yaw=0))
+    # no stop (as if the process died): every row so far is already on disk
+    ds = load_dataset(tmp_path)
+    assert ds.motions == () and any("ui-" in w for w in ds.warnings)
+    (csv,) = (tmp_path / "motions").glob("*.csv")
+    assert len(csv.read_text().splitlines()) == 1 + 30
+
+
+def test_record_with_a_bad_label_is_refused(tmp_path):
+    s = _session(tmp_path)
+    with pytest.raises(ValueError, match="record label must be one of"):
+        s.handle(m.Record(action="start", label="sphere"))
+    with pytest.raises(ValueError, match="record label"):
+        s.handle(m.Record(action="start"))
+    assert not s.recorder.active

@@ -189,7 +189,8 @@ class Hello(_Message):
 
     ``session_id`` changes when the server restarts (the page then rebuilds its scene);
     ``scene`` is :meth:`Scene.to_json` decoded; ``vehicle`` holds the limits and camera
-    field of view (deg) of the simulated drone.
+    field of view (deg) of the simulated drone; ``assistant`` says which assistant runs
+    (or why none does).
     """
 
     type: ClassVar[str] = "hello"
@@ -203,6 +204,7 @@ class Hello(_Message):
     input_timeout_s: float
     labels: tuple[str, ...]
     colors: dict[str, str]
+    assistant: str
 
 
 @dataclass(frozen=True)

@@ -237,7 +237,8 @@ def serve(session: FlySession, host: str = "127.0.0.1", port: int = 8765,
     config = uvicorn.Config(create_app(session), host=host, port=port, log_level="warning",
                             ws_max_size=m.MAX_CLIENT_MESSAGE_BYTES * 4)
     server = uvicorn.Server(config)
-    print(f"autocomplete3d fly: serving {url} (scene seed {session.config.seed})", flush=True)
+    print(f"autocomplete3d fly: serving {url} (scene seed {session.config.seed}; "
+          f"{session.assistant_info})", flush=True)
     if open_browser:
         threading.Timer(1.0, lambda: webbrowser.open(url)).start()
     server.run()

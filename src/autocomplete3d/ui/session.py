@@ -127,6 +127,8 @@ class SessionConfig:
     input : stick mapping and input-loss timeout.
     record_dir : where recorded flights are written (dataset schema).
     vehicle : the simulated drone.
+    pilot_id : who flies, written with each recording.
+    model : classifier directory for the assistant; None = the shipped model.
     """
 
     seed: int = 0
@@ -136,6 +138,8 @@ class SessionConfig:
     input: InputConfig = field(default_factory=InputConfig)
     record_dir: str = "recordings"
     vehicle: VehicleParams = TUM_SIMULATOR
+    pilot_id: str = "ui-pilot"
+    model: str | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int):
@@ -155,6 +159,8 @@ class SessionConfig:
             raise ValueError("input must be an InputConfig")
         if not isinstance(self.vehicle, VehicleParams):
             raise ValueError("vehicle must be a VehicleParams")
+        if not isinstance(self.pilot_id, str) or not self.pilot_id:
+            raise ValueError(f"pilot_id must be a non-empty string; got {self.pilot_id!r}")
 
 
 # ------------------------------------------------------------------- assistant seam
@@ -194,13 +200,32 @@ class ManualPipeline:
         return ManualOutput(pilot, "manual")
 
 
-def default_pipeline(params: VehicleParams, scene: Scene, seed: int) -> Pipeline:
-    """The assistant of ``autocomplete3d.assistant``, or manual flight if it is not built."""
+def default_pipeline(params: VehicleParams, scene: Scene, seed: int,
+                     model: str | None = None) -> tuple[Pipeline, str]:
+    """The assistant and a sentence saying what it is.
+
+    With ``model`` (a directory written by ``autocomplete3d train``) the assistant uses that
+    classifier, and a bad model raises ``ValueError``. Without it, the shipped model; if the
+    package has none, the pilot flies unassisted (:class:`ManualPipeline`) and the sentence
+    says why.
+    """
     try:
         from autocomplete3d.assistant import Assistant
-    except ImportError:
-        return ManualPipeline()
-    return Assistant(params, scene=scene, seed=seed)
+    except ImportError as exc:
+        if model is not None:
+            raise ValueError(f"--model needs autocomplete3d.assistant: {exc}") from None
+        return ManualPipeline(), f"no assistant ({exc})"
+    if model is not None:
+        from autocomplete3d.classify.classifier import MotionClassifier
+        from autocomplete3d.recognise import Recogniser
+
+        recogniser = Recogniser(MotionClassifier.load(model))
+        return Assistant(params, scene=scene, seed=seed, recogniser=recogniser), \
+            f"assistant with the model in {model}"
+    try:
+        return Assistant(params, scene=scene, seed=seed), "assistant with the shipped model"
+    except ValueError as exc:  # no shipped model: still flyable, and the page says so
+        return ManualPipeline(), f"no assistant ({exc})"
 
 
 # --------------------------------------------------------------------------- helpers
@@ -265,7 +290,7 @@ class FlySession:
     config : the session settings.
     pipeline : the assistant (anything with ``reset`` / ``step``); default
         :func:`default_pipeline`.
-    recorder_factory : ``(record_dir, scene, params) -> recorder``; default
+    recorder_factory : ``(record_dir, scene, params, **names) -> recorder``; default
         :class:`autocomplete3d.ui.recorder.FlightRecorder`.
     """
 
@@ -277,13 +302,19 @@ class FlySession:
         self.params = cfg.vehicle
         self.scene = Scene.random(cfg.seed, n=cfg.n_primitives)
         self.vehicle = Quadrotor(self.params, scene=self.scene, seed=cfg.seed)
-        self.pipeline = pipeline if pipeline is not None else default_pipeline(
-            self.params, self.scene, cfg.seed)
+        if pipeline is None:
+            pipeline, self.assistant_info = default_pipeline(self.params, self.scene, cfg.seed,
+                                                             cfg.model)
+        else:
+            self.assistant_info = type(pipeline).__name__
+        self.pipeline = pipeline
         if recorder_factory is None:
             from autocomplete3d.ui.recorder import FlightRecorder
 
             recorder_factory = FlightRecorder
-        self.recorder = recorder_factory(Path(cfg.record_dir), self.scene, self.params)
+        self.recorder = recorder_factory(Path(cfg.record_dir), self.scene, self.params,
+                                         session_id=self.session_id, pilot_id=cfg.pilot_id,
+                                         sample_rate_hz=cfg.sim_rate_hz)
         self.dt = 1.0 / cfg.sim_rate_hz
         self._start, self._start_yaw = start_pose(self.scene, self.params.radius_m)
         self.counters: dict[str, float] = {
@@ -291,6 +322,7 @@ class FlySession:
             "states": 0, "saved": 0,
         }
         self._reset_requested = False
+        self._outbox: list[Any] = []
         self._reset_flight(t=0.0)
 
     # ----------------------------------------------------------------------- flight
@@ -332,6 +364,7 @@ class FlySession:
             scene=json.loads(self.scene.to_json()), vehicle=vehicle,
             sim_rate_hz=self.config.sim_rate_hz, state_rate_hz=self.config.state_rate_hz,
             input_timeout_s=self.config.input.timeout_s, labels=SHAPE_NAMES,
+            assistant=self.assistant_info,
             colors=CLASS_COLORS,
         )
 
@@ -357,7 +390,7 @@ class FlySession:
             self._reset_requested = True
             self.counters["resets"] += 1
         elif isinstance(msg, m.Record):
-            out.extend(self._record(msg))
+            self._outbox.extend(self._record(msg))  # broadcast with the next step
         elif isinstance(msg, m.Ping):
             out.append(m.Pong(nonce=msg.nonce, t=_r(self.t, 4)))
         else:
@@ -378,8 +411,8 @@ class FlySession:
                                  f"got {msg.label!r}")
             if self.recorder.active:
                 self._stop_recording()
-            self.recorder.start(msg.label, self.t)
-            return [self._event("record_start", f"recording a {msg.label} flight")]
+            motion_id = self.recorder.start(msg.label, self.t, {"seed": self.config.seed})
+            return [self._event("record_start", f"recording {motion_id} as a {msg.label}")]
         if not self.recorder.active:
             return []
         path = self._stop_recording()
@@ -392,7 +425,7 @@ class FlySession:
 
     def step(self) -> list[Any]:
         """Advance the flight by one fixed tick; returns messages to broadcast."""
-        out: list[Any] = []
+        out, self._outbox = self._outbox, []
         if self._reset_requested:
             self._reset_requested = False
             if self.recorder.active:
@@ -408,6 +441,8 @@ class FlySession:
         pilot = None if lost else self._pilot
         res = self.pipeline.step(t, pilot, self.state, accept=self._accept, reject=self._reject)
         self._accept = self._reject = False
+        if self.recorder.active:
+            self.recorder.add(self.state, res.command, _name(res.state))
         self.state = self.vehicle.step(self.state, res.command, self.dt)
         self.counters["ticks"] += 1
         self._assistant_state = _name(res.state)
@@ -419,8 +454,6 @@ class FlySession:
         for cp in res.change_points:
             self._change_points.append(_vec(cp, 2))
         out.extend(self._overlays(res))
-        if self.recorder.active:
-            self.recorder.add(self.state, pilot)
         return out
 
     def _overlays(self, res: Any) -> list[Any]:

@@ -76,6 +76,8 @@ const handlers = {
       dbg.sessionId = msg.session_id;
       world.build(msg);
       hud.setClasses(msg.labels, msg.colors);
+      document.getElementById("assistant-info").textContent =
+        msg.assistant.startsWith("no assistant") ? msg.assistant : "";
       suggestion = null;
     }
     hud.banner(null);
