@@ -29,6 +29,7 @@ Frames: world ENU (z up); body x forward, y left, z up, rotated from world by ``
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -359,6 +360,28 @@ def _new_state(t, position, velocity, yaw, yaw_rate, collided, wind, thrust) -> 
     return state
 
 
+@functools.lru_cache(maxsize=256)
+def _transition_maps(k: float, tau: float, tau_a: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Matrix exponentials of the horizontal dynamics for one step ``dt`` (cached: ``expm``
+    costs far more than a step, and runners use a handful of distinct steps; ``dt`` is
+    rounded to 1e-12 s by the caller so float noise in it does not defeat the cache)."""
+    out = []
+    for limited in (False, True):
+        m = np.zeros((5, 5))
+        m[0, 1] = 1.0
+        m[1, 1], m[1, 2], m[1, 4] = -k, 1.0, k
+        m[2, 2] = -1.0 / tau_a
+        if limited:
+            m[2, 3] = 1.0 / tau_a
+        else:
+            m[2, 1] = -(1.0 / tau - k) / tau_a
+            m[2, 3] = 1.0 / (tau * tau_a)
+        a = np.ascontiguousarray(scipy.linalg.expm(m * dt)[:3])
+        a.setflags(write=False)
+        out.append(a)
+    return out[0], out[1]
+
+
 class Quadrotor:
     """A velocity-controlled quadrotor flying in a scene.
 
@@ -401,7 +424,6 @@ class Quadrotor:
         self.ground_z = float(getattr(scene, "ground_z", 0.0)) if scene is not None else 0.0
         self._rng = np.random.default_rng(seed)
         self._a_max = params.max_horizontal_accel_mps2
-        self._maps: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         # Sample spacing of the swept-sphere check: between samples whose clearance is at least
         # the radius, the airframe overlaps an obstacle by at most spacing / 2 = radius / 4.
         self._spacing = 0.5 * params.radius_m
@@ -439,28 +461,12 @@ class Quadrotor:
     def _transitions(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Exact one-step maps (3, 5) of ``[p, v, a, input, wind]`` to ``[p, v, a]`` for one
         horizontal axis: unlimited (input = command velocity) and tilt-limited (input =
-        thrust demand). Cached per ``dt``."""
-        maps = self._maps.get(dt)
-        if maps is not None:
-            return maps
+        thrust demand). Shared by every vehicle with the same dynamics (see
+        :func:`_transition_maps`)."""
         p = self.params
-        k, tau, tau_a = p.drag_per_s, p.horizontal_time_constant_s, p.tilt_time_constant_s
-        out = []
-        for limited in (False, True):
-            m = np.zeros((5, 5))
-            m[0, 1] = 1.0
-            m[1, 1], m[1, 2], m[1, 4] = -k, 1.0, k
-            m[2, 2] = -1.0 / tau_a
-            if limited:
-                m[2, 3] = 1.0 / tau_a
-            else:
-                m[2, 1] = -(1.0 / tau - k) / tau_a
-                m[2, 3] = 1.0 / (tau * tau_a)
-            out.append(np.ascontiguousarray(scipy.linalg.expm(m * dt)[:3]))
-        if len(self._maps) >= 32:
-            self._maps.clear()
-        self._maps[dt] = (out[0], out[1])
-        return self._maps[dt]
+        return _transition_maps(
+            p.drag_per_s, p.horizontal_time_constant_s, p.tilt_time_constant_s, round(dt, 12)
+        )
 
     def _gust_step(self, gust: np.ndarray, dt: float) -> np.ndarray:
         w = self.wind
