@@ -262,10 +262,43 @@ def _cmd_complete(args: argparse.Namespace) -> int:
     return _per_file(args.files, handle_json if args.json else handle_safe, args.json, row, header)
 
 
+def _add_train(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "train",
+        help="train the motion classifier on a dataset; writes the model and its report",
+        description=(
+            "Train the classifier on DIR (split by pilot), evaluate on held-out pilots and "
+            "write MODEL/: model.json (settings, provenance, metrics), model.pt, model.onnx, "
+            "metrics.json, learning_curves.png, confusion_matrix.png."
+        ),
+    )
+    p.add_argument("--data", required=True, metavar="DIR", help="dataset directory")
+    p.add_argument("--out", required=True, metavar="MODEL", help="model directory to write")
+    p.add_argument("--epochs", type=int, default=None, help="maximum epochs")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--quick", action="store_true", help="small network, 240 motions, 4 epochs")
+    p.add_argument("--max-motions", type=int, default=None, help="use at most this many motions")
+    p.set_defaults(func=_cmd_train)
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from autocomplete3d.training.train import TrainConfig, train
+
+    overrides: dict = {"seed": args.seed}
+    if args.epochs is not None:
+        overrides["epochs"] = args.epochs
+    if args.max_motions is not None:
+        overrides["max_motions"] = args.max_motions
+    config = TrainConfig.quick(**overrides) if args.quick else TrainConfig(**overrides)
+    train(args.data, args.out, config)
+    return 0
+
+
 #: Registration functions, in the order shown by ``--help``.
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_add_dataset]
 _COMMANDS.append(_add_complete)
 _COMMANDS.append(_add_fly)
+_COMMANDS.append(_add_train)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -36,6 +36,8 @@ CHANNELS: dict[str, int] = {"velocity": 3, "kinematic": 5}
 
 #: Samples of the resampled motion averaged to find the initial heading.
 _HEADING_SAMPLES = 5
+#: Width of the moving average of the turning-rate channel, samples of 200.
+_TURN_SMOOTHING = 9
 
 
 @dataclass(frozen=True)
@@ -365,8 +367,11 @@ def features(
     turn[:, 0] = turn[:, 1]  # the first sample has no predecessor: repeat the next turn
     # Linear interpolation of a sparse motion puts all its turning at the raw samples; a box
     # filter spanning a few raw samples spreads it again, so the channel does not depend on
-    # the sample rate (and stick noise is damped).
-    width = np.where(raw_len < n, 2 * np.ceil(n / np.maximum(raw_len, 1)) + 1, 3).astype(int)
+    # the sample rate; and at least _TURN_SMOOTHING samples, as stick tremor and 8-bit
+    # quantisation make the per-sample turn mostly noise.
+    width = np.maximum(
+        2 * np.ceil(n / np.maximum(raw_len, 1)) + 1, _TURN_SMOOTHING * n / DEFAULT_LENGTH
+    ).astype(int)
     for w in np.unique(width):
         rows = width == w
         turn[rows] = _smooth_rows(turn[rows], int(w), valid[rows])
