@@ -89,3 +89,89 @@ def shared_fly_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[FlyS
     s = FlyServer(free_port(), 3, tmp_path_factory.mktemp("recordings")).start()
     yield s
     s.stop()
+
+
+class ScriptedPilot:
+    """A simulated pilot flying the server's drone through its own WebSocket (a thread).
+
+    On every ``state`` it sends an ``input``: the :class:`SimulatedPilot`'s stick while
+    ``flying``, zero sticks (a pilot who holds still but is present) otherwise.
+    """
+
+    def __init__(self, port: int, seed: int = 0, cruise_speed_mps: float = 1.4,
+                 shape: str = "cylinder") -> None:
+        self.port, self.seed, self.cruise, self.shape = port, seed, cruise_speed_mps, shape
+        self.flying = False
+        self.last_state: dict | None = None
+        self.error: BaseException | None = None
+        self._stop = False
+        self._thread = None
+
+    def start(self) -> ScriptedPilot:
+        import threading
+
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop = True
+        if self._thread is not None:
+            self._thread.join(timeout=10)
+
+    def _plan(self, hello: dict):
+        from dataclasses import replace
+
+        from autocomplete3d.sim.orbits import random_task
+        from autocomplete3d.sim.pilots import PilotParams, SimulatedPilot
+        from autocomplete3d.sim.runner import start_state_for
+        from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Quadrotor
+        from autocomplete3d.sim.world import Scene
+
+        scene = Scene.from_json(json.dumps(hello["scene"]))
+        prim = next(p for p in scene.primitives if p.kind.value == self.shape)
+        task = random_task(self.seed, prim, vertical=0, direction=1, revolutions=1.0)
+        params = replace(PilotParams.preset("expert"), cruise_speed_mps=self.cruise,
+                         yaw_mode="face_travel", sample_rate_hz=30.0)
+        start = start_state_for(task, params, Quadrotor(TUM_SIMULATOR, scene=scene))
+        return SimulatedPilot(params, task, TUM_SIMULATOR, seed=self.seed), start
+
+    def _run(self) -> None:
+        import numpy as np
+        from websockets.sync.client import connect
+
+        from autocomplete3d.sim.vehicle import TUM_SIMULATOR, VehicleState
+        from autocomplete3d.ui import messages as m
+        from autocomplete3d.ui.session import InputConfig
+
+        mapping = InputConfig()
+        try:
+            with connect(f"ws://127.0.0.1:{self.port}/ws", open_timeout=10) as ws:
+                hello = json.loads(ws.recv(timeout=10))
+                pilot, start = self._plan(hello)
+                ws.send(m.dumps(m.Reset(position=tuple(start.position.tolist()), yaw=start.yaw)))
+                seq, reset_seen = 0, False
+                while not self._stop:
+                    d = json.loads(ws.recv(timeout=10))
+                    if d["type"] == "event" and d["kind"] == "reset":
+                        reset_seen = True
+                    if d["type"] != "state" or not reset_seen:
+                        continue
+                    self.last_state = d
+                    seq += 1
+                    cmd = None
+                    if self.flying:
+                        vs = VehicleState(t=d["t"], position=np.array(d["position"]),
+                                          velocity=np.array(d["velocity"]), yaw=d["yaw"],
+                                          yaw_rate=d["yaw_rate"])
+                        cmd = pilot.step(d["t"], vs)
+                    if cmd is None:
+                        inp = m.Input(seq=seq, forward=0, left=0, up=0, yaw=0)
+                    else:
+                        a = mapping.axes(cmd, TUM_SIMULATOR)
+                        inp = m.Input(seq=seq, forward=a.forward, left=a.left, up=a.up,
+                                      yaw=a.yaw)
+                    ws.send(m.dumps(inp))
+        except BaseException as exc:  # noqa: BLE001 - reported by the test
+            if not self._stop:
+                self.error = exc

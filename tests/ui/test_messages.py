@@ -34,7 +34,7 @@ def _example(cls: type) -> object:
         m.Pong: m.Pong(nonce=5, t=1.0),
         m.ErrorMsg: m.ErrorMsg(message="bad", dropped=1),
         m.Input: m.Input(seq=3, forward=0.5, left=-1, up=0, yaw=1),
-        m.Accept: m.Accept(), m.Reject: m.Reject(), m.Reset: m.Reset(),
+        m.Accept: m.Accept(), m.Reject: m.Reject(), m.Reset: m.Reset(position=(1, 2, 3), yaw=0.5),
         m.Record: m.Record(action="start", label="box"), m.Ping: m.Ping(nonce=9),
     }
     return examples[cls]

@@ -180,3 +180,14 @@ def test_record_with_a_bad_label_is_refused(tmp_path):
     with pytest.raises(ValueError, match="record label"):
         s.handle(m.Record(action="start"))
     assert not s.recorder.active
+
+
+def test_reset_to_a_given_pose_and_refuse_one_inside_an_obstacle(tmp_path):
+    s = _session(tmp_path)
+    s.handle(m.Reset(position=(0.0, -30.0, 3.0), yaw=0.5))
+    s.step()
+    assert s.state.position[:2] == pytest.approx([0.0, -30.0], abs=1e-6)
+    assert s.state.yaw == pytest.approx(0.5)
+    inside = s.scene.primitives[0].centroid()
+    with pytest.raises(ValueError, match="obstacle"):
+        s.handle(m.Reset(position=tuple(inside), yaw=0.0))

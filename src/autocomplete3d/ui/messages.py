@@ -345,9 +345,12 @@ class Record(_Message):
 
 @dataclass(frozen=True)
 class Reset(_Message):
-    """Put the drone back at the start, hovering, and reset the assistant."""
+    """Put the drone back at the start (or at ``position`` m facing ``yaw`` rad), hovering,
+    and reset the assistant."""
 
     type: ClassVar[str] = "reset"
+    position: Vec3 | None = None
+    yaw: float | None = None
 
 
 @dataclass(frozen=True)

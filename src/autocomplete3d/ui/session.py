@@ -321,13 +321,14 @@ class FlySession:
             "ticks": 0, "inputs": 0, "accepts": 0, "rejects": 0, "resets": 0, "suggestions": 0, "events": 0,
             "states": 0, "saved": 0,
         }
-        self._reset_requested = False
+        self._reset_requested: bool | tuple[np.ndarray, float] = False
         self._outbox: list[Any] = []
         self._reset_flight(t=0.0)
 
     # ----------------------------------------------------------------------- flight
-    def _reset_flight(self, t: float) -> None:
-        self.state = self.vehicle.initial_state(self._start, self._start_yaw, t=t)
+    def _reset_flight(self, t: float, pose: tuple[np.ndarray, float] | None = None) -> None:
+        position, yaw = pose if pose is not None else (self._start, self._start_yaw)
+        self.state = self.vehicle.initial_state(position, yaw, t=t)
         self.pipeline.reset()
         self._pilot: Command | None = None
         self._last_input_t = -math.inf
@@ -387,7 +388,12 @@ class FlySession:
             self._reject = True
             self.counters["rejects"] += 1
         elif isinstance(msg, m.Reset):
-            self._reset_requested = True
+            pose = None
+            if msg.position is not None:
+                yaw = self._start_yaw if msg.yaw is None else msg.yaw
+                self.vehicle.initial_state(msg.position, yaw)  # ValueError if not clear
+                pose = (np.array(msg.position), yaw)
+            self._reset_requested = pose or True
             self.counters["resets"] += 1
         elif isinstance(msg, m.Record):
             self._outbox.extend(self._record(msg))  # broadcast with the next step
@@ -427,10 +433,11 @@ class FlySession:
         """Advance the flight by one fixed tick; returns messages to broadcast."""
         out, self._outbox = self._outbox, []
         if self._reset_requested:
+            pose = self._reset_requested if isinstance(self._reset_requested, tuple) else None
             self._reset_requested = False
             if self.recorder.active:
                 out.append(self._event("record_stop", f"saved {self._stop_recording()}"))
-            self._reset_flight(t=self.t)
+            self._reset_flight(t=self.t, pose=pose)
             out.append(self._event("reset", "drone back at the start", "manual", "manual"))
             out.append(m.Suggestion(id=0, active=False, shape=None, probabilities=None,
                                     preview=(), display_angle_deg=None, display_axis=None,
