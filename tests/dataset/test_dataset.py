@@ -242,3 +242,17 @@ def test_split_by_pilot_rejects_bad_fractions_and_too_few_pilots():
         split_by_pilot(_motions(2), (0.6, 0.2, 0.2))
     train, val, test = split_by_pilot(_motions(2), (0.5, 0.5, 0.0))
     assert test == () and len(train) and len(val)
+
+
+def test_cli_generates_a_loadable_dataset(tmp_path, capsys):
+    from autocomplete3d.cli import main
+
+    out = tmp_path / "cli"
+    assert main(["dataset", "generate", "--n", "1", "--seed", "2", "--out", str(out),
+                 "--balance", "thesis"]) == 0
+    ds = load_dataset(out)
+    assert len(ds) == 1 and ds.manifest["balance"] == "thesis"
+    assert ds[0].shape is Shape.CYLINDER  # the largest thesis class takes a single motion
+    assert ds.manifest["created_by_command"].startswith("autocomplete3d dataset generate --n 1")
+    assert main(["dataset", "generate", "--n", "1", "--out", str(out)]) == 2  # not empty
+    assert "already exists" in capsys.readouterr().err
