@@ -134,7 +134,7 @@ def complete_motion(
     current_position: np.ndarray | None = None,
     speed_mps: float | None = None,
     spacing_m: float = 0.1,
-    method: str = "trf",
+    method: str = "lm",
     loss: str = "soft_l1",
     cone_model: str = DEFAULT_CONE_MODEL,
 ) -> Completion:

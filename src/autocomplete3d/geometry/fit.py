@@ -4,10 +4,12 @@ The residual is the thesis's (eq. 3.3): model position at each sample time minus
 position, in 3D. Unlike the thesis the angular rate is fitted (a decision comes after about
 half a turn, not exactly one), the orientation is any axis, and the start comes from
 :mod:`autocomplete3d.geometry.init` (velocity-difference axis, Hyper circle fit, line fits),
-with a few starts ranked by their initial error. The default solver is SciPy's trust-region
-reflective with a ``soft_l1`` loss, whose scale is set from a first plain least-squares pass
-(1.48 MAD of its residuals): it discounts the stretches where a pilot wandered off the orbit.
-``method="lm"`` (Levenberg-Marquardt, the thesis's choice) is available with the plain loss.
+with a few starts ranked by their initial error. The default solver is SciPy's
+Levenberg-Marquardt (MINPACK, the thesis's choice; fastest here) with a ``soft_l1`` loss on
+each sample's 3D distance, its scale the median distance after a first plain pass: it
+discounts stretches where a pilot wandered off the orbit. The loss is applied by scaling each
+residual vector (see :func:`_robust_problem`), so it works with ``lm`` too and the fit stays
+rotation-equivariant. ``method="trf"`` (trust-region reflective, lsmr steps) is available.
 
 The parameter vector ``x`` is, in a frame ``R0`` fixed by the start: a rotation vector
 perturbing ``R0`` (2 components; 3 for a box, whose yaw about the axis matters), the helix
@@ -423,7 +425,7 @@ def fit_helix(
     positions: np.ndarray,
     shape: Shape | str,
     *,
-    method: str = "trf",
+    method: str = "lm",
     loss: str = "soft_l1",
     cone_model: str = DEFAULT_CONE_MODEL,
     n_starts: int = 3,
