@@ -1,0 +1,637 @@
+"""The assistant: the stages of the thesis's Fig. 3.1 composed into one streaming state machine.
+
+Fed one joystick sample and the vehicle state per tick (time passed in), it
+
+* **MANUAL**: passes the pilot's command through and feeds its world velocity to the
+  :class:`~autocomplete3d.recognise.Recogniser`; when the recogniser commits to a shape, the
+  partial motion (positions since the motion began) is fitted, completed to
+  ``revolutions`` round the axis and checked by :mod:`autocomplete3d.safety`. A safe,
+  reliable completion is offered (-> SUGGESTING); otherwise the reason is reported and the fit
+  is retried every ``refit_interval_s`` as the pilot flies on (more data, better fit: the
+  thesis's unreliable partial motions, §5.2).
+* **SUGGESTING**: the pilot still flies; the preview is refreshed every ``refresh_interval_s``.
+  *accept* refits on everything flown so far, checks again, and hands over (-> AUTOPILOT);
+  *reject* or no answer within ``suggestion_timeout_s`` goes back to MANUAL, re-arms the
+  recogniser for a new motion and does not offer the same shape again for
+  ``reject_memory_s`` (no nagging).
+* **AUTOPILOT**: the :class:`~autocomplete3d.autopilot.Autopilot` flies the completion; the
+  safety monitor watches it. At the end it hovers, re-arms the recogniser and returns to
+  MANUAL, so consecutive motions work (a cylinder then a cone round a tree, §5.2). A stick
+  beyond ``takeover_threshold`` of full deflection returns control at once, **blended** from
+  the autopilot's command to the pilot's over ``takeover_blend_s`` (smoothstep), so the
+  velocity asked of the vehicle does not jump (the thesis's takeover was abrupt, §5.2).
+* **HOVER** (failsafe): no pilot input for ``input_timeout_s`` from any state -> hover; when
+  input returns, MANUAL, blended from the hover command.
+
+Every transition is an :class:`Event` with a reason sentence, kept in :attr:`Assistant.events`
+and logged (``logging`` logger ``autocomplete3d.assistant``). A malformed sample (time not
+increasing or not finite, a state that is not a VehicleState) never raises: it is dropped,
+counted in :attr:`Assistant.dropped`, and the last command is repeated.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Any
+
+import numpy as np
+
+from autocomplete3d.autopilot import Autopilot, AutopilotConfig, AutopilotStatus, Trajectory
+from autocomplete3d.safety import SafetyChecker, SafetyConfig, SafetyReport, estimated_obstacle
+from autocomplete3d.sim.vehicle import (
+    Command,
+    VehicleParams,
+    VehicleState,
+    body_from_world,
+    world_from_body,
+)
+from autocomplete3d.types import SHAPES, Shape
+
+__all__ = [
+    "AssistantState",
+    "EventKind",
+    "Event",
+    "Suggestion",
+    "AssistantOutput",
+    "AssistantConfig",
+    "Assistant",
+]
+
+logger = logging.getLogger("autocomplete3d.assistant")
+
+
+class AssistantState(StrEnum):
+    """The assistant's states (HOVER is the failsafe on input loss)."""
+
+    MANUAL = "manual"
+    SUGGESTING = "suggesting"
+    AUTOPILOT = "autopilot"
+    HOVER = "hover"
+
+
+class EventKind(StrEnum):
+    """Kinds of :class:`Event`."""
+
+    SUGGESTED = "suggested"
+    NOT_OFFERED = "not_offered"
+    ACCEPTED = "accepted"
+    NOT_FLOWN = "not_flown"
+    REJECTED = "rejected"
+    EXPIRED = "expired"
+    COMPLETED = "completed"
+    TAKEOVER = "takeover"
+    ABORTED = "aborted"
+    SAFETY_STOP = "safety_stop"
+    INPUT_LOST = "input_lost"
+    INPUT_RESTORED = "input_restored"
+
+
+@dataclass(frozen=True)
+class Event:
+    """A transition of the state machine (or a decision within a state) at time ``t`` s."""
+
+    t: float
+    kind: str
+    state_from: AssistantState
+    state_to: AssistantState
+    reason: str
+
+
+@dataclass(frozen=True, eq=False)
+class Suggestion:
+    """A predicted motion on offer.
+
+    Parameters
+    ----------
+    shape : the recognised primitive.
+    probabilities : calibrated probability per shape name.
+    preview : (m, 3) m, the exact (safety-checked) completion that would be flown.
+    display_angle_deg : nearest of 0, 45, ..., 315 to the motion's PCA heading (§3.1.4).
+    display_axis : (3,) unit PCA major axis of the partial motion.
+    reliable : whether the fit is reliable.
+    reason : sentence: fit and safety verdicts.
+    """
+
+    shape: Shape
+    probabilities: dict[str, float]
+    preview: np.ndarray
+    display_angle_deg: int
+    display_axis: np.ndarray
+    reliable: bool
+    reason: str
+
+
+@dataclass(frozen=True, eq=False)
+class AssistantOutput:
+    """What one :meth:`Assistant.step` returns.
+
+    ``command`` goes to the vehicle; ``events`` are those of this step; ``change_points`` the
+    vehicle positions (3,) of change points detected this step; ``completion`` (m, 3) the
+    path being flown in AUTOPILOT; ``clearance_m`` the airframe gap to the nearest known (or
+    estimated) obstacle, ``None`` when none is known.
+    """
+
+    command: Command
+    state: AssistantState
+    events: tuple[Event, ...]
+    suggestion: Suggestion | None
+    probabilities: dict[str, float] | None
+    change_points: tuple[np.ndarray, ...]
+    completion: np.ndarray | None
+    clearance_m: float | None
+
+
+def _check(name: str, value: Any, *, positive: bool = True, allow_zero: bool = False) -> float:
+    v = float(value)
+    if not math.isfinite(v) or v < 0.0 or (v == 0.0 and positive and not allow_zero):
+        raise ValueError(f"{name} must be finite and {'>' if not allow_zero else '>='} 0, "
+                         f"got {value!r}")
+    return v
+
+
+@dataclass(frozen=True)
+class AssistantConfig:
+    """Settings of :class:`Assistant` (SI units).
+
+    Parameters
+    ----------
+    revolutions : revolutions of one motion round its object; the completion flies the rest.
+    min_completion_rev : least the completion flies, revolutions.
+    suggestion_timeout_s : an unanswered suggestion is withdrawn after this, s.
+    refresh_interval_s : the preview is refitted this often while on offer, s.
+    refit_interval_s : a recognised motion with no safe reliable fit is refitted this often, s.
+    reject_memory_s : a rejected (or ignored) shape is not offered again for this long, s.
+    takeover_threshold : stick deflection (fraction of full) that takes control back.
+    takeover_blend_s : how long the command blends from autopilot (or hover) to the pilot, s.
+    input_timeout_s : no pilot input for this long -> HOVER, s.
+    offer_unreliable : offer suggestions whose fit is flagged unreliable.
+    completion_speed_mps : speed of the completion; ``None`` = the pilot's current speed.
+    min_speed_mps : slowest completion speed, m/s.
+    spacing_m : point spacing of the completion, m.
+    autopilot, safety : settings of those stages.
+    """
+
+    revolutions: float = 1.0
+    min_completion_rev: float = 0.2
+    suggestion_timeout_s: float = 10.0
+    refresh_interval_s: float = 1.0
+    refit_interval_s: float = 2.0
+    reject_memory_s: float = 30.0
+    takeover_threshold: float = 0.3
+    takeover_blend_s: float = 0.6
+    input_timeout_s: float = 0.5
+    offer_unreliable: bool = False
+    completion_speed_mps: float | None = None
+    min_speed_mps: float = 0.3
+    spacing_m: float = 0.1
+    autopilot: AutopilotConfig = field(default_factory=AutopilotConfig)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
+
+    def __post_init__(self) -> None:
+        for name in ("revolutions", "min_completion_rev", "suggestion_timeout_s",
+                     "refresh_interval_s", "refit_interval_s", "input_timeout_s",
+                     "min_speed_mps", "spacing_m"):
+            object.__setattr__(self, name, _check(name, getattr(self, name)))
+        for name in ("reject_memory_s", "takeover_blend_s"):
+            object.__setattr__(self, name, _check(name, getattr(self, name), allow_zero=True))
+        thr = float(self.takeover_threshold)
+        if not 0.0 < thr < 1.0:
+            raise ValueError(f"takeover_threshold must be in (0, 1), got {self.takeover_threshold!r}")
+        object.__setattr__(self, "takeover_threshold", thr)
+        if self.completion_speed_mps is not None:
+            object.__setattr__(self, "completion_speed_mps",
+                               _check("completion_speed_mps", self.completion_speed_mps))
+        if not isinstance(self.autopilot, AutopilotConfig):
+            raise ValueError(f"autopilot must be an AutopilotConfig, got {self.autopilot!r}")
+        if not isinstance(self.safety, SafetyConfig):
+            raise ValueError(f"safety must be a SafetyConfig, got {self.safety!r}")
+        object.__setattr__(self, "offer_unreliable", bool(self.offer_unreliable))
+
+
+@dataclass(frozen=True, eq=False)
+class _Plan:
+    """A checked completion: what a suggestion shows and the autopilot would fly."""
+
+    shape: Shape
+    trajectory: Trajectory | None
+    report: SafetyReport | None
+    reliable: bool
+    reason: str
+    estimate: Any
+    display_angle_deg: int
+    display_axis: np.ndarray
+    done: bool = False
+
+    @property
+    def ok(self) -> bool:
+        return self.trajectory is not None
+
+
+def _smoothstep(x: float) -> float:
+    x = min(max(x, 0.0), 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+class Assistant:
+    """The streaming assistant (see the module docstring).
+
+    Parameters
+    ----------
+    vehicle_params : the vehicle's limits (stick scaling, autopilot limits, airframe radius).
+    scene : known obstacles (a :class:`~autocomplete3d.sim.world.Scene`), or ``None``.
+    config : settings; defaults if ``None``.
+    seed : recorded for reproducibility (the pipeline itself draws no random numbers).
+    recogniser : a :class:`~autocomplete3d.recognise.Recogniser`; default: one with the
+        shipped classifier.
+    """
+
+    def __init__(self, vehicle_params: VehicleParams, scene: Any = None,
+                 config: AssistantConfig | None = None, seed: int = 0,
+                 recogniser: Any = None) -> None:
+        if not isinstance(vehicle_params, VehicleParams):
+            raise ValueError(
+                f"vehicle_params must be a VehicleParams, got {type(vehicle_params).__name__}")
+        self.config = AssistantConfig() if config is None else config
+        if not isinstance(self.config, AssistantConfig):
+            raise ValueError(f"config must be an AssistantConfig, got {type(config).__name__}")
+        if recogniser is None:
+            from autocomplete3d.recognise import Recogniser
+
+            recogniser = Recogniser()
+        self.params = vehicle_params
+        self.scene = scene
+        self.seed = seed
+        self.recogniser = recogniser
+        self.autopilot = Autopilot(vehicle_params, self.config.autopilot)
+        self.safety = SafetyChecker(vehicle_params.radius_m, scene, self.config.safety)
+        self._has_obstacles = bool(getattr(scene, "primitives", ()))
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        """Back to MANUAL with no history (events, counters and recogniser cleared)."""
+        self.state = AssistantState.MANUAL
+        self.events: list[Event] = []
+        self.dropped = 0
+        self.recogniser.reset()
+        self._t_last: float | None = None
+        self._last_input_t: float | None = None
+        self._pilot_last = Command.hover()
+        self._cmd_last_world = np.zeros(4)  # world vx, vy, vz, yaw rate of the last command
+        self._blend: tuple[float, np.ndarray] | None = None
+        self._fresh_input = False
+        self._rejected: dict[Shape, float] = {}
+        self._rearm(None)
+
+    def _rearm(self, t: float | None) -> None:
+        """A new motion starts: forget the partial motion and any plan."""
+        self.recogniser.rearm()
+        self._pt: list[float] = []
+        self._pp: list[np.ndarray] = []
+        self._plan: _Plan | None = None
+        self._suggestion: Suggestion | None = None
+        self._suggested_at = -math.inf
+        self._plan_t = -math.inf
+        self._flying: _Plan | None = None
+        self._motion_start = t
+        self._refusal: tuple | None = None
+        self._armed_takeover = False
+
+    def _event(self, t: float, kind: EventKind, to: AssistantState, reason: str,
+               out: list[Event]) -> None:
+        ev = Event(t=t, kind=kind, state_from=self.state, state_to=to, reason=reason)
+        self.events.append(ev)
+        out.append(ev)
+        logger.info("t=%.2f %s: %s -> %s: %s", t, kind.value, self.state.value, to.value, reason)
+        self.state = to
+
+    # ------------------------------------------------------------------ planning
+    def _partial(self) -> tuple[np.ndarray, np.ndarray]:
+        """The partial motion (t, positions), without a stationary lead-in."""
+        t = np.asarray(self._pt)
+        p = np.asarray(self._pp).reshape(-1, 3)
+        if len(p) < 3:
+            return t, p
+        sp = np.linalg.norm(np.gradient(p, t, axis=0), axis=1)
+        moving = np.flatnonzero(sp > 0.2)
+        start = int(moving[0]) if moving.size else 0
+        return t[start:], p[start:]
+
+    def _make_plan(self, t: float, shape: Shape, state: VehicleState) -> _Plan:
+        """Fit, complete and check the motion flown so far as ``shape``."""
+        from autocomplete3d.complete import completion_from_fit, current_speed
+        from autocomplete3d.geometry.fit import fit_helix
+        from autocomplete3d.suggest import display_orientation
+
+        cfg = self.config
+        tt, pp = self._partial()
+
+        def refuse(reason: str, reliable: bool = False, angle: int = 0,
+                   axis: np.ndarray | None = None) -> _Plan:
+            return _Plan(shape, None, None, reliable, reason, None, angle,
+                         np.array([1.0, 0.0, 0.0]) if axis is None else axis)
+
+        try:
+            fit = fit_helix(tt, pp, shape)
+            disp = display_orientation(pp)
+        except ValueError as exc:
+            return refuse(f"the motion cannot be fitted yet: {exc}")
+        angle, axis = int(disp.nearest_deg), np.asarray(disp.major_axis)
+        if not fit.reliable and not cfg.offer_unreliable:
+            return refuse(f"the {shape.value} fit is not reliable yet: {fit.reason}", False,
+                          angle, axis)
+        covered = fit.arc_rad / (2.0 * math.pi)
+        if covered >= cfg.revolutions:
+            return _Plan(shape, None, None, fit.reliable, "the pilot has flown the whole motion",
+                         None, angle, axis, done=True)
+        revs = max(cfg.revolutions - covered, cfg.min_completion_rev)
+        speed = cfg.completion_speed_mps or current_speed(tt, pp)
+        speed = min(max(speed, cfg.min_speed_mps), self.params.max_horizontal_speed_mps)
+        try:
+            comp = completion_from_fit(fit, np.asarray(state.position), speed, t,
+                                       revolutions=revs, spacing_m=cfg.spacing_m)
+        except ValueError as exc:
+            return refuse(f"the {shape.value} fit cannot be completed: {exc}", fit.reliable,
+                          angle, axis)
+        params = fit.params
+        s_now = float(params.s_at(np.array([tt[-1]]))[0])
+        s0 = float(params.s_at(np.array([tt[0]]))[0])
+        target = self.safety.target_index(pp)
+        estimate = None
+        if target is None:
+            estimate = estimated_obstacle(params, (min(s0, s_now), s_now + 2 * math.pi * revs),
+                                          self.config.safety.assumed_standoff_m)
+        report = self.safety.check(comp.positions, estimate=estimate, target=target)
+        fit_note = "reliable fit" if fit.reliable else f"unreliable fit ({fit.reason})"
+        if not report.ok:
+            return _Plan(shape, None, report, fit.reliable, report.reason, estimate, angle, axis)
+        traj = Trajectory.from_completion(comp)
+        if report.adjusted:
+            traj = traj.retimed(report.positions)
+        reason = (f"{shape.value}, {fit_note}, {revs:.2f} rev to go at {speed:.2f} m/s; "
+                  f"{report.reason}")
+        return _Plan(shape, traj, report, fit.reliable, reason, estimate, angle, axis)
+
+    def _suggest_from(self, plan: _Plan) -> Suggestion:
+        probs = self._probs() or {s.value: float("nan") for s in SHAPES}
+        return Suggestion(shape=plan.shape, probabilities=probs,
+                          preview=plan.trajectory.positions, display_angle_deg=plan.display_angle_deg,
+                          display_axis=plan.display_axis, reliable=plan.reliable,
+                          reason=plan.reason)
+
+    def _probs(self) -> dict[str, float] | None:
+        p = getattr(self.recogniser, "probabilities", None)
+        if p is None:
+            return None
+        return {s.value: float(x) for s, x in zip(SHAPES, np.asarray(p).reshape(-1), strict=True)}
+
+    # ------------------------------------------------------------------ commands
+    def _stick_fraction(self, c: Command) -> float:
+        vp = self.params
+        return max(math.hypot(c.vx, c.vy) / vp.max_horizontal_speed_mps,
+                   abs(c.vz) / vp.max_vertical_speed_mps, abs(c.yaw_rate) / vp.max_yaw_rate_radps)
+
+    def _world(self, c: Command, yaw: float) -> np.ndarray:
+        v = world_from_body([c.vx, c.vy, c.vz], yaw)
+        return np.array([v[0], v[1], v[2], c.yaw_rate])
+
+    def _command(self, world: np.ndarray, yaw: float) -> Command:
+        b = body_from_world(world[:3], yaw)
+        return Command(vx=float(b[0]), vy=float(b[1]), vz=float(b[2]), yaw_rate=float(world[3]))
+
+    def _start_blend(self, t: float) -> None:
+        if self.config.takeover_blend_s > 0.0:
+            self._blend = (t, self._cmd_last_world.copy())
+
+    def _blended(self, t: float, pilot: Command, yaw: float) -> Command:
+        """The pilot's command, faded in from the command at the start of the blend."""
+        if self._blend is None:
+            return pilot
+        t0, start = self._blend
+        w = _smoothstep((t - t0) / self.config.takeover_blend_s)
+        if w >= 1.0:
+            self._blend = None
+            return pilot
+        return self._command((1.0 - w) * start + w * self._world(pilot, yaw), yaw)
+
+    # ------------------------------------------------------------------ the step
+    def step(self, t: float, pilot: Command | None, state: VehicleState, *,
+             accept: bool = False, reject: bool = False) -> AssistantOutput:
+        """One tick at time ``t`` s: the pilot's command (``None``: none received this tick),
+        the vehicle's state, and the pilot's answer to a suggestion on offer."""
+        events: list[Event] = []
+        try:
+            t = float(t)
+            ok = (math.isfinite(t) and (self._t_last is None or t > self._t_last)
+                  and isinstance(state, VehicleState)
+                  and (pilot is None or isinstance(pilot, Command)))
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            self.dropped += 1
+            return self._output(self._last_command(state), events, (), None)
+        self._t_last = t
+        if self._last_input_t is None:
+            self._last_input_t = t
+        self._fresh_input = pilot is not None
+        if pilot is not None:
+            self._last_input_t = t
+            self._pilot_last = pilot
+        lost = t - self._last_input_t > self.config.input_timeout_s
+        cps: tuple[np.ndarray, ...] = ()
+
+        if lost and self.state is not AssistantState.HOVER:
+            self._event(t, EventKind.INPUT_LOST, AssistantState.HOVER,
+                        f"no pilot input for {t - self._last_input_t:.2f} s "
+                        f"(timeout {self.config.input_timeout_s:.2f} s): hovering", events)
+            self.autopilot.reset()
+            self._flying = None
+            self._suggestion = None
+            self._blend = None
+        if self.state is AssistantState.HOVER:
+            if lost:
+                return self._finish(t, Command.hover(), state, events, cps)
+            self._event(t, EventKind.INPUT_RESTORED, AssistantState.MANUAL,
+                        "pilot input is back: control returns to the pilot, blended from hover",
+                        events)
+            self._start_blend(t)
+            self._rearm(t)
+
+        if self.state is AssistantState.AUTOPILOT:
+            cmd = self._step_autopilot(t, state, events)
+            if cmd is not None:
+                return self._finish(t, cmd, state, events, cps)
+
+        # MANUAL or SUGGESTING: the pilot flies; the recogniser watches.
+        cps = self._watch(t, state)
+        if self.state is AssistantState.SUGGESTING:
+            self._step_suggesting(t, state, events, accept, reject)
+            if self.state is AssistantState.AUTOPILOT:
+                cmd = self._step_autopilot(t, state, events)
+                if cmd is not None:
+                    return self._finish(t, cmd, state, events, cps)
+        if self.state is AssistantState.MANUAL:
+            self._step_manual(t, state, events)
+        return self._finish(t, self._blended(t, self._pilot_last, state.yaw), state, events, cps)
+
+    def _watch(self, t: float, state: VehicleState) -> tuple[np.ndarray, ...]:
+        """Feed the recogniser and the partial motion; the change points found this step."""
+        self._pt.append(t)
+        self._pp.append(np.asarray(state.position, dtype=float))
+        n0 = len(self.recogniser.change_points)
+        v = self._world(self._pilot_last, state.yaw)[:3]
+        self.recogniser.step(t, v)
+        new = self.recogniser.change_points[n0:]
+        return tuple(np.asarray(state.position, dtype=float).copy() for _ in new)
+
+    def _step_manual(self, t: float, state: VehicleState, events: list[Event]) -> None:
+        label = getattr(self.recogniser, "label", None)
+        if label is None:
+            return
+        shape = Shape(label)
+        if t - self._rejected.get(shape, -math.inf) < self.config.reject_memory_s:
+            return
+        if t - self._plan_t < self.config.refit_interval_s:
+            return
+        self._plan_t = t
+        plan = self._make_plan(t, shape, state)
+        probs = self._probs() or {}
+        p = probs.get(shape.value, float("nan"))
+        if plan.done:
+            self._rearm(t)  # flown by hand to the end: watch for the next motion
+            return
+        if not plan.ok:
+            key = (shape, plan.report.status if plan.report is not None else plan.reason[:24])
+            if key != self._refusal:  # report each kind of refusal once, not every refit
+                self._refusal = key
+                self._event(t, EventKind.NOT_OFFERED, AssistantState.MANUAL,
+                            f"{shape.value} recognised (p={p:.2f}) but not offered: "
+                            f"{plan.reason}", events)
+            return
+        self._plan = plan
+        self._suggestion = self._suggest_from(plan)
+        self._suggested_at = t
+        self._event(t, EventKind.SUGGESTED, AssistantState.SUGGESTING,
+                    f"suggesting a {shape.value} (p={p:.2f}): {plan.reason}", events)
+
+    def _step_suggesting(self, t: float, state: VehicleState, events: list[Event],
+                         accept: bool, reject: bool) -> None:
+        shape = self._plan.shape
+        if reject or (not accept and t - self._suggested_at > self.config.suggestion_timeout_s):
+            kind = EventKind.REJECTED if reject else EventKind.EXPIRED
+            why = ("the pilot rejected it" if reject else
+                   f"no answer within {self.config.suggestion_timeout_s:.0f} s")
+            self._rejected[shape] = t
+            self._event(t, kind, AssistantState.MANUAL,
+                        f"{shape.value} withdrawn: {why}; not offered again for "
+                        f"{self.config.reject_memory_s:.0f} s, watching for a new motion", events)
+            self._rearm(t)
+            return
+        if accept:
+            plan = self._make_plan(t, shape, state)
+            if not plan.ok:
+                self._event(t, EventKind.NOT_FLOWN, AssistantState.MANUAL,
+                            f"accepted, but the {shape.value} completion is not flown: "
+                            f"{plan.reason}", events)
+                self._rejected[shape] = t
+                self._rearm(t)
+                return
+            self._flying = plan
+            self._suggestion = None
+            self.autopilot.start(plan.trajectory, state)
+            self._event(t, EventKind.ACCEPTED, AssistantState.AUTOPILOT,
+                        f"accepted: flying the {shape.value} completion, "
+                        f"{plan.trajectory.length_m:.1f} m in {plan.trajectory.duration_s:.1f} s",
+                        events)
+            return
+        if t - self._plan_t >= self.config.refresh_interval_s:
+            self._plan_t = t
+            plan = self._make_plan(t, shape, state)
+            if plan.ok:
+                self._plan = plan
+                self._suggestion = self._suggest_from(plan)
+
+    def _step_autopilot(self, t: float, state: VehicleState, events: list[Event]
+                        ) -> Command | None:
+        """The autopilot's command, or ``None`` after handing control back this step."""
+        # Takeover counts only once the stick was seen near centre after the hand-over (the
+        # deflection the pilot was flying with when accepting is not a takeover).
+        frac = self._stick_fraction(self._pilot_last) if self._fresh_input else 0.0
+        if frac <= self.config.takeover_threshold and self._fresh_input:
+            self._armed_takeover = True
+        if self._armed_takeover and frac > self.config.takeover_threshold:
+            self._event(t, EventKind.TAKEOVER, AssistantState.MANUAL,
+                        f"the pilot took over ({frac:.0%} stick) at "
+                        f"{self.autopilot.progress:.0%} of the completion; blending over "
+                        f"{self.config.takeover_blend_s:.1f} s", events)
+            self._end_flight(t)
+            return None
+        gap, why = self.safety.monitor(state.position, state.velocity,
+                                       self._flying.estimate if self._flying else None)
+        if why is not None:
+            self._event(t, EventKind.SAFETY_STOP, AssistantState.MANUAL, why, events)
+            self._cmd_last_world = np.zeros(4)  # brake: blend from hover, not from the autopilot
+            self._end_flight(t)
+            return None
+        out = self.autopilot.step(t, state)
+        if out.status is AutopilotStatus.FINISHED:
+            self._event(t, EventKind.COMPLETED, AssistantState.MANUAL,
+                        "completion flown: hovering at its end; watching for the next motion",
+                        events)
+            self._end_flight(t)
+            self._rejected.clear()  # a new motion begins: earlier refusals no longer apply
+            return None
+        if out.status is AutopilotStatus.LOST:
+            self._event(t, EventKind.ABORTED, AssistantState.MANUAL,
+                        f"the autopilot fell {out.cross_track_m:.1f} m off the completion: "
+                        "hovering, control back to the pilot", events)
+            self._cmd_last_world = np.zeros(4)
+            self._end_flight(t)
+            return None
+        return out.command
+
+    def _end_flight(self, t: float) -> None:
+        self.autopilot.reset()
+        self._start_blend(t)
+        self._rearm(t)
+
+    # ------------------------------------------------------------------ output
+    def _last_command(self, state: Any) -> Command:
+        yaw = getattr(state, "yaw", 0.0)
+        try:
+            return self._command(self._cmd_last_world, float(yaw))
+        except (TypeError, ValueError):
+            return Command.hover()
+
+    def _finish(self, t: float, cmd: Command, state: VehicleState, events: list[Event],
+                cps: tuple[np.ndarray, ...]) -> AssistantOutput:
+        self._cmd_last_world = self._world(cmd, state.yaw)
+        clearance = None
+        estimate = None
+        if self.state is AssistantState.AUTOPILOT and self._flying is not None:
+            estimate = self._flying.estimate
+        elif self.state is AssistantState.SUGGESTING and self._plan is not None:
+            estimate = self._plan.estimate
+        if self._has_obstacles or estimate is not None:
+            clearance = float(self.safety.clearance(state.position, estimate)[0])
+        completion = None
+        if self.state is AssistantState.AUTOPILOT and self._flying is not None:
+            completion = self._flying.trajectory.positions
+        return AssistantOutput(command=cmd, state=self.state, events=tuple(events),
+                               suggestion=(self._suggestion
+                                           if self.state is AssistantState.SUGGESTING else None),
+                               probabilities=self._probs(), change_points=cps,
+                               completion=completion, clearance_m=clearance)
+
+    def _output(self, cmd: Command, events: list[Event], cps: tuple, clearance: float | None
+                ) -> AssistantOutput:
+        return AssistantOutput(command=cmd, state=self.state, events=tuple(events),
+                               suggestion=(self._suggestion
+                                           if self.state is AssistantState.SUGGESTING else None),
+                               probabilities=self._probs(), change_points=cps,
+                               completion=(self._flying.trajectory.positions
+                                           if self._flying is not None else None),
+                               clearance_m=clearance)

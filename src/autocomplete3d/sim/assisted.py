@@ -1,0 +1,288 @@
+"""Assisted flight: a simulated pilot, the assistant and the vehicle in one loop.
+
+Every joystick sample (the pilot's rate) the :class:`~autocomplete3d.sim.pilots.SimulatedPilot`
+gives its stick (a centred stick while it has handed over), the
+:class:`~autocomplete3d.assistant.Assistant` turns it into the command sent, and the vehicle
+is integrated at ``sim_rate_hz`` under that command until the next sample. The simulated
+pilot answers a suggestion ``answer_delay_s`` after it appears: it accepts one whose shape
+is its task's, rejects any other and flies on; once it accepts it hands over (hands off the
+sticks) and takes the vehicle back when the assistant returns control. A
+:class:`PilotBehaviour` can also make it take over mid-completion (with its own stick) or
+lose the link for a while (input dropout: no samples reach the assistant).
+
+The flight ends ``hover_after_s`` after the pilot's task is covered and the assistant is back
+in MANUAL (or on a collision, or at ``max_time_s``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from autocomplete3d.assistant import (
+    Assistant,
+    AssistantConfig,
+    AssistantState,
+    Event,
+    EventKind,
+    Suggestion,
+)
+from autocomplete3d.metrics import FlightMetrics, flight_metrics
+from autocomplete3d.sim.orbits import OrbitTask
+from autocomplete3d.sim.pilots import PilotParams, SimulatedPilot
+from autocomplete3d.sim.runner import ClearanceScene, seeds_for, start_state_for
+from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command, Quadrotor, VehicleParams
+from autocomplete3d.sim.world import Scene
+
+__all__ = ["PilotBehaviour", "AssistedFlight", "fly_assisted", "STATE_CODES"]
+
+#: Integer code of each assistant state in :attr:`AssistedFlight.state`.
+STATE_CODES: dict[AssistantState, int] = {s: i for i, s in enumerate(AssistantState)}
+
+
+@dataclass(frozen=True)
+class PilotBehaviour:
+    """How the simulated pilot deals with the assistant.
+
+    Parameters
+    ----------
+    answer_delay_s : time from a suggestion appearing to the pilot's answer, s.
+    answer : ``"judge"`` (accept the right shape, reject others), ``"accept"``, ``"reject"``
+        or ``"ignore"`` (never answers: the suggestion times out).
+    takeover_at_progress : take the vehicle back when the completion is this far flown
+        (fraction in (0, 1)), or ``None``.
+    takeover_command : the stick held after taking over, or ``None`` to fly the task on.
+    takeover_duration_s : how long ``takeover_command`` is held before flying the task on, s.
+    dropout_at_s : time the link drops (from the start of the flight), s, or ``None``.
+    dropout_s : how long no input reaches the assistant, s.
+    """
+
+    answer_delay_s: float = 1.0
+    answer: str = "judge"
+    takeover_at_progress: float | None = None
+    takeover_command: Command | None = None
+    takeover_duration_s: float = 2.0
+    dropout_at_s: float | None = None
+    dropout_s: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("answer_delay_s", "takeover_duration_s", "dropout_s"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, v)
+        if self.answer not in ("judge", "accept", "reject", "ignore"):
+            raise ValueError(f"answer must be judge, accept, reject or ignore, got {self.answer!r}")
+        if self.takeover_at_progress is not None and not 0.0 < self.takeover_at_progress < 1.0:
+            raise ValueError(
+                f"takeover_at_progress must be in (0, 1) or None, got {self.takeover_at_progress!r}")
+        if self.dropout_at_s is not None and not (math.isfinite(self.dropout_at_s)
+                                                  and self.dropout_at_s >= 0.0):
+            raise ValueError(f"dropout_at_s must be >= 0 or None, got {self.dropout_at_s!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class AssistedFlight:
+    """One assisted flight, sampled at the pilot's rate; arrays are read-only.
+
+    Parameters
+    ----------
+    t : (n,) s.  position, velocity : (n, 3) m, m/s.  yaw : (n,) rad.
+    command : (n, 4) the body command sent (vx, vy, vz m/s, yaw rate rad/s).
+    pilot_command : (n, 4) the pilot's stick as a command; NaN where no input reached the
+        assistant.
+    state : (n,) int, :data:`STATE_CODES` of the assistant's state after each step.
+    events : every assistant event.
+    suggestions : ``(t, Suggestion)`` each time a new suggestion appeared.
+    change_points : ``(t, position (3,))`` of each change point.
+    completions : ``(t, path (m, 3))`` of each completion flown (from its acceptance).
+    collided : whether the vehicle hit something.  task, scene : the truth.
+    pilot : who flew.  vehicle : the vehicle preset name.  seed : the flight's seed.
+    """
+
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    yaw: np.ndarray
+    command: np.ndarray
+    pilot_command: np.ndarray
+    state: np.ndarray
+    events: tuple[Event, ...]
+    suggestions: tuple[tuple[float, Suggestion], ...]
+    change_points: tuple[tuple[float, np.ndarray], ...]
+    completions: tuple[tuple[float, np.ndarray], ...]
+    collided: bool
+    task: OrbitTask
+    scene: Scene
+    pilot: PilotParams
+    vehicle: str
+    seed: int
+    vehicle_radius_m: float = 0.3
+    dropped: int = 0
+    done_index: int | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("t", "position", "velocity", "yaw", "command", "pilot_command", "state"):
+            arr = np.array(getattr(self, name))
+            arr.flags.writeable = False
+            object.__setattr__(self, name, arr)
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def in_state(self, state: AssistantState) -> np.ndarray:
+        """(n,) bool: samples after which the assistant was in ``state``."""
+        return self.state == STATE_CODES[AssistantState(state)]
+
+    def event_kinds(self) -> list[str]:
+        """The kinds of the events, in order."""
+        return [str(e.kind) for e in self.events]
+
+    def first_event(self, kind: str) -> Event | None:
+        """The first event of ``kind``, or ``None``."""
+        return next((e for e in self.events if e.kind == kind), None)
+
+    def metrics(self) -> FlightMetrics:
+        """Time, distance, smoothness and minimum clearance from the start until the task
+        was covered and the assistant back in MANUAL (the whole flight if it never was),
+        like the thesis's measures (§4.5.2)."""
+        end = len(self) if self.done_index is None else self.done_index + 1
+        return flight_metrics(self.t[:end], self.position[:end], self.scene,
+                              self.vehicle_radius_m)
+
+
+def fly_assisted(
+    task: OrbitTask,
+    pilot: PilotParams,
+    *,
+    scene: Scene | None = None,
+    vehicle_params: VehicleParams = TUM_SIMULATOR,
+    seed: int = 0,
+    config: AssistantConfig | None = None,
+    recogniser: Any = None,
+    behaviour: PilotBehaviour | None = None,
+    max_time_s: float = 150.0,
+    sim_rate_hz: float = 100.0,
+    hover_after_s: float = 3.0,
+    assistant: Assistant | None = None,
+) -> AssistedFlight:
+    """Fly ``task`` with the assistant in the loop (see the module docstring).
+
+    Parameters
+    ----------
+    task : the orbit the pilot means to fly.  pilot : who flies.
+    scene : obstacles; ``None`` means the task's primitive alone.
+    vehicle_params : the vehicle.  seed : seeds the pilot and the vehicle (``seeds_for``).
+    config, recogniser : the assistant's settings and recogniser (default: shipped model).
+    behaviour : how the pilot answers, takes over, loses the link.
+    max_time_s : give up after this long, s.  sim_rate_hz : vehicle integration rate, Hz.
+    hover_after_s : keep simulating this long after the task is covered, s.
+    assistant : an existing assistant to use (reset first); overrides config/recogniser.
+    """
+    if not isinstance(task, OrbitTask):
+        raise ValueError(f"task must be an OrbitTask, got {type(task).__name__}")
+    if not isinstance(pilot, PilotParams):
+        raise ValueError(f"pilot must be a PilotParams, got {type(pilot).__name__}")
+    beh = PilotBehaviour() if behaviour is None else behaviour
+    max_time_s, sim_rate_hz = float(max_time_s), float(sim_rate_hz)
+    if not (math.isfinite(max_time_s) and max_time_s > 0.0):
+        raise ValueError(f"max_time_s must be > 0, got {max_time_s!r}")
+    if not (math.isfinite(sim_rate_hz) and sim_rate_hz >= pilot.sample_rate_hz):
+        raise ValueError(f"sim_rate_hz must be >= the pilot's rate {pilot.sample_rate_hz} Hz, "
+                         f"got {sim_rate_hz!r}")
+    if scene is None:
+        scene = Scene((task.primitive,))
+    pilot_seed, vehicle_seed = seeds_for(seed)
+    quad = Quadrotor(vehicle_params, scene=ClearanceScene(scene, vehicle_params.radius_m + 1.0),
+                     seed=vehicle_seed)
+    state = start_state_for(task, pilot, quad)
+    sim = SimulatedPilot(pilot, task, vehicle_params, seed=pilot_seed)
+    if assistant is None:
+        assistant = Assistant(vehicle_params, scene=scene, config=config, seed=seed,
+                              recogniser=recogniser)
+    assistant.reset()
+
+    fs = pilot.sample_rate_hz
+    t0 = state.t
+    rows: dict[str, list] = {k: [] for k in ("t", "p", "v", "yaw", "cmd", "pilot", "state")}
+    suggestions: list[tuple[float, Suggestion]] = []
+    cps: list[tuple[float, np.ndarray]] = []
+    completions: list[tuple[float, np.ndarray]] = []
+    seen_at: float | None = None  # when the suggestion on offer appeared
+    seen_shape = None
+    takeover_t: float | None = None
+    took_over = False
+    done_at: float | None = None
+    done_index: int | None = None
+    n_max = int(math.floor(max_time_s * fs)) + 1
+    for k in range(n_max):
+        t = t0 + k / fs
+        stick = sim.step(t, state)
+        if stick is None:
+            stick = Command.hover()  # handed over: the sticks are centred
+        if (beh.takeover_command is not None and takeover_t is not None
+                and t - takeover_t < beh.takeover_duration_s):
+            stick = beh.takeover_command
+        dropout = (beh.dropout_at_s is not None
+                   and beh.dropout_at_s <= t - t0 < beh.dropout_at_s + beh.dropout_s)
+        pilot_in = None if dropout else stick
+        accept = reject = False
+        if assistant.state is AssistantState.SUGGESTING and seen_at is not None:
+            if t - seen_at >= beh.answer_delay_s and beh.answer != "ignore":
+                right = seen_shape == task.shape
+                accept = beh.answer == "accept" or (beh.answer == "judge" and right)
+                reject = not accept
+        out = assistant.step(t, pilot_in, state, accept=accept, reject=reject)
+        for ev in out.events:
+            if ev.kind == EventKind.ACCEPTED:
+                sim.hand_over()
+                completions.append((t, np.asarray(out.completion)))
+            elif ev.state_from is AssistantState.AUTOPILOT or ev.kind == EventKind.INPUT_RESTORED:
+                if not sim.engaged:
+                    sim.take_back()
+        if out.suggestion is not None:
+            if seen_at is None or out.suggestion.shape != seen_shape:
+                seen_at, seen_shape = t, out.suggestion.shape
+                suggestions.append((t, out.suggestion))
+        else:
+            seen_at = seen_shape = None
+        for cp in out.change_points:
+            cps.append((t, np.asarray(cp)))
+        if (beh.takeover_at_progress is not None and not took_over
+                and assistant.state is AssistantState.AUTOPILOT
+                and assistant.autopilot.progress >= beh.takeover_at_progress):
+            took_over = True
+            takeover_t = t
+            sim.take_back()
+        rows["t"].append(t)
+        rows["p"].append(state.position)
+        rows["v"].append(state.velocity)
+        rows["yaw"].append(state.yaw)
+        rows["cmd"].append(out.command.as_array())
+        rows["pilot"].append(np.full(4, np.nan) if pilot_in is None else pilot_in.as_array())
+        rows["state"].append(STATE_CODES[out.state])
+        if state.collided:
+            break
+        if done_at is None and sim.done and assistant.state is AssistantState.MANUAL:
+            done_at, done_index = t, k
+        if done_at is not None and t - done_at >= hover_after_s:
+            break
+        t_next = t0 + (k + 1) / fs
+        n_sub = max(1, math.ceil((t_next - t) * sim_rate_hz - 1e-9))
+        dt = (t_next - t) / n_sub
+        for _ in range(n_sub):
+            state = quad.step(state, out.command, dt)
+    return AssistedFlight(
+        t=np.array(rows["t"]), position=np.array(rows["p"]), velocity=np.array(rows["v"]),
+        yaw=np.array(rows["yaw"]), command=np.array(rows["cmd"]),
+        pilot_command=np.array(rows["pilot"]), state=np.array(rows["state"]),
+        events=tuple(assistant.events), suggestions=tuple(suggestions),
+        change_points=tuple(cps), completions=tuple(completions),
+        collided=bool(state.collided), task=task, scene=scene, pilot=pilot,
+        vehicle=vehicle_params.name, seed=int(seed), vehicle_radius_m=vehicle_params.radius_m,
+        dropped=assistant.dropped, done_index=done_index,
+    )
+
