@@ -294,11 +294,38 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_demo(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("demo", help="a headless assisted flight: suggest, accept, complete, hover")
+    p.add_argument("--seed", type=int, default=0, help="seed of the shape, pilot and vehicle")
+    p.add_argument("--shape", choices=["cylinder", "cone", "box"], default="cylinder")
+    p.add_argument("--out", default="out/demo", help="where the PNG and the logs go")
+    p.add_argument("--vehicle", choices=["tum_simulator", "ardrone2"], default="tum_simulator")
+    p.add_argument("--model", default=None, help="classifier directory (default: shipped)")
+    p.add_argument("--no-manual", action="store_true", help="skip the manual comparison flight")
+    p.set_defaults(func=_cmd_demo)
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from autocomplete3d.demo import run_demo
+
+    recogniser = None
+    if args.model is not None:
+        from autocomplete3d.classify.classifier import MotionClassifier
+        from autocomplete3d.recognise import Recogniser
+
+        recogniser = Recogniser(MotionClassifier.load(args.model))
+    res = run_demo(seed=args.seed, shape=args.shape, out=args.out, vehicle=args.vehicle,
+                   recogniser=recogniser, compare_manual=not args.no_manual)
+    print(res.report())
+    return 0 if res.completed else 1
+
+
 #: Registration functions, in the order shown by ``--help``.
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_add_dataset]
 _COMMANDS.append(_add_complete)
 _COMMANDS.append(_add_fly)
 _COMMANDS.append(_add_train)
+_COMMANDS.append(_add_demo)
 
 
 def build_parser() -> argparse.ArgumentParser:
