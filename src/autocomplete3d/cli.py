@@ -321,9 +321,9 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 #: Registration functions, in the order shown by ``--help``.
-_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_add_dataset]
-_COMMANDS.append(_add_complete)
+_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_add_dataset, _add_predict]
 _COMMANDS.append(_add_fly)
+_COMMANDS.append(_add_complete)
 _COMMANDS.append(_add_train)
 _COMMANDS.append(_add_demo)
 
