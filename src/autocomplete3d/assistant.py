@@ -504,7 +504,8 @@ class Assistant:
             self._rearm(t)  # flown by hand to the end: watch for the next motion
             return
         if not plan.ok:
-            key = (shape, plan.report.status if plan.report is not None else plan.reason[:24])
+            key = (shape, plan.reason[:24] if plan.report is None else
+                   (plan.report.status, plan.report.obstacle))
             if key != self._refusal:  # report each kind of refusal once, not every refit
                 self._refusal = key
                 self._event(t, EventKind.NOT_OFFERED, AssistantState.MANUAL,
