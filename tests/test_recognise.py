@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from autocomplete3d.classify.classifier import MotionClassifier
 from autocomplete3d.recognise import (
     Recogniser,
     RecogniserConfig,
@@ -16,38 +15,17 @@ from autocomplete3d.recognise import (
     recognise,
     velocities_from_positions,
 )
-from autocomplete3d.sim.orbits import random_task
-from autocomplete3d.sim.pilots import PilotParams, Skill
-from autocomplete3d.sim.runner import fly
-from autocomplete3d.sim.world import Box, Cone, Cylinder, Pose
 from autocomplete3d.types import SHAPES
 
 
-def _flight(kind: str, seed: int):
-    rng = np.random.default_rng(seed)
-    prim = {
-        "cylinder": Cylinder(2.0, 6.0, Pose.identity()),
-        "cone": Cone(3.0, 8.0, Pose.identity()),
-        "box": Box(3.0, 4.0, 6.0, Pose.identity()),
-    }[kind]
-    task = random_task(rng, prim, revolutions=1.0)
-    return fly(task, PilotParams.preset(Skill.SKILLED), seed=seed)
+@pytest.fixture(scope="module")
+def flights(sim_flights):
+    return sim_flights
 
 
 @pytest.fixture(scope="module")
-def flights():
-    return [_flight(k, s) for s in range(2) for k in ("cylinder", "cone", "box")]
-
-
-@pytest.fixture(scope="module")
-def classifier(flights):
-    """A small real classifier trained for a few epochs on real simulated flights."""
-    X = [f.command_world for f in flights]
-    y = [f.task.primitive.kind for f in flights]
-    clf = MotionClassifier(
-        conv_channels=8, hidden_size=8, epochs=2, batch_size=8, seed=0, patience=3
-    )
-    return clf.fit(X, y, X, y)
+def classifier(tiny_classifier):
+    return tiny_classifier
 
 
 def test_streaming_equals_offline(flights, classifier):
