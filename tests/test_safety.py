@@ -119,8 +119,8 @@ def test_estimated_obstacle_holds_the_true_one():
     assert isinstance(est, Box)
     assert (est.size_x, est.size_y) == pytest.approx((4.0, 6.0))
 
-    # Cone: radius 4 at s = 0 shrinking as it climbs 0.2 m/rad.
-    cone_helix = _helix(Shape.CONE, radius_m=4.0, taper_per_rad=0.05)
+    # Cone: radius 4 at s = 0 shrinking by 0.8 m per metre climbed (0.2 m/rad).
+    cone_helix = _helix(Shape.CONE, radius_m=4.0, radius_slope=-0.8)
     est = estimated_obstacle(cone_helix, (0.0, 2 * math.pi))
     assert isinstance(est, Cone)
     pts = cone_helix.points(np.linspace(0, 2 * math.pi, 50))
