@@ -45,3 +45,19 @@ def tiny_classifier(sim_flights):
 def tiny_model_dir(tiny_classifier, tmp_path_factory):
     """:func:`tiny_classifier` saved as a model directory (for ``--model``)."""
     return tiny_classifier.save(tmp_path_factory.mktemp("model") / "tiny")
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """With ``AUTOCOMPLETE3D_FORBID_SKIPS=1`` (set by the test command, so in CI) a skipped
+    test fails the run: every test's requirements are installed there, so a skip would hide
+    a test that silently did not run."""
+    import os
+
+    if os.environ.get("AUTOCOMPLETE3D_FORBID_SKIPS") != "1":
+        return
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    skipped = reporter.stats.get("skipped", []) if reporter else []
+    if skipped:
+        names = ", ".join(sorted({r.nodeid for r in skipped})[:10])
+        reporter.write_line(f"error: {len(skipped)} test(s) skipped in CI: {names}", red=True)
+        session.exitstatus = 1
