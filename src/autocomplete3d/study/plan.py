@@ -1,0 +1,341 @@
+"""The trial plan of a study: who flies what, in which order, with which seeds.
+
+Like the thesis (§4.4): each participant flies ``n_trials`` trials; each trial is a new random
+shape (kind, size, pose) flown twice, once by hand and once with 3D Autocomplete, the order of
+the two conditions chosen at random. Here the order is *counterbalanced* rather than purely
+random: within a participant the first condition alternates from trial to trial, and half of
+the participants (a seeded random half) start with the manual condition, so each condition is
+flown first equally often across the cohort (exactly when ``n_pilots * n_trials`` is even).
+
+Shapes are drawn per participant from shuffled rounds of (cylinder, cone, box), so every
+participant with three or more trials meets every kind. Sizes are thesis-comparable (the
+ranges of :class:`StudyConfig`: one revolution at the standoff is about 20-40 m, the thesis's
+manual flights were 27-31 m); shapes stand upright at the origin with a random yaw, as the
+Gazebo shapes did.
+
+All randomness comes from ``numpy.random.SeedSequence([seed, ...])`` keyed by participant and
+trial, so a trial's shape, task and flight seeds do not depend on how many participants or
+trials the study has, nor on the order the trials are run in.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from autocomplete3d.sim.orbits import OrbitTask, random_task
+from autocomplete3d.sim.pilots import SKILLS, PilotParams, Skill
+from autocomplete3d.sim.world import Box, Cone, Cylinder, Pose, Primitive, primitive_from_dict
+from autocomplete3d.types import SHAPES, Shape
+
+__all__ = [
+    "CONDITIONS",
+    "StudyConfig",
+    "TrialSpec",
+    "StudyPlan",
+    "make_plan",
+    "participant_trials",
+    "task_to_dict",
+    "task_from_dict",
+    "attempt_seed",
+]
+
+#: The two conditions of every trial.
+CONDITIONS: tuple[str, str] = ("manual", "assisted")
+
+# Entropy tags keeping the seed streams apart.
+_TAG_COHORT, _TAG_ORDER, _TAG_SHAPES, _TAG_TRIAL, _TAG_ATTEMPT = 11, 12, 13, 14, 15
+
+
+def _range(value, name: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a (low, high) pair, got {value!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= hi):
+        raise ValueError(f"{name} must satisfy 0 < low <= high, got {value!r}")
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """Settings of a simulated study (SI units).
+
+    Parameters
+    ----------
+    n_pilots, n_trials : cohort size and trials per pilot (each trial is flown both ways).
+    seed : seeds everything.
+    skill_mix : fraction of the cohort of each skill (novice, intermediate, skilled, expert);
+        the thesis's participants were "familiar with driving flying robots, but with limited
+        levels of experience".
+    radius_range_m : cylinder radius, m.
+    cone_radius_range_m : cone base radius, m (wider than a cylinder: the orbit is flown
+        round the narrower middle).
+    half_size_range_m : half side of a box, m.
+    height_range_m : primitive height, m.
+    standoff_range_m : intended distance from the surface, m.
+    max_attempts : a collision restarts the trial's condition, at most this many flights.
+    max_time_s : a flight is given up after this long, s.
+    answer_delay_s : the simulated pilot answers a suggestion this long after it appears, s.
+    completion_speed_mps : speed of the autopilot's completion; ``None``: the pilot's speed.
+    vehicle : vehicle preset name (``autocomplete3d.sim.vehicle.PRESETS``).
+    """
+
+    n_pilots: int = 14
+    n_trials: int = 5
+    seed: int = 0
+    skill_mix: tuple[float, float, float, float] = (0.45, 0.4, 0.15, 0.0)
+    radius_range_m: tuple[float, float] = (2.0, 3.5)
+    cone_radius_range_m: tuple[float, float] = (3.0, 5.0)
+    half_size_range_m: tuple[float, float] = (1.25, 2.75)
+    height_range_m: tuple[float, float] = (4.0, 8.0)
+    standoff_range_m: tuple[float, float] = (1.5, 2.5)
+    max_attempts: int = 5
+    max_time_s: float = 150.0
+    answer_delay_s: float = 1.0
+    completion_speed_mps: float | None = None
+    vehicle: str = "tum_simulator"
+
+    def __post_init__(self) -> None:
+        for name in ("n_pilots", "n_trials", "max_attempts"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+            object.__setattr__(self, name, int(v))
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
+                or self.seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
+        object.__setattr__(self, "seed", int(self.seed))
+        mix = tuple(float(v) for v in self.skill_mix)
+        if len(mix) != len(SKILLS) or any(not (math.isfinite(v) and v >= 0.0) for v in mix) \
+                or sum(mix) <= 0.0:
+            raise ValueError(f"skill_mix must be {len(SKILLS)} non-negative fractions with a "
+                             f"positive sum, got {self.skill_mix!r}")
+        object.__setattr__(self, "skill_mix", tuple(v / sum(mix) for v in mix))
+        for name in ("radius_range_m", "cone_radius_range_m", "half_size_range_m",
+                     "height_range_m", "standoff_range_m"):
+            object.__setattr__(self, name, _range(getattr(self, name), name))
+        for name in ("max_time_s", "answer_delay_s"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v >= 0.0) or (name == "max_time_s" and v == 0.0):
+                raise ValueError(f"{name} must be a finite positive time, got {v!r}")
+            object.__setattr__(self, name, v)
+        if self.completion_speed_mps is not None:
+            v = float(self.completion_speed_mps)
+            if not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"completion_speed_mps must be > 0 or None, got {v!r}")
+            object.__setattr__(self, "completion_speed_mps", v)
+        from autocomplete3d.sim.vehicle import PRESETS
+
+        if self.vehicle not in PRESETS:
+            raise ValueError(f"vehicle must be one of {sorted(PRESETS)}, got {self.vehicle!r}")
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict of the settings."""
+        return {
+            "n_pilots": self.n_pilots, "n_trials": self.n_trials, "seed": self.seed,
+            "skill_mix": dict(zip([s.value for s in SKILLS], self.skill_mix, strict=True)),
+            "radius_range_m": list(self.radius_range_m),
+            "cone_radius_range_m": list(self.cone_radius_range_m),
+            "half_size_range_m": list(self.half_size_range_m),
+            "height_range_m": list(self.height_range_m),
+            "standoff_range_m": list(self.standoff_range_m),
+            "max_attempts": self.max_attempts, "max_time_s": self.max_time_s,
+            "answer_delay_s": self.answer_delay_s,
+            "completion_speed_mps": self.completion_speed_mps, "vehicle": self.vehicle,
+        }
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One trial: a shape flown by one participant in both conditions.
+
+    Parameters
+    ----------
+    pilot_index : 0-based participant number.  pilot_id : e.g. ``"S01"`` (simulated).
+    trial : 1-based trial number within the participant.
+    task : the orbit to fly (its primitive is the trial's shape, kind, size and pose).
+    order : the two conditions in the order they are flown.
+    seeds : flight seed of each condition (attempt 0; restarts use :func:`attempt_seed`).
+    """
+
+    pilot_index: int
+    pilot_id: str
+    trial: int
+    task: OrbitTask
+    order: tuple[str, str]
+    seeds: dict[str, int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if tuple(sorted(self.order)) != tuple(sorted(CONDITIONS)):
+            raise ValueError(f"order must be a permutation of {CONDITIONS}, got {self.order!r}")
+        object.__setattr__(self, "order", tuple(self.order))
+        if self.trial < 1 or self.pilot_index < 0:
+            raise ValueError(f"trial must be >= 1 and pilot_index >= 0, got {self.trial}, "
+                             f"{self.pilot_index}")
+        if self.seeds and set(self.seeds) != set(CONDITIONS):
+            raise ValueError(f"seeds must have one entry per condition {CONDITIONS}")
+
+    @property
+    def key(self) -> str:
+        """``"<pilot_id>-t<trial>"``, unique within a study."""
+        return f"{self.pilot_id}-t{self.trial}"
+
+    @property
+    def shape(self) -> Shape:
+        """The kind of the trial's primitive."""
+        return self.task.shape
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict; :meth:`from_dict` restores it."""
+        return {"pilot_index": self.pilot_index, "pilot_id": self.pilot_id,
+                "trial": self.trial, "shape": self.shape.value, "order": list(self.order),
+                "seeds": dict(self.seeds), "task": task_to_dict(self.task)}
+
+    @staticmethod
+    def from_dict(d: dict) -> TrialSpec:
+        """Inverse of :meth:`to_dict`."""
+        try:
+            return TrialSpec(int(d["pilot_index"]), str(d["pilot_id"]), int(d["trial"]),
+                             task_from_dict(d["task"]), tuple(d["order"]),
+                             {str(k): int(v) for k, v in d.get("seeds", {}).items()})
+        except KeyError as exc:
+            raise ValueError(f"trial dict lacks {exc.args[0]!r}") from None
+
+
+@dataclass(frozen=True)
+class StudyPlan:
+    """The whole simulated study: its settings, the cohort and every trial."""
+
+    config: StudyConfig
+    pilots: tuple[PilotParams, ...]
+    trials: tuple[TrialSpec, ...]
+
+    def __post_init__(self) -> None:
+        if len(self.pilots) != self.config.n_pilots:
+            raise ValueError(f"{len(self.pilots)} pilots for n_pilots={self.config.n_pilots}")
+        if len(self.trials) != self.config.n_pilots * self.config.n_trials:
+            raise ValueError("the plan must hold n_pilots * n_trials trials")
+
+    def pilot(self, spec: TrialSpec) -> PilotParams:
+        """The simulated pilot of ``spec``."""
+        return self.pilots[spec.pilot_index]
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict of the plan (settings, pilots, trials)."""
+        return {"config": self.config.to_dict(),
+                "pilots": [dict(id=_pilot_id(i), **p.to_dict())
+                           for i, p in enumerate(self.pilots)],
+                "trials": [t.to_dict() for t in self.trials]}
+
+
+def _pilot_id(index: int) -> str:
+    return f"S{index + 1:02d}"
+
+
+def attempt_seed(seed: int, attempt: int) -> int:
+    """Flight seed of restart ``attempt`` (0 = the first flight, which uses ``seed`` itself)."""
+    if attempt == 0:
+        return int(seed)
+    return int(np.random.SeedSequence([int(seed), _TAG_ATTEMPT, int(attempt)])
+               .generate_state(1)[0])
+
+
+def _skills(config: StudyConfig) -> list[Skill]:
+    """Skills of the cohort: quotas of ``skill_mix`` by largest remainder, seeded shuffle."""
+    n = config.n_pilots
+    share = np.asarray(config.skill_mix) * n
+    counts = np.floor(share).astype(int)
+    for i in np.argsort(-(share - counts), kind="stable")[: n - counts.sum()]:
+        counts[i] += 1
+    skills = [s for s, c in zip(SKILLS, counts, strict=True) for _ in range(c)]
+    np.random.default_rng([config.seed, _TAG_COHORT]).shuffle(skills)
+    return skills
+
+
+def _primitive(rng: np.random.Generator, shape: Shape, config: StudyConfig) -> Primitive:
+    """An upright primitive of ``shape`` at the origin, random size and yaw."""
+    height = float(rng.uniform(*config.height_range_m))
+    pose = Pose.random(rng, [0.0, 0.0, 0.0], 0.0)
+    if shape is Shape.BOX:
+        a, b = (2.0 * float(v) for v in rng.uniform(*config.half_size_range_m, size=2))
+        return Box(a, b, height, pose)
+    if shape is Shape.CYLINDER:
+        return Cylinder(float(rng.uniform(*config.radius_range_m)), height, pose)
+    return Cone(float(rng.uniform(*config.cone_radius_range_m)), height, pose)
+
+
+def participant_trials(
+    config: StudyConfig, pilot_index: int, pilot_id: str | None = None,
+    manual_first: bool | None = None,
+) -> tuple[TrialSpec, ...]:
+    """The trials of participant ``pilot_index`` (0-based) of a study with ``config``.
+
+    ``manual_first`` overrides whether the first trial starts with the manual condition
+    (default: the cohort's counterbalancing, :func:`make_plan`). The same (seed, index)
+    always gives the same trials, so a human study and its simulated twin share the plan.
+    """
+    if pilot_index < 0:
+        raise ValueError(f"pilot_index must be >= 0, got {pilot_index!r}")
+    pid = _pilot_id(pilot_index) if pilot_id is None else str(pilot_id)
+    if manual_first is None:
+        manual_first = _manual_first(config.seed, pilot_index)
+    srng = np.random.default_rng([config.seed, _TAG_SHAPES, pilot_index])
+    rounds = -(-config.n_trials // len(SHAPES))
+    shapes = [s for _ in range(rounds) for s in srng.permutation(len(SHAPES))]
+    specs = []
+    for k in range(config.n_trials):
+        ss = np.random.SeedSequence([config.seed, _TAG_TRIAL, pilot_index, k])
+        shape_ss, manual_ss, assisted_ss = ss.spawn(3)
+        rng = np.random.default_rng(shape_ss)
+        prim = _primitive(rng, SHAPES[int(shapes[k])], config)
+        task = random_task(rng, prim, revolutions=1.0, standoff_range_m=config.standoff_range_m)
+        first_manual = manual_first == (k % 2 == 0)
+        order = CONDITIONS if first_manual else CONDITIONS[::-1]
+        seeds = {"manual": int(manual_ss.generate_state(1)[0]),
+                 "assisted": int(assisted_ss.generate_state(1)[0])}
+        specs.append(TrialSpec(pilot_index, pid, k + 1, task, order, seeds))
+    return tuple(specs)
+
+
+def _manual_first(seed: int, pilot_index: int) -> bool:
+    """Counterbalancing: pilots are paired (0-1, 2-3, ...); a seeded coin decides which of
+    each pair starts manual, so half the cohort (rounded) starts with each condition."""
+    pair, member = divmod(int(pilot_index), 2)
+    coin = int(np.random.default_rng([seed, _TAG_ORDER, pair]).integers(2))
+    return member == coin
+
+
+def make_plan(config: StudyConfig) -> StudyPlan:
+    """The cohort (skills from ``skill_mix``, each pilot varied round its skill's preset)
+    and every participant's trials (see the module docstring)."""
+    if not isinstance(config, StudyConfig):
+        raise ValueError(f"config must be a StudyConfig, got {type(config).__name__}")
+    pilots = []
+    for i, skill in enumerate(_skills(config)):
+        pilots.append(PilotParams.random(
+            np.random.default_rng([config.seed, _TAG_COHORT, i]), skill))
+    trials = [spec for i in range(config.n_pilots) for spec in participant_trials(config, i)]
+    return StudyPlan(config, tuple(pilots), tuple(trials))
+
+
+def task_to_dict(task: OrbitTask) -> dict:
+    """JSON-ready dict of an orbit task (the dataset's truth keys)."""
+    return {"primitive": task.primitive.to_dict(), "direction": task.direction,
+            "vertical": task.vertical, "standoff_m": task.standoff_m,
+            "start_angle_rad": task.start_angle_rad, "start_height_m": task.start_height_m,
+            "climb_per_rev_m": task.climb_per_rev_m, "revolutions": task.revolutions}
+
+
+def task_from_dict(d: dict) -> OrbitTask:
+    """Inverse of :func:`task_to_dict`."""
+    try:
+        return OrbitTask(primitive_from_dict(d["primitive"]), int(d["direction"]),
+                         int(d["vertical"]), float(d["standoff_m"]),
+                         float(d["start_angle_rad"]), float(d["start_height_m"]),
+                         float(d["climb_per_rev_m"]), float(d.get("revolutions", 1.0)))
+    except KeyError as exc:
+        raise ValueError(f"task dict lacks {exc.args[0]!r}") from None
+

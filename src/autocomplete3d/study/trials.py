@@ -1,0 +1,291 @@
+"""One trial of the study flown both ways by a simulated pilot.
+
+* **manual**: :func:`~autocomplete3d.sim.runner.fly`, the pilot flies the whole revolution;
+* **assisted**: :func:`~autocomplete3d.sim.assisted.fly_assisted`, the pilot starts by hand,
+  the assistant suggests, the pilot accepts a right suggestion (rejects a wrong one and flies
+  on), the autopilot completes the revolution.
+
+A condition is complete when the shape has been covered (one full revolution, the pilot's own
+judgement of its progress, as a participant would see it) and, when assisted, the assistant
+is back in manual mode. A collision is counted and the condition flown again from the start
+with a fresh flight seed (:func:`~autocomplete3d.study.plan.attempt_seed`), as the thesis
+restarted a trial, up to ``max_attempts`` flights. The metrics are those of the completed
+flight (:mod:`autocomplete3d.metrics`: time, distance, smoothness = total absolute turning at a
+fixed arc-length spacing, minimum clearance).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from autocomplete3d.metrics import flight_metrics, smoothness_rad
+from autocomplete3d.study.plan import CONDITIONS, StudyConfig, TrialSpec, attempt_seed
+
+__all__ = ["FlightRecord", "FlightPath", "TrialResult", "run_trial", "PATH_DT_S"]
+
+#: Time step of the stored paths (for plots), s.
+PATH_DT_S = 0.2
+
+
+def _opt_float(v: Any) -> float | None:
+    if v is None or v == "":
+        return None
+    f = float(v)
+    return None if math.isnan(f) else f
+
+
+def _opt_bool(v: Any) -> bool | None:
+    if v is None or v == "":
+        return None
+    if isinstance(v, str):
+        if v.lower() in ("true", "1", "yes"):
+            return True
+        if v.lower() in ("false", "0", "no"):
+            return False
+        raise ValueError(f"not a boolean: {v!r}")
+    return bool(v)
+
+
+@dataclass(frozen=True)
+class FlightRecord:
+    """One row of ``trials.csv``: one condition of one trial (SI units).
+
+    Parameters
+    ----------
+    pilot_id, skill : who flew (``skill`` is ``"human"`` for participants).
+    trial : 1-based trial number.  shape : the primitive's kind.
+    condition : ``"manual"`` or ``"assisted"``.  position : 1 or 2, the order it was flown.
+    time_s, distance_m, smoothness_rad, min_clearance_m : metrics of the completed flight.
+    collisions : collisions (restarts) before it.  completed : whether the shape was covered.
+    suggested : first shape suggested (assisted), or ``None``.
+    suggestion_right : whether it was the trial's shape (``None``: nothing suggested).
+    accepted : whether a suggestion was accepted.
+    accept_time_s : time from the start to the acceptance, s.
+    hand_fraction : fraction of the revolution flown by hand before the acceptance.
+    intended_length_m : length of one revolution of the intended orbit, m.
+    intended_turning_rad : total turning of the intended orbit itself (the floor), rad.
+    size_m : the shape's size (radius, base radius, or mean half side), m.
+    height_m : the shape's height, m.  seed : the completed flight's seed.
+    """
+
+    pilot_id: str
+    skill: str
+    trial: int
+    shape: str
+    condition: str
+    position: int
+    time_s: float
+    distance_m: float
+    smoothness_rad: float
+    min_clearance_m: float | None
+    collisions: int
+    completed: bool
+    suggested: str | None = None
+    suggestion_right: bool | None = None
+    accepted: bool | None = None
+    accept_time_s: float | None = None
+    hand_fraction: float | None = None
+    intended_length_m: float | None = None
+    intended_turning_rad: float | None = None
+    size_m: float | None = None
+    height_m: float | None = None
+    seed: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.condition not in CONDITIONS:
+            raise ValueError(f"condition must be one of {CONDITIONS}, got {self.condition!r}")
+        if self.shape not in ("cylinder", "cone", "box"):
+            raise ValueError(f"shape must be cylinder, cone or box, got {self.shape!r}")
+        if self.position not in (1, 2):
+            raise ValueError(f"position must be 1 or 2, got {self.position!r}")
+        for name in ("time_s", "distance_m", "smoothness_rad"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
+            object.__setattr__(self, name, v)
+        if int(self.collisions) < 0:
+            raise ValueError(f"collisions must be >= 0, got {self.collisions!r}")
+
+    @property
+    def key(self) -> str:
+        """``"<pilot_id>-t<trial>"``: the pair this row belongs to."""
+        return f"{self.pilot_id}-t{self.trial}"
+
+    @staticmethod
+    def columns() -> list[str]:
+        """CSV column names, in order."""
+        return [f.name for f in fields(FlightRecord)]
+
+    def to_row(self) -> dict:
+        """CSV row: floats rounded to 6 digits, ``None`` as an empty cell."""
+        out = {}
+        for name in self.columns():
+            v = getattr(self, name)
+            if v is None:
+                out[name] = ""
+            elif isinstance(v, float):
+                out[name] = f"{v:.6g}" if abs(v) < 1e-3 else f"{v:.6f}".rstrip("0").rstrip(".")
+            else:
+                out[name] = str(v)
+        return out
+
+    @staticmethod
+    def from_row(row: dict) -> FlightRecord:
+        """Inverse of :meth:`to_row` (strings from ``csv.DictReader``)."""
+        try:
+            return FlightRecord(
+                pilot_id=str(row["pilot_id"]), skill=str(row["skill"]), trial=int(row["trial"]),
+                shape=str(row["shape"]), condition=str(row["condition"]),
+                position=int(row["position"]), time_s=float(row["time_s"]),
+                distance_m=float(row["distance_m"]), smoothness_rad=float(row["smoothness_rad"]),
+                min_clearance_m=_opt_float(row.get("min_clearance_m")),
+                collisions=int(row["collisions"]), completed=bool(_opt_bool(row["completed"])),
+                suggested=row.get("suggested") or None,
+                suggestion_right=_opt_bool(row.get("suggestion_right")),
+                accepted=_opt_bool(row.get("accepted")),
+                accept_time_s=_opt_float(row.get("accept_time_s")),
+                hand_fraction=_opt_float(row.get("hand_fraction")),
+                intended_length_m=_opt_float(row.get("intended_length_m")),
+                intended_turning_rad=_opt_float(row.get("intended_turning_rad")),
+                size_m=_opt_float(row.get("size_m")), height_m=_opt_float(row.get("height_m")),
+                seed=None if not row.get("seed") else int(row["seed"]),
+            )
+        except KeyError as exc:
+            raise ValueError(f"trials row lacks column {exc.args[0]!r}") from None
+
+
+@dataclass(frozen=True, eq=False)
+class FlightPath:
+    """A flown path kept for plots: times (n,) s, positions (n, 3) m and whether the autopilot
+    flew each sample (n,) bool."""
+
+    t: np.ndarray
+    position: np.ndarray
+    autopilot: np.ndarray
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=float)
+        p = np.asarray(self.position, dtype=float)
+        a = np.asarray(self.autopilot, dtype=bool)
+        if p.shape != (len(t), 3) or a.shape != t.shape:
+            raise ValueError(f"path arrays disagree: t {t.shape}, position {p.shape}, "
+                             f"autopilot {a.shape}")
+        for name, arr in (("t", t), ("position", p), ("autopilot", a)):
+            arr.flags.writeable = False
+            object.__setattr__(self, name, arr)
+
+
+@dataclass(frozen=True, eq=False)
+class TrialResult:
+    """Both conditions of one trial: their records (in the order flown) and paths."""
+
+    spec: TrialSpec
+    records: tuple[FlightRecord, FlightRecord]
+    paths: dict[str, FlightPath]
+
+    def record(self, condition: str) -> FlightRecord:
+        """The record of ``condition``."""
+        return next(r for r in self.records if r.condition == condition)
+
+
+def _decimate(t: np.ndarray, p: np.ndarray, auto: np.ndarray, end: int) -> FlightPath:
+    t, p, auto = t[:end], p[:end], auto[:end]
+    keep = np.flatnonzero(np.diff(np.floor((t - t[0]) / PATH_DT_S), prepend=-1.0) > 0)
+    keep = np.union1d(keep, [len(t) - 1])
+    return FlightPath(t[keep] - t[0], p[keep], auto[keep])
+
+
+def _size(prim: Any) -> float:
+    if hasattr(prim, "size_x"):
+        return 0.25 * (prim.size_x + prim.size_y)
+    return float(getattr(prim, "radius", getattr(prim, "base_radius", 0.0)))
+
+
+def _fly_manual(spec: TrialSpec, pilot, config: StudyConfig, vehicle) -> tuple[dict, FlightPath]:
+    from autocomplete3d.sim.runner import fly
+
+    collisions, seed = 0, spec.seeds["manual"]
+    for attempt in range(config.max_attempts):
+        seed = attempt_seed(spec.seeds["manual"], attempt)
+        f = fly(spec.task, pilot, vehicle_params=vehicle, seed=seed,
+                max_time_s=config.max_time_s)
+        if not f.collided:
+            break
+        collisions += 1
+    m = flight_metrics(f.t, f.position, _scene(spec), vehicle.radius_m)
+    out = dict(time_s=m.duration_s, distance_m=m.distance_m, smoothness_rad=m.smoothness_rad,
+               min_clearance_m=m.min_clearance_m, collisions=collisions,
+               completed=bool(f.completed), seed=seed)
+    return out, _decimate(f.t, f.position, np.zeros(len(f), bool), len(f))
+
+
+def _scene(spec: TrialSpec):
+    from autocomplete3d.sim.world import Scene
+
+    return Scene((spec.task.primitive,))
+
+
+def _fly_assisted(spec: TrialSpec, pilot, config: StudyConfig, vehicle,
+                  classifier: Any) -> tuple[dict, FlightPath]:
+    from autocomplete3d.assistant import AssistantConfig, AssistantState, EventKind
+    from autocomplete3d.recognise import Recogniser
+    from autocomplete3d.sim.assisted import STATE_CODES, PilotBehaviour, fly_assisted
+
+    acfg = AssistantConfig(completion_speed_mps=config.completion_speed_mps)
+    beh = PilotBehaviour(answer_delay_s=config.answer_delay_s)
+    collisions, seed = 0, spec.seeds["assisted"]
+    for attempt in range(config.max_attempts):
+        seed = attempt_seed(spec.seeds["assisted"], attempt)
+        a = fly_assisted(spec.task, pilot, vehicle_params=vehicle, seed=seed, config=acfg,
+                         recogniser=Recogniser(classifier), behaviour=beh,
+                         max_time_s=config.max_time_s, hover_after_s=0.0)
+        if not a.collided:
+            break
+        collisions += 1
+    m = a.metrics()
+    end = len(a) if a.done_index is None else a.done_index + 1
+    suggested = a.suggestions[0][1].shape.value if a.suggestions else None
+    acc = a.first_event(EventKind.ACCEPTED)
+    accept_time = hand = None
+    if acc is not None:
+        accept_time = float(acc.t - a.t[0])
+        k = int(np.searchsorted(a.t, acc.t))
+        angle = spec.task.orbit_angle(a.position[: max(k, 1) + 1])
+        hand = float(np.clip(np.max(np.abs(angle)) / spec.task.total_angle_rad, 0.0, 1.0))
+    out = dict(time_s=m.duration_s, distance_m=m.distance_m, smoothness_rad=m.smoothness_rad,
+               min_clearance_m=m.min_clearance_m, collisions=collisions,
+               completed=bool(a.done_index is not None and not a.collided), seed=seed,
+               suggested=suggested,
+               suggestion_right=None if suggested is None else suggested == spec.shape.value,
+               accepted=acc is not None, accept_time_s=accept_time, hand_fraction=hand)
+    auto = a.state == STATE_CODES[AssistantState.AUTOPILOT]
+    return out, _decimate(a.t, a.position, auto, end)
+
+
+def run_trial(spec: TrialSpec, pilot, config: StudyConfig, classifier: Any) -> TrialResult:
+    """Fly ``spec`` both ways, in its order, with ``pilot`` (:class:`PilotParams`).
+
+    ``classifier`` is what the assistant's recogniser classifies with (a
+    :class:`~autocomplete3d.classify.classifier.MotionClassifier`).
+    """
+    from autocomplete3d.sim.vehicle import PRESETS
+
+    vehicle = PRESETS[config.vehicle]
+    prim = spec.task.primitive
+    common = dict(pilot_id=spec.pilot_id, skill=pilot.skill.value, trial=spec.trial,
+                  shape=spec.shape.value, intended_length_m=spec.task.path_length_m(),
+                  intended_turning_rad=smoothness_rad(spec.task.sample_path(0.05)),
+                  size_m=_size(prim), height_m=float(prim.height))
+    records, paths = [], {}
+    for position, condition in enumerate(spec.order, start=1):
+        if condition == "manual":
+            out, path = _fly_manual(spec, pilot, config, vehicle)
+        else:
+            out, path = _fly_assisted(spec, pilot, config, vehicle, classifier)
+        records.append(FlightRecord(condition=condition, position=position, **common, **out))
+        paths[condition] = path
+    return TrialResult(spec, (records[0], records[1]), paths)
