@@ -320,12 +320,92 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0 if res.completed else 1
 
 
+def _add_study(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "study",
+        help="the thesis's user study (Sec. 4.4-4.5) with simulated pilots, or analyse a "
+             "human study",
+        description=(
+            "'study --pilots N --trials T --seed S --out DIR': simulated pilots fly each "
+            "trial's random shape manually and with 3D Autocomplete (counterbalanced) and "
+            "DIR gets trials.csv, summary.json, report.md and PNGs. 'study analyze DIR': the "
+            "same report from a human study directory (autocomplete3d.study.human). "
+            "'study plan DIR --participant ID --index K': create or show a participant's "
+            "trial plan."
+        ),
+    )
+    p.add_argument("action", nargs="?", choices=["run", "analyze", "plan"], default="run",
+                   help="run (default), analyze or plan")
+    p.add_argument("dir", nargs="?", metavar="DIR", help="study directory (analyze, plan)")
+    p.add_argument("--pilots", type=int, default=14, help="simulated pilots")
+    p.add_argument("--trials", type=int, default=5, help="trials per pilot (each flown twice)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=None, metavar="DIR", help="output directory")
+    p.add_argument("--workers", type=int, default=1, help="parallel workers")
+    p.add_argument("--backend", choices=["local", "ray"], default="local")
+    p.add_argument("--ray-address", default=None, help="existing Ray cluster (e.g. auto)")
+    p.add_argument("--model", default=None, help="classifier directory (default: shipped)")
+    p.add_argument("--completion-speed-mps", type=float, default=None,
+                   help="autopilot completion speed (default: the pilot's current speed)")
+    p.add_argument("--participant", default=None, help="participant id (plan)")
+    p.add_argument("--index", type=int, default=None, help="participant's 0-based index (plan)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_study)
+
+
+def _cmd_study(args: argparse.Namespace) -> int:
+    import shlex
+
+    command = "autocomplete3d " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    if args.action == "analyze":
+        from autocomplete3d.study.human import analyze
+
+        if not args.dir:
+            raise ValueError("study analyze needs the study directory: study analyze DIR")
+        summary = analyze(args.dir, out=args.out, command=command)
+        print(f"{summary['trials']} flights, {summary['pairs']} pairs analysed; report in "
+              f"{args.out or args.dir + '/report'}")
+        return 0
+    if args.action == "plan":
+        from autocomplete3d.study.human import init_study, participant_plan
+
+        if not args.dir or args.participant is None or args.index is None:
+            raise ValueError("study plan needs DIR --participant ID --index K")
+        init_study(args.dir, seed=args.seed, n_trials=args.trials)
+        for s in participant_plan(args.dir, args.participant, args.index):
+            print(f"trial {s.trial}: {s.shape.value:<8} first {s.order[0]:<8} "
+                  f"orbit {s.task.path_length_m():5.1f} m")
+        return 0
+    if args.dir is not None:
+        raise ValueError(f"unexpected argument {args.dir!r}; did you mean --out {args.dir}?")
+    if args.out is None:
+        raise ValueError("study needs --out DIR")
+    from autocomplete3d.study.backends import simulate_study
+    from autocomplete3d.study.plan import StudyConfig
+
+    config = StudyConfig(n_pilots=args.pilots, n_trials=args.trials, seed=args.seed,
+                         completion_speed_mps=args.completion_speed_mps)
+    s = simulate_study(config, args.out, workers=args.workers, backend=args.backend,
+                       model=args.model, progress=not args.no_progress,
+                       ray_address=args.ray_address, command=command)
+    for metric in ("time_s", "distance_m", "smoothness_rad"):
+        m = s["metrics"][metric]
+        red = m["reduction"]
+        print(f"{metric:<15} manual {m['manual_mean']:8.2f}  assisted {m['assisted_mean']:8.2f}  "
+              f"reduction {100 * red if red is not None else float('nan'):5.1f} %  "
+              f"p {m['p_value'] if m['p_value'] is not None else float('nan'):.2g}")
+    print(f"collisions manual {s['collisions']['manual']} assisted "
+          f"{s['collisions']['assisted']}; suggestion accuracy {s['suggestion_accuracy']}; "
+          f"report in {args.out}/report.md")
+    return 0
+
 #: Registration functions, in the order shown by ``--help``.
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_add_dataset, _add_predict]
 _COMMANDS.append(_add_fly)
 _COMMANDS.append(_add_complete)
 _COMMANDS.append(_add_train)
 _COMMANDS.append(_add_demo)
+_COMMANDS.append(_add_study)
 
 
 def build_parser() -> argparse.ArgumentParser:
