@@ -37,10 +37,12 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _start(port: int, seed: int, sim_rate: float) -> subprocess.Popen:
+def _start(port: int, seed: int, sim_rate: float, model: str | None) -> subprocess.Popen:
+    extra = ["--model", model] if model else []
     proc = subprocess.Popen(
         [sys.executable, "-m", "autocomplete3d", "fly", "--no-browser", "--port", str(port),
-         "--seed", str(seed), "--sim-rate-hz", str(sim_rate), "--record-dir", "/tmp/ac3d_bench"],
+         "--seed", str(seed), "--sim-rate-hz", str(sim_rate), "--record-dir", "/tmp/ac3d_bench",
+         *extra],
         stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT,
         env={**os.environ, "PYTHONUNBUFFERED": "1"})
     for _ in range(300):
@@ -63,12 +65,13 @@ def main() -> int:
     ap.add_argument("--n", type=int, default=300, help="probes per measurement")
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--sim-rate-hz", type=float, default=60.0)
+    ap.add_argument("--model", default=None, help="classifier for the assistant (fly --model)")
     args = ap.parse_args()
     port = _free_port()
-    proc = _start(port, args.seed, args.sim_rate_hz)
+    proc = _start(port, args.seed, args.sim_rate_hz, args.model)
     try:
         with connect(f"ws://127.0.0.1:{port}/ws") as ws:
-            m.parse_server(ws.recv(timeout=10))  # hello
+            hello = m.parse_server(ws.recv(timeout=10))
             time.sleep(1.0)  # let the loop settle
             input_ms, ping_ms = [], []
             rng = np.random.default_rng(args.seed)
@@ -99,7 +102,8 @@ def main() -> int:
         proc.terminate()
         proc.wait(timeout=10)
     print(f"autocomplete3d fly round trips on loopback: python {platform.python_version()}, "
-          f"{os.cpu_count()} cores, sim {args.sim_rate_hz:g} Hz, state 30 Hz, seed {args.seed}")
+          f"{os.cpu_count()} cores, sim {args.sim_rate_hz:g} Hz, state 30 Hz, seed {args.seed}; "
+          f"{hello.assistant}")
     print()
     print("| measurement            |     n |  p50 ms  |  p99 ms  |  max ms  |")
     print("|------------------------|-------|----------|----------|----------|")

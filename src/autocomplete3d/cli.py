@@ -68,6 +68,7 @@ def _cmd_fly(args: argparse.Namespace) -> int:
     config = SessionConfig(
         seed=args.seed, n_primitives=args.primitives, sim_rate_hz=args.sim_rate_hz,
         record_dir=args.record_dir, pilot_id=args.pilot, model=args.model,
+        threaded_assistant=True,
         input=InputConfig(dead_zone=args.dead_zone, max_speed_mps=args.max_speed_mps,
                           max_climb_mps=args.max_climb_mps,
                           max_yaw_rate_radps=args.max_yaw_rate_radps,

@@ -99,8 +99,9 @@ class ScriptedPilot:
     """
 
     def __init__(self, port: int, seed: int = 0, cruise_speed_mps: float = 1.4,
-                 shape: str = "cylinder") -> None:
+                 shape: str = "cylinder", revolutions: float = 2.0) -> None:
         self.port, self.seed, self.cruise, self.shape = port, seed, cruise_speed_mps, shape
+        self.revolutions = revolutions
         self.flying = False
         self.last_state: dict | None = None
         self.error: BaseException | None = None
@@ -130,7 +131,7 @@ class ScriptedPilot:
 
         scene = Scene.from_json(json.dumps(hello["scene"]))
         prim = next(p for p in scene.primitives if p.kind.value == self.shape)
-        task = random_task(self.seed, prim, vertical=0, direction=1, revolutions=1.0)
+        task = random_task(self.seed, prim, vertical=0, direction=1, revolutions=self.revolutions)
         params = replace(PilotParams.preset("expert"), cruise_speed_mps=self.cruise,
                          yaw_mode="face_travel", sample_rate_hz=30.0)
         start = start_state_for(task, params, Quadrotor(TUM_SIMULATOR, scene=scene))

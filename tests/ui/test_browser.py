@@ -118,6 +118,18 @@ def _class_pixels(png: bytes) -> dict[str, int]:
     return counts
 
 
+def _readme_shot(pg: Page, name: str, views: int = 0) -> None:
+    """Write a README screenshot at 640x480 after cycling the view ``views`` times."""
+    for _ in range(views):
+        pg.page.keyboard.press("KeyC")
+    pg.page.set_viewport_size({"width": 640, "height": 480})
+    frames = pg.js("window.__ac3d.world.frames")
+    pg.wait(f"window.__ac3d.world.frames > {frames + 3}")
+    DOCS_IMG.mkdir(parents=True, exist_ok=True)
+    pg.page.screenshot(path=str(DOCS_IMG / name))
+    pg.page.set_viewport_size(VIEWPORT)
+
+
 def test_page_renders_the_scene_without_console_errors(shared_fly_server, open_page):
     pg = open_page(shared_fly_server.url)
     hello_kinds = set(pg.js("window.__ac3d.hello.scene.primitives.map((p) => p.kind)"))
@@ -139,9 +151,9 @@ def test_page_renders_the_scene_without_console_errors(shared_fly_server, open_p
     assert pg.js("window.__ac3d.protocolProblems") == []
     assert pg.errors == []
     if os.environ.get("AC3D_SCREENSHOTS"):
-        pg.js("document.getElementById('hud').style.visibility = 'visible'")
-        DOCS_IMG.mkdir(parents=True, exist_ok=True)
-        pg.page.screenshot(path=str(DOCS_IMG / "fly_fpv.png"))
+        pg.js("document.getElementById('hud').style.visibility = 'visible';"
+              "document.getElementById('VRButton').style.visibility = 'visible'")
+        _readme_shot(pg, "fly_fpv.png")
 
 
 def test_js_protocol_agrees_with_the_python_schema(shared_fly_server, open_page):
@@ -289,3 +301,58 @@ def test_enter_vr_with_the_iwer_emulator_and_accept_by_controller(shared_fly_ser
     pg.js("window.__xrdevice.controllers.right.updateAxes('thumbstick', 0, 0)")
     assert s1["pilot_active"]
     assert pg.errors == []
+
+
+def _model_dir() -> str | None:
+    """The classifier for the assistant: $AC3D_MODEL, else the shipped one, else None."""
+    env = os.environ.get("AC3D_MODEL")
+    if env:
+        return env
+    from autocomplete3d.classify.classifier import DEFAULT_MODEL_DIR
+
+    return str(DEFAULT_MODEL_DIR) if (DEFAULT_MODEL_DIR / "model.json").is_file() else None
+
+
+@pytest.mark.skipif(_model_dir() is None,
+                    reason="needs a trained classifier (shipped model or $AC3D_MODEL)")
+def test_scripted_orbit_is_suggested_and_accepting_engages_the_autopilot(fly_server, open_page):
+    from conftest import ScriptedPilot
+
+    srv = fly_server(3, "--model", _model_dir())
+    pg = open_page(srv.url, query="?observer")  # watches; the scripted pilot flies
+    pilot = ScriptedPilot(srv.port, seed=1, shape="box").start()
+    try:
+        _wait_state(srv, lambda s: s["counters"]["resets"] >= 1 and s["pilot_active"])
+        pilot.flying = True
+        st = _wait_state(srv, lambda s: s["assistant"] == "suggesting" or pilot.error,
+                         timeout_s=60)
+        pilot.flying = False  # hands off the sticks (hovering), still present
+        assert pilot.error is None, pilot.error
+        pg.wait("window.__ac3d.suggestion && window.__ac3d.suggestion.active && "
+                "window.__ac3d.world.preview !== null && "
+                "!document.getElementById('prompt').classList.contains('hidden')")
+        shape = pg.js("window.__ac3d.suggestion.shape")
+        assert shape in CLASS_HUES
+        assert pg.js("document.getElementById('prompt').dataset.state") == "suggesting"
+        assert shape in pg.js("document.getElementById('prompt').textContent")
+        assert st["probabilities"] is not None
+        if os.environ.get("AC3D_SCREENSHOTS"):  # README: larger, FPV and chase views
+            _readme_shot(pg, "fly_suggestion.png")
+        pg.page.keyboard.press("Enter")
+        ap = _wait_state(srv, lambda s: s["assistant"] == "autopilot", timeout_s=15)
+        assert ap["completion_id"] > 0
+        pg.wait("window.__ac3d.completion && window.__ac3d.completion.active && "
+                "window.__ac3d.world.completion !== null")
+        assert pg.js("document.getElementById('prompt').dataset.state") == "autopilot"
+        p0 = ap["position"]
+        try:
+            moved = _wait_state(srv, lambda s: s["assistant"] == "autopilot" and np.hypot(
+                s["position"][0] - p0[0], s["position"][1] - p0[1]) > 1.0)
+        except AssertionError as exc:
+            raise AssertionError(f"{exc}; events {pg.js('window.__ac3d.events')}") from None
+        assert moved["pilot_active"]  # the autopilot flies while the pilot holds still
+        if os.environ.get("AC3D_SCREENSHOTS"):
+            _readme_shot(pg, "fly_autopilot_chase.png", views=1)
+        assert pg.errors == []
+    finally:
+        pilot.stop()

@@ -129,6 +129,8 @@ class SessionConfig:
     vehicle : the simulated drone.
     pilot_id : who flies, written with each recording.
     model : classifier directory for the assistant; None = the shipped model.
+    threaded_assistant : step the assistant in a worker thread (:class:`ThreadedPipeline`),
+        as the server does; off, every step is synchronous and runs are reproducible.
     """
 
     seed: int = 0
@@ -140,6 +142,7 @@ class SessionConfig:
     vehicle: VehicleParams = TUM_SIMULATOR
     pilot_id: str = "ui-pilot"
     model: str | None = None
+    threaded_assistant: bool = False
 
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int):
@@ -198,6 +201,111 @@ class ManualPipeline:
         if pilot is None:
             return ManualOutput(Command.hover(), "hover")
         return ManualOutput(pilot, "manual")
+
+
+class ThreadedPipeline:
+    """Runs a pipeline's steps in order in a worker thread, so a slow step (a fit taking a
+    second) never stalls the fixed-rate loop.
+
+    :meth:`step` queues the sample and waits at most ``budget_s`` for its output; usually it
+    comes in time and the result is the same as calling the pipeline directly. When the worker
+    is behind, the vehicle gets the pilot's own command (hover without input), or the last
+    autopilot command while the autopilot flies, until the worker catches up; the events,
+    change points and suggestions of every sample still arrive, in order, a little late.
+    A step that raises is counted in :attr:`errors` and skipped.
+    """
+
+    def __init__(self, inner: Pipeline, budget_s: float = 0.008) -> None:
+        import queue
+        import threading
+
+        self.inner = inner
+        self.budget_s = float(budget_s)
+        self.errors = 0
+        self.late = 0
+        self._q: queue.Queue = queue.Queue()
+        self._cond = threading.Condition()
+        self._done: list[tuple[int, Any]] = []  # (epoch, output), guarded by _cond
+        self._sent = self._finished = 0
+        self._epoch = 0
+        self._latest: Any = None
+        self._thread = threading.Thread(target=self._work, name="assistant", daemon=True)
+        self._thread.start()
+
+    @property
+    def backlog(self) -> int:
+        """Samples queued but not yet stepped."""
+        return self._sent - self._finished
+
+    def _work(self) -> None:
+        while True:
+            epoch, item = self._q.get()
+            if item is None:
+                self.inner.reset()
+                out = None
+            else:
+                try:
+                    t, pilot, state, accept, reject = item
+                    out = self.inner.step(t, pilot, state, accept=accept, reject=reject)
+                except Exception:  # noqa: BLE001 - one bad step must not end the assistant
+                    self.errors += 1
+                    out = None
+            with self._cond:
+                self._finished += 1
+                if out is not None:
+                    self._done.append((epoch, out))
+                self._cond.notify_all()
+
+    def reset(self) -> None:
+        self._epoch += 1
+        self._sent += 1
+        self._q.put((self._epoch, None))
+        self._latest = None
+
+    def step(self, t: float, pilot: Command | None, state: VehicleState, *,
+             accept: bool = False, reject: bool = False) -> Any:
+        self._sent += 1
+        mine = self._sent
+        self._q.put((self._epoch, (t, pilot, state, accept, reject)))
+        with self._cond:
+            self._cond.wait_for(lambda: self._finished >= mine, timeout=self.budget_s)
+            done, self._done = self._done, []
+            caught_up = self._finished >= mine
+        outs = [o for e, o in done if e == self._epoch]
+        if not caught_up:
+            self.late += 1
+        if not outs:
+            return self._fallback(pilot, (), ())
+        self._latest = outs[-1]
+        if caught_up:
+            if len(outs) == 1:
+                return outs[0]
+            return _merged(outs, outs[-1].command)
+        return _merged(outs, self._fallback(pilot, (), ()).command)
+
+    def _fallback(self, pilot: Command | None, events: tuple, cps: tuple) -> Any:
+        last = self._latest
+        state = _name(last.state) if last is not None else ("manual" if pilot else "hover")
+        if state == "autopilot":
+            cmd = last.command
+        else:
+            cmd = pilot if pilot is not None else Command.hover()
+        if last is None:
+            return ManualOutput(cmd, state)
+        return _merged([last], cmd, events=events, change_points=cps)
+
+
+def _merged(outs: list[Any], command: Command, events: tuple | None = None,
+            change_points: tuple | None = None) -> ManualOutput:
+    """One output standing for several: their events and change points, the last's rest."""
+    last = outs[-1]
+    return ManualOutput(
+        command=command, state=last.state,
+        events=tuple(e for o in outs for e in o.events) if events is None else events,
+        suggestion=last.suggestion, probabilities=last.probabilities,
+        change_points=(tuple(c for o in outs for c in o.change_points)
+                       if change_points is None else change_points),
+        completion=last.completion, clearance_m=last.clearance_m)
 
 
 def default_pipeline(params: VehicleParams, scene: Scene, seed: int,
@@ -307,6 +415,8 @@ class FlySession:
                                                              cfg.model)
         else:
             self.assistant_info = type(pipeline).__name__
+        if cfg.threaded_assistant and not isinstance(pipeline, ManualPipeline):
+            pipeline = ThreadedPipeline(pipeline, budget_s=0.5 / cfg.sim_rate_hz)
         self.pipeline = pipeline
         if recorder_factory is None:
             from autocomplete3d.ui.recorder import FlightRecorder
@@ -341,6 +451,7 @@ class FlySession:
         self._suggestion_key: Any = None
         self._suggestion_t = -math.inf
         self._completion_key: Any = None
+        self._last_shape: str | None = None
         self._suggestion_msg: m.Suggestion | None = None
         self._completion_msg: m.Completion | None = None
 
@@ -485,6 +596,7 @@ class FlySession:
                     self._suggestion_id += 1
                     self.counters["suggestions"] += 1
                 self._suggestion_key = key
+                self._last_shape = key[0]
                 self._suggestion_t = self.t
                 self._suggestion_msg = m.Suggestion(
                     id=self._suggestion_id, active=True, shape=_name(sug.shape),
@@ -506,7 +618,7 @@ class FlySession:
             if key != self._completion_key:
                 self._completion_key = key
                 self._completion_id += 1
-                shape = self._suggestion_key[0] if self._suggestion_key else None
+                shape = self._last_shape
                 self._completion_msg = m.Completion(id=self._completion_id, active=True,
                                                     shape=shape, path=_path(path))
                 out.append(self._completion_msg)
@@ -523,6 +635,9 @@ class FlySession:
         s = self.state
         self.counters["states"] += 1
         counters = dict(self.counters)
+        for name in ("late", "errors", "backlog"):
+            if hasattr(self.pipeline, name):
+                counters[f"assistant_{name}"] = getattr(self.pipeline, name)
         if extra_counters:
             counters.update(extra_counters)
         cps, self._change_points = tuple(self._change_points), []

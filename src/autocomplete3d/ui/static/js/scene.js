@@ -285,20 +285,26 @@ export class World3D {
     if (!msg || !msg.active) return;
     const color = this.colors[msg.shape] || "#ffffff";
     if (msg.preview.length >= 2) {
-      this.preview = tube(msg.preview.map(enu), 0.06, color, 0.75);
+      this.preview = tube(msg.preview.map(enu), 0.05, color, 0.6);
       this.overlays.add(this.preview);
     }
     // the helix of the class, shown ahead of the drone with its axis up and its start
     // heading along the nearest of the 8 display orientations (deg anticlockwise from east)
+    // icon (at the drone, heading) -> tilt (axis leaning 35 deg toward the camera, so the
+    // loops show) -> spin (heading of the display orientation relative to the drone)
     this.icon = new THREE.Group();
+    this.iconTilt = new THREE.Group();
+    this.iconTilt.rotation.y = -0.6;
+    this.iconSpin = new THREE.Group();
     const helix = tube(helixPoints(msg.shape), 0.035, color);
     helix.position.z = -0.5;
     const arrow = new THREE.Mesh(new THREE.ConeGeometry(0.09, 0.25, 12),
       new THREE.MeshBasicMaterial({ color }));
-    arrow.rotation.z = 0; // cone points +y: the helix's start tangent
-    arrow.position.set(0.5, 0.12, -0.5);
-    this.icon.add(helix, arrow);
-    this.icon.rotation.z = THREE.MathUtils.degToRad((msg.display_angle_deg || 0) - 90);
+    arrow.position.set(0.5, 0.12, -0.5); // cone points +y: the helix's start tangent
+    this.iconSpin.add(helix, arrow);
+    this.iconTilt.add(this.iconSpin);
+    this.icon.add(this.iconTilt);
+    this.iconHeading = THREE.MathUtils.degToRad((msg.display_angle_deg || 0) - 90);
     this.icon.scale.setScalar(0.8);
     this.overlays.add(this.icon);
   }
@@ -334,17 +340,19 @@ export class World3D {
     const toThree = (x, y, z) => new THREE.Vector3(x, z, -y);
     if (this.viewName === "chase") {
       const e = this.rig.position;
-      this.chase.position.copy(toThree(e.x - 6 * Math.cos(yaw), e.y - 6 * Math.sin(yaw), e.z + 2.5));
+      this.chase.position.copy(toThree(e.x - 7 * Math.cos(yaw), e.y - 7 * Math.sin(yaw), e.z + 6));
       this.chase.lookAt(p);
     } else if (this.viewName === "map") {
       const e = this.rig.position;
       this.map.up.set(0, 0, -1);
-      this.map.position.copy(toThree(e.x, e.y - 0.01, e.z + 45));
+      this.map.position.copy(toThree(e.x, e.y - 0.01, e.z + 30));
       this.map.lookAt(p);
     }
     if (this.icon) { // keep the icon 3.5 m ahead of the drone, 0.7 m up
       const e = this.rig.position;
       this.icon.position.set(e.x + 3.5 * Math.cos(yaw), e.y + 3.5 * Math.sin(yaw), e.z + 0.7);
+      this.icon.rotation.z = yaw;
+      this.iconSpin.rotation.z = this.iconHeading - yaw;
     }
     const cam = this.activeCamera();
     this.drone.visible = cam !== this.fpv;
