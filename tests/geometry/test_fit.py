@@ -40,7 +40,8 @@ def test_noise_free_round_trip_recovers_the_parameters(shape, model):
     for _ in range(3):
         true = random_helix(rng, shape, cone_model=model, t_ref_s=20.0).canonical()
         t, x = _partial(true, math.radians(rng.uniform(200, 300)))
-        fit = fit_helix(t, x, shape, cone_model=model)
+        # up=None: these random helices point anywhere, so a cone may widen towards the sky.
+        fit = fit_helix(t, x, shape, cone_model=model, up=None)
         assert fit.success and fit.reliable, fit.reason
         assert fit.rmse < 1e-6
         got = fit.params
@@ -65,7 +66,7 @@ def test_noisy_fit_rmse_matches_the_noise_and_params_are_within_their_std(shape)
     true = random_helix(rng, shape, t_ref_s=30.0).canonical()
     sigma = 0.05
     t, x = _partial(true, math.radians(270), n=500, noise=sigma, seed=1)
-    fit = fit_helix(t, x, shape)
+    fit = fit_helix(t, x, shape, up=None)
     assert fit.reliable, fit.reason
     assert abs(fit.rmse - sigma * math.sqrt(3)) < 0.3 * sigma * math.sqrt(3)
     assert set(parameter_names(shape)) <= set(fit.param_std)
@@ -97,8 +98,9 @@ def test_fit_is_equivariant_under_rigid_motions(seed, shape):
     arc = math.radians(rng.uniform(200, 300))
     t, x = _partial(true, arc, n=200, noise=0.03, seed=seed)
     rot, shift = random_rotation(rng), rng.uniform(-50, 50, 3)
-    a = fit_helix(t, x, shape)
-    b = fit_helix(t, x @ rot.T + shift, shape)
+    up = np.array([0.0, 0.0, 1.0])  # the cone prior's "up" turns with the world
+    a = fit_helix(t, x, shape, up=up)
+    b = fit_helix(t, x @ rot.T + shift, shape, up=rot @ up)
     # Box fits are not fully equivariant yet: the world-vertical start candidate depends on
     # the frame and a box has local minima (about 1 in 40 seeds lands in a worse one), and a
     # barely seen fourth side is a flat direction ahead of the data. Where both frames reach

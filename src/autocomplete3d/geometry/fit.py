@@ -32,7 +32,7 @@ from autocomplete3d.geometry.helices import (
     cone_local,
     cylinder_local,
 )
-from autocomplete3d.geometry.init import Guess, axis_candidates, guess_for_axis
+from autocomplete3d.geometry.init import Guess, axis_candidates, box_u_from_angle, guess_for_axis
 from autocomplete3d.types import Shape, parse_shape
 
 #: Cone radius model used when none is given; chosen by benchmarks/bench_fit.py (--cone-models).
@@ -214,6 +214,38 @@ class _Model:
         self.shape, self.cone_model, self.tau = shape, cone_model, tau
         self.r0, self.d = guess.rotation, guess.direction
         self.nrot = len(_PREFIX[shape])
+
+    def with_tau(self, tau: np.ndarray) -> _Model:
+        """The same model (frame, direction) at other sample parameters ``tau`` (n,)."""
+        out = object.__new__(_Model)
+        out.__dict__.update(self.__dict__)
+        out.tau = tau
+        return out
+
+    def retimed(self, x: np.ndarray, xc: np.ndarray) -> np.ndarray:
+        """Sample parameters (n,) that put each sample level with its own angle about the
+        axis of ``x``: the fitted curve's point at the data point's polar angle.
+
+        A pilot's speed wanders, so time alone misplaces samples along the orbit and the
+        geometry bends to absorb that; this removes the along-track part of the residual.
+        """
+        k = self.nrot + 3
+        omega = float(x[k + 1])
+        if abs(omega) < 1e-9:
+            return self.tau
+        rot, tr = self.frame(x)
+        q = (xc - tr) @ rot
+        loc = _local(self.shape, self.cone_model, self.d, x[k + 2:], x[k], omega * self.tau)
+        ang_d = np.arctan2(q[:, 1], q[:, 0])
+        ang_m = np.arctan2(loc[:, 1], loc[:, 0])
+        if self.shape is Shape.BOX:
+            sx = x[k + 2:]
+            a, b = abs(sx[0]) + 1e-9, abs(sx[1]) + 1e-9
+            rc = min(max(sx[2], 0.0), 1.0) * min(a, b)
+            ang_d = box_u_from_angle(a, b, rc, ang_d)
+            ang_m = box_u_from_angle(a, b, rc, ang_m)
+        delta = np.mod(ang_d - ang_m + math.pi, TWO_PI) - math.pi
+        return self.tau + self.d * delta / omega
 
     def x0(self, g: Guess) -> np.ndarray:
         c = self.r0.T @ g.translation
@@ -419,6 +451,42 @@ def _robust_problem(model: _Model, xc: np.ndarray, loss: str, f_scale: float):
     return fun, jac
 
 
+# -- evidence for drift-prone parameters --------------------------------------------------------
+def correlation_length(res: np.ndarray) -> float:
+    """Integrated autocorrelation length (samples, >= 1) of residual vectors (n, 3).
+
+    A pilot's errors wander slowly, so neighbouring residuals are not independent: the
+    Jacobian's standard errors shrink like ``1/sqrt(n)`` although the information grows only
+    like ``n / correlation_length``. Sums the autocorrelation up to its first negative lag.
+    """
+    r = res - res.mean(axis=0)
+    n = len(r)
+    f = np.fft.rfft(r, 2 * n, axis=0)
+    ac = np.fft.irfft(f.real**2 + f.imag**2, 2 * n, axis=0)[:n].sum(axis=1)
+    if not ac[0] > 0:
+        return 1.0
+    ac = ac / ac[0]
+    neg = np.flatnonzero(ac < 0)
+    k = int(neg[0]) if len(neg) else n
+    return float(min(max(1.0 + 2.0 * ac[1:k].sum(), 1.0), n))
+
+
+def _penalised(fun, jac, rows: dict[int, float], nx: int):
+    """``fun``/``jac`` with rows ``w_j * x_j`` appended: holds ``x_j`` near 0 (weight ``w_j``)."""
+    idx = np.array(sorted(rows), dtype=int)
+    w = np.array([rows[j] for j in idx])
+    jp = np.zeros((len(idx), nx))
+    jp[np.arange(len(idx)), idx] = w
+
+    def f(p):
+        return np.concatenate([fun(p), w * p[idx]])
+
+    def j(p):
+        return np.vstack([jac(p), jp])
+
+    return f, j
+
+
 # -- the fitter ---------------------------------------------------------------------------------
 def fit_helix(
     t: np.ndarray,
@@ -430,6 +498,9 @@ def fit_helix(
     cone_model: str = DEFAULT_CONE_MODEL,
     n_starts: int = 3,
     config: ReliabilityConfig | None = None,
+    retime: int = 2,
+    evidence: float = 2.0,
+    up: np.ndarray | None = (0.0, 0.0, 1.0),
 ) -> FitResult:
     """Fit a partial motion to a placed helix of kind ``shape``.
 
@@ -455,6 +526,11 @@ def fit_helix(
     if int(n_starts) < 1:
         raise ValueError(f"n_starts must be >= 1, got {n_starts!r}")
     config = config or ReliabilityConfig()
+    if up is not None:
+        up = np.asarray(up, dtype=float)
+        if up.shape != (3,) or not np.all(np.isfinite(up)) or not np.linalg.norm(up) > 0:
+            raise ValueError(f"up must be a non-zero finite (3,) vector or None, got {up!r}")
+        up = up / np.linalg.norm(up)
     t, x = check_motion(t, positions)
     origin = x.mean(axis=0)
     xc = x - origin
@@ -484,19 +560,29 @@ def fit_helix(
     best = None
     nfev = 0
     f_scale = None
-    for _, m, x0 in starts[: int(n_starts)]:
-        r = least_squares(lambda p, m=m: (m.positions(p) - xc).ravel(), x0,
-                          jac=lambda p, m=m: m.jac(p), method=method, x_scale="jac",
-                          tr_solver=tr_solver, ftol=tol, xtol=tol, gtol=tol)
-        nfev += r.nfev
+    kw = dict(method=method, x_scale="jac", tr_solver=tr_solver, ftol=tol, xtol=tol, gtol=tol)
+
+    def solve(m: _Model, x0: np.ndarray, hold: dict[int, float] | None = None):
+        nonlocal f_scale
+        fun, jac = (lambda p: (m.positions(p) - xc).ravel()), m.jac
+        if hold:
+            fun, jac = _penalised(fun, jac, hold, len(x0))
+        r = least_squares(fun, x0, jac=jac, **kw)
+        ne = r.nfev
         if loss != "linear":
             if f_scale is None:  # one scale for every start, so their costs compare
-                d = np.linalg.norm(r.fun.reshape(-1, 3), axis=1)
+                d = np.linalg.norm(r.fun[: 3 * len(xc)].reshape(-1, 3), axis=1)
                 f_scale = max(float(np.median(d)), 1e-6 * (1.0 + float(np.ptp(xc))))
             fun, jac = _robust_problem(m, xc, loss, f_scale)
-            r = least_squares(fun, r.x, jac=jac, method=method, x_scale="jac",
-                              tr_solver=tr_solver, ftol=tol, xtol=tol, gtol=tol)
-            nfev += r.nfev
+            if hold:
+                fun, jac = _penalised(fun, jac, hold, len(x0))
+            r = least_squares(fun, r.x, jac=jac, **kw)
+            ne += r.nfev
+        return r, ne
+
+    for _, m, x0 in starts[: int(n_starts)]:
+        r, ne = solve(m, x0)
+        nfev += ne
         cost = float(r.fun @ r.fun)
         if best is None or cost < best[0]:
             best = (cost, m, r)
@@ -507,10 +593,45 @@ def fit_helix(
         if math.sqrt(float(np.sum(e * e)) / len(t)) < 0.05 * max(size, 1e-9) and best[2].success:
             break
     _, m, r = best
+    for _ in range(int(retime)):  # sample parameters from the geometry, not the clock
+        m = m.with_tau(m.retimed(r.x, xc))
+        r, ne = solve(m, r.x)
+        nfev += ne
+    held: tuple[str, ...] = ()
+    if evidence > 0:
+        # Drift mistaken for a climb or a taper: keep the pitch (and a cone's slope) only if
+        # it stands out of the pilot's wander, judged with the residuals' correlation length.
+        res = m.positions(r.x) - xc
+        corr = correlation_length(res)
+        std = param_std_from_jacobian(r.jac[: 3 * len(xc)], r.fun[: 3 * len(xc)], names)
+        cand = ["pitch_m_per_rad"] + (["radius_slope"] if "radius_slope" in names else [])
+        hold = {}
+        for name in cand:
+            j = names.index(name)
+            se = std[name] * math.sqrt(corr)
+            widening_up = False
+            if name == "radius_slope" and up is not None:
+                rot, _ = m.frame(r.x)
+                k = m.nrot + 5
+                widening_up = r.x[j] * np.sign(r.x[k]) * float(rot[:, 2] @ up) > 0
+            if widening_up or not abs(r.x[j]) > evidence * se:
+                hold[j] = 1e3 * math.sqrt(max(float(r.fun @ r.fun), 1e-12) / max(abs(r.x[j]), 1e-6) ** 2
+                                          + 1.0)
+                held += (name,)
+        if hold:
+            x1 = r.x.copy()
+            x1[list(hold)] = 0.0
+            r, ne = solve(m, x1, hold)
+            nfev += ne
+            m = m.with_tau(m.retimed(r.x, xc))
+            r, ne = solve(m, r.x, hold)
+            nfev += ne
+            r.x[list(hold)] = 0.0
+    n3 = 3 * len(xc)
     params = _params_from_x(m, r.x, origin, float(t[-1]))
     resid = (m.positions(r.x) - xc).ravel()
-    return finish(sh, params, r.x, resid, r.jac, x, r.cost, r.success, r.message, nfev,
-                  names, method, loss, config, fun_w=r.fun)
+    return finish(sh, params, r.x, resid, r.jac[:n3], x, r.cost, r.success, r.message, nfev,
+                  names, method, loss, config, fun_w=r.fun[:n3])
 
 
 def fit_helix_thesis(t: np.ndarray, positions: np.ndarray, shape: Shape | str) -> FitResult:

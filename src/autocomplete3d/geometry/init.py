@@ -92,7 +92,7 @@ def _rot_z(angle: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def _box_u_from_angle(a: float, b: float, rc: float, angle: np.ndarray) -> np.ndarray:
+def box_u_from_angle(a: float, b: float, rc: float, angle: np.ndarray) -> np.ndarray:
     """Perimeter parameter (n,) of the points of a rounded rectangle at polar ``angle``."""
     u = np.linspace(0.0, TWO_PI, 721)
     xy = rounded_rectangle(a, b, rc, u)
@@ -153,7 +153,7 @@ def guess_for_axis(t: np.ndarray, positions: np.ndarray, axis: np.ndarray, shape
         b = max(float(np.max(np.abs(ey))), 1e-3)
         rc = 0.25 * min(a, b)
         ang = np.unwrap(np.arctan2(ey, ex))
-        u = np.unwrap(_box_u_from_angle(a, b, rc, ang))
+        u = np.unwrap(box_u_from_angle(a, b, rc, ang))
         us, _ = _line(t, u)
         om = abs(us) if us != 0 else omega
         dirn = 1 if us >= 0 else -1
