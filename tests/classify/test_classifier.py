@@ -177,3 +177,25 @@ def test_bad_inputs(fitted, tmp_path):
         fitted.predict_proba(np.zeros((5, 4)))
     with pytest.raises(ValueError, match="no model"):
         MotionClassifier.load(tmp_path / "missing")
+
+
+def test_shipped_model_loads_offline_with_provenance():
+    code = (
+        "import sys, time, numpy as np\n"
+        "from autocomplete3d.classify.classifier import load_default\n"
+        "clf = load_default()\n"
+        "p = clf.predict_proba([np.tile([1.0, 0.0, 0.1], (300, 1))])\n"
+        "assert p.shape == (1, 3) and abs(p.sum() - 1) < 1e-9\n"
+        "prov = clf.provenance_\n"
+        "print('torch' in sys.modules, prov['data']['seed'], prov['data']['size'],\n"
+        "      prov['data']['source'], prov['version'], 'whole_motion_accuracy' in prov['metrics'])\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    torch_loaded, seed, size, *rest = res.stdout.split()
+    assert torch_loaded == "False"
+    assert int(seed) >= 0 and int(size) > 0
+    assert " ".join(rest[:2]) == "simulated pilots" and rest[-1] == "True"
+    from autocomplete3d.classify.classifier import DEFAULT_MODEL_DIR
+
+    size_bytes = sum(p.stat().st_size for p in DEFAULT_MODEL_DIR.glob("model.*"))
+    assert size_bytes < 1_000_000

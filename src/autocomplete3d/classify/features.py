@@ -107,7 +107,7 @@ class AugmentConfig:
 
     yaw: bool = True
     mirror: bool = True
-    tilt_max_rad: float = 0.15
+    tilt_max_rad: float = 0.3
     speed_scale: tuple[float, float] = (0.5, 2.0)
     time_stretch: tuple[float, float] = (0.5, 2.0)
     speed_wobble: float = 0.2

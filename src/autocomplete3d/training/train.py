@@ -309,6 +309,7 @@ def train(
         "used": len(motions),
         "schema_version": manifest.get("schema_version"),
         "generator": manifest.get("generator"),
+        "created_by_command": manifest.get("created_by_command"),
         "split": {
             name: {
                 "pilots": sorted({m.pilot_id for m in part}),
