@@ -34,11 +34,8 @@ from autocomplete3d.sim.world import random_primitive  # noqa: E402
 from autocomplete3d.types import SHAPES, Shape  # noqa: E402
 
 METHODS = {
-    "ours lm soft_l1 (default)": dict(method="lm", loss="soft_l1"),
-    "ours trf soft_l1": dict(method="trf", loss="soft_l1"),
-    "ours trf linear": dict(method="trf", loss="linear"),
-    "ours lm linear": dict(method="lm", loss="linear"),
-    "ours lm cauchy": dict(method="lm", loss="cauchy"),
+    "ours lm (default)": dict(),
+    "ours lm linear": dict(loss="linear"),
 }
 
 
@@ -101,29 +98,27 @@ def table(rows: dict[str, list[tuple[Shape, float, float, bool]]]) -> None:
 
 
 def timing_synthetic(seed: int) -> None:
-    """p50 fit + completion time on noisy synthetic helices of 300 and 1000 points."""
-    print("\nSynthetic helices (noise 5 cm, 250 deg): fit + completion, ms p50 over 10")
-    print(f"{'n':>6}" + "".join(f"{s.value:>12}" for s in SHAPES) + f"{'thesis cyl':>12}")
+    """p50 fit + completion time on noisy synthetic helices of 300 and 1000 points, ours and
+    the thesis's method on the same helices, interleaved so machine load hits both alike."""
+    print("\nSynthetic helices (noise 5 cm, 250 deg): fit + completion, ms p50 over 10, ours/thesis")
+    print(f"{'n':>6}" + "".join(f"{s.value:>16}" for s in SHAPES))
     for n in (300, 1000):
         line = f"{n:>6}"
         rng = np.random.default_rng(seed)
-        thesis_times = []
         for shape in SHAPES:
-            times = []
+            ours, thesis = [], []
             for _ in range(10):
                 p = random_helix(rng, shape, t_ref_s=0.0)
                 t = np.linspace(-math.radians(250) / p.angular_rate_radps, 0.0, n)
                 x = p.positions_at(t) + rng.normal(scale=0.05, size=(n, 3))
                 t0 = time.perf_counter()
                 complete_motion(t, x, shape)
-                times.append(time.perf_counter() - t0)
-                if shape is Shape.CYLINDER:
-                    t0 = time.perf_counter()
-                    fit = fit_helix_thesis(t, x, shape)
-                    sample_by_arc_length(fit.params, 0.0, 2 * math.pi, 0.1)
-                    thesis_times.append(time.perf_counter() - t0)
-            line += f"{1e3 * np.median(times):>12.1f}"
-        line += f"{1e3 * np.median(thesis_times):>12.1f}"
+                ours.append(time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                fit = fit_helix_thesis(t, x, shape)
+                sample_by_arc_length(fit.params, 0.0, 2 * math.pi, 0.1)
+                thesis.append(time.perf_counter() - t0)
+            line += f"{1e3 * np.median(ours):>9.1f}/{1e3 * np.median(thesis):<6.1f}"
         print(line)
 
 
@@ -131,6 +126,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--n", type=int, default=12, help="flights per class")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--ablation", action="store_true", help="also run without each new step")
     args = ap.parse_args()
     t0 = time.perf_counter()
     cases = make_cases(args.n, args.seed)
@@ -142,6 +138,13 @@ def main() -> None:
         rows[name] = [(c[0], *run_ours(c, **kw)) for c in cases]
     rows["thesis (LM, PCA, t=angle)"] = [(c[0], *run_thesis(c)) for c in cases]
     table(rows)
+    print("\nReliability flag (default method): share and completion error p50/p90")
+    r = rows["ours lm (default)"]
+    for flag in (True, False):
+        e = [v[1] for v in r if v[3] is flag]
+        if e:
+            print(f"  reliable={flag!s:<5} {len(e):>3} flights  p50 {np.median(e):.3f}  "
+                  f"p90 {np.percentile(e, 90):.3f}")
 
     cones = [c for c in cases if c[0] is Shape.CONE]
     print("\nCone radius model on the cone flights (ours, default solver): completion error")
@@ -149,6 +152,18 @@ def main() -> None:
         e = [run_ours(c, cone_model=model)[0] for c in cones]
         print(f"  {model:<12} p50 {np.median(e):.3f}  p90 {np.percentile(e, 90):.3f}  "
               f"mean {np.mean(e):.3f}")
+    if args.ablation:
+        print("\nAblation (default solver, all flights): completion error p50/p90")
+        import autocomplete3d.complete as comp_mod
+        from autocomplete3d.geometry import fit as fit_mod
+
+        orig = fit_mod.fit_helix
+        for name, kw in {"no re-timing": dict(retime=0), "no evidence test": dict(evidence=0.0),
+                         "no cone up prior": dict(up=None)}.items():
+            comp_mod.fit_helix = lambda *a, _kw=kw, **k: orig(*a, **{**k, **_kw})
+            e = [run_ours(c)[0] for c in cases]
+            comp_mod.fit_helix = orig
+            print(f"  {name:<18} p50 {np.median(e):.3f}  p90 {np.percentile(e, 90):.3f}")
     timing_synthetic(args.seed)
 
 

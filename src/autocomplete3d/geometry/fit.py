@@ -37,6 +37,8 @@ from autocomplete3d.types import Shape, parse_shape
 
 #: Cone radius model used when none is given; chosen by benchmarks/bench_fit.py (--cone-models).
 DEFAULT_CONE_MODEL = "linear"
+#: A robust pass runs when the 99th percentile sample distance exceeds this many medians.
+OUTLIER_RATIO = 3.5
 #: Fewest samples accepted by the fitters.
 MIN_POINTS = 8
 #: Coordinates beyond this (m) are a unit or parsing mistake, not a flight.
@@ -270,7 +272,12 @@ class _Model:
         w[: self.nrot] = x[: self.nrot]
         jr = _right_jacobian(w)
         for j in range(self.nrot):  # d(R L)/dw_j = R ((J_r e_j) x L)
-            jac[:, :, j] = np.cross(jr[:, j], loc) @ rot.T
+            a = jr[:, j]
+            cr = np.empty_like(loc)
+            cr[:, 0] = a[1] * loc[:, 2] - a[2] * loc[:, 1]
+            cr[:, 1] = a[2] * loc[:, 0] - a[0] * loc[:, 2]
+            cr[:, 2] = a[0] * loc[:, 1] - a[1] * loc[:, 0]
+            jac[:, :, j] = cr @ rot.T
         jac[:, :, self.nrot: k] = self.r0
         jac[:, :, k:] = np.einsum("ab,nbj->naj", rot, dloc)
         return jac.reshape(3 * n, len(x))
@@ -451,6 +458,20 @@ def _robust_problem(model: _Model, xc: np.ndarray, loss: str, f_scale: float):
     return fun, jac
 
 
+def subsample_by_arc_length(positions: np.ndarray, max_points: int) -> np.ndarray:
+    """Indices (k,) of at most ``max_points`` samples evenly spaced along the path (n, 3),
+    first and last included; all indices when there are not more samples than that."""
+    n = len(positions)
+    if n <= max_points:
+        return np.arange(n)
+    seg = np.linalg.norm(np.diff(positions, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    idx = np.searchsorted(cum, np.linspace(0.0, cum[-1], max_points))
+    idx = np.unique(np.clip(idx, 0, n - 1))
+    idx[0], idx[-1] = 0, n - 1
+    return np.unique(idx)
+
+
 # -- evidence for drift-prone parameters --------------------------------------------------------
 def correlation_length(res: np.ndarray) -> float:
     """Integrated autocorrelation length (samples, >= 1) of residual vectors (n, 3).
@@ -498,9 +519,10 @@ def fit_helix(
     cone_model: str = DEFAULT_CONE_MODEL,
     n_starts: int = 3,
     config: ReliabilityConfig | None = None,
-    retime: int = 2,
+    retime: int = 1,
     evidence: float = 2.0,
     up: np.ndarray | None = (0.0, 0.0, 1.0),
+    max_points: int = 300,
 ) -> FitResult:
     """Fit a partial motion to a placed helix of kind ``shape``.
 
@@ -531,15 +553,21 @@ def fit_helix(
         if up.shape != (3,) or not np.all(np.isfinite(up)) or not np.linalg.norm(up) > 0:
             raise ValueError(f"up must be a non-zero finite (3,) vector or None, got {up!r}")
         up = up / np.linalg.norm(up)
-    t, x = check_motion(t, positions)
-    origin = x.mean(axis=0)
+    if int(max_points) < MIN_POINTS:
+        raise ValueError(f"max_points must be >= {MIN_POINTS}, got {max_points!r}")
+    t_all, x_all = check_motion(t, positions)
+    origin = x_all.mean(axis=0)
+    # Long motions are thinned to ~max_points samples evenly spaced along the path: the
+    # geometry is as well constrained and every residual evaluation is cheaper.
+    keep = subsample_by_arc_length(x_all, int(max_points))
+    t, x = t_all[keep], x_all[keep]
     xc = x - origin
     tau = t - t[-1]
     names = parameter_names(sh, cone_model)
     # trf's exact solver takes an SVD of the (3n, m) Jacobian every step, which multi-threaded
     # BLAS makes slow on a busy machine; lsmr needs only products with it.
     tr_solver = "lsmr" if method != "lm" else None
-    tol = 1e-10
+    tol = 1e-8  # cm accuracy on orbits of metres: tighter only costs evaluations
 
     starts: list[tuple[float, _Model, np.ndarray]] = []
     for src, axis in axis_candidates(tau, xc):
@@ -562,14 +590,20 @@ def fit_helix(
     f_scale = None
     kw = dict(method=method, x_scale="jac", tr_solver=tr_solver, ftol=tol, xtol=tol, gtol=tol)
 
+    robust: bool | None = None  # decided once, on the first plain pass
+
     def solve(m: _Model, x0: np.ndarray, hold: dict[int, float] | None = None):
-        nonlocal f_scale
+        nonlocal f_scale, robust
         fun, jac = (lambda p: (m.positions(p) - xc).ravel()), m.jac
         if hold:
             fun, jac = _penalised(fun, jac, hold, len(x0))
         r = least_squares(fun, x0, jac=jac, **kw)
         ne = r.nfev
-        if loss != "linear":
+        if robust is None and loss != "linear":
+            # The robust pass only pays when some samples lie far out of the rest's spread.
+            d = np.linalg.norm(r.fun[: 3 * len(xc)].reshape(-1, 3), axis=1)
+            robust = bool(np.percentile(d, 99) > OUTLIER_RATIO * np.median(d))
+        if robust:
             if f_scale is None:  # one scale for every start, so their costs compare
                 d = np.linalg.norm(r.fun[: 3 * len(xc)].reshape(-1, 3), axis=1)
                 f_scale = max(float(np.median(d)), 1e-6 * (1.0 + float(np.ptp(xc))))
@@ -623,14 +657,15 @@ def fit_helix(
             x1[list(hold)] = 0.0
             r, ne = solve(m, x1, hold)
             nfev += ne
-            m = m.with_tau(m.retimed(r.x, xc))
-            r, ne = solve(m, r.x, hold)
-            nfev += ne
             r.x[list(hold)] = 0.0
     n3 = 3 * len(xc)
     params = _params_from_x(m, r.x, origin, float(t[-1]))
-    resid = (m.positions(r.x) - xc).ravel()
-    return finish(sh, params, r.x, resid, r.jac[:n3], x, r.cost, r.success, r.message, nfev,
+    xc_all = x_all - origin
+    m_all = m.with_tau(t_all - t_all[-1])
+    if int(retime) > 0:
+        m_all = m_all.with_tau(m_all.retimed(r.x, xc_all))
+    resid = (m_all.positions(r.x) - xc_all).ravel()
+    return finish(sh, params, r.x, resid, r.jac[:n3], x_all, r.cost, r.success, r.message, nfev,
                   names, method, loss, config, fun_w=r.fun[:n3])
 
 

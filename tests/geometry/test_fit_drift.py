@@ -1,0 +1,146 @@
+"""Fits of wandering pilots: re-timing, evidence for climb and taper, cone prior, thinning,
+and golden simulated flights per class."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from autocomplete3d.geometry.fit import correlation_length, fit_helix, subsample_by_arc_length
+from autocomplete3d.geometry.helices import HelixParams
+from autocomplete3d.types import Shape
+
+
+def _wander(rng: np.random.Generator, n: int, dt: float, tau_s: float, std: float) -> np.ndarray:
+    """Ornstein-Uhlenbeck samples (n,) with correlation time ``tau_s`` and stationary ``std``."""
+    a = math.exp(-dt / tau_s)
+    out = np.empty(n)
+    out[0] = rng.normal(scale=std)
+    e = rng.normal(scale=std * math.sqrt(1 - a * a), size=n)
+    for i in range(1, n):
+        out[i] = a * out[i - 1] + e[i]
+    return out
+
+
+def _pilot_like(climb_per_rev: float, seed: int, radius_drift: float = 0.0, n: int = 600,
+                speed_wander: float = 0.15, wander_m: float = 0.12):
+    """A vertical-axis orbit (r = 4 m, centre (1, 2)) flown with wandering speed, standoff
+    and height; ``radius_drift`` (m per m climbed) fakes a taper the pilot did not mean."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(-25.0, 0.0, n)
+    dt = float(t[1] - t[0])
+    rate = 0.4 * (1 + _wander(rng, n, dt, 5.0, speed_wander))
+    s = np.cumsum(rate) * dt
+    s -= s[-1]
+    h = climb_per_rev * s / (2 * math.pi) + _wander(rng, n, dt, 5.0, wander_m)
+    r = 4.0 + _wander(rng, n, dt, 5.0, wander_m) + radius_drift * h
+    x = np.stack([1 + r * np.cos(s), 2 + r * np.sin(s), 6 + h], axis=1)
+    return t, x + rng.normal(scale=0.02, size=x.shape)
+
+
+def test_retiming_removes_speed_wander_from_the_geometry():
+    errs = {0: [], 1: []}
+    for seed in range(4):
+        t, x = _pilot_like(0.0, seed, speed_wander=0.3, wander_m=0.02)
+        for k in errs:
+            p = fit_helix(t, x, "cylinder", retime=k, evidence=0.0).params
+            errs[k].append(abs(p.radius_m - 4.0) + float(np.hypot(*(p.translation[:2] - [1, 2]))))
+    assert np.mean(errs[1]) < 0.7 * np.mean(errs[0])  # measured: about 0.53
+
+
+def test_a_level_orbit_with_height_wander_is_held_level():
+    held, err, err_free = 0, [], []
+    for seed in range(10):  # a 2-sigma test: about 1 in 20 level orbits keeps a drift
+        t, x = _pilot_like(0.0, seed)
+        p = fit_helix(t, x, "cylinder").params
+        held += p.pitch_m_per_rad == 0.0
+        err.append(abs(p.climb_per_rev_m))
+        err_free.append(abs(fit_helix(t, x, "cylinder", evidence=0.0).params.climb_per_rev_m))
+    assert held >= 5  # the test is optimistic on short records (see the report)
+    assert np.mean(err) < 0.7 * np.mean(err_free)  # measured: about 0.51
+
+
+@pytest.mark.parametrize("climb", [1.5, -1.5])
+def test_a_clear_climb_is_kept(climb):
+    t, x = _pilot_like(climb, 5)
+    p = fit_helix(t, x, "cylinder").params
+    assert abs(p.climb_per_rev_m - climb) < 0.35
+
+
+def test_a_cone_does_not_widen_upwards_unless_told_the_world_has_no_up():
+    t, x = _pilot_like(1.5, 7, radius_drift=0.5)  # radius grows as it climbs: pilot drift
+    held = fit_helix(t, x, "cone")
+    assert held.params.radius_slope == 0.0
+    free = fit_helix(t, x, "cone", up=None)
+    assert free.params.radius_slope > 0.2
+
+
+def test_a_clear_taper_is_kept():
+    t, x = _pilot_like(2.0, 8, radius_drift=-0.6)  # narrows as it climbs, like a cone
+    p = fit_helix(t, x, "cone").params
+    assert -0.9 < p.radius_slope < -0.3
+
+
+def test_up_must_be_a_vector():
+    t, x = _pilot_like(0.0, 0, n=100)
+    with pytest.raises(ValueError, match="up"):
+        fit_helix(t, x, "cone", up=(0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="max_points"):
+        fit_helix(t, x, "cone", max_points=3)
+
+
+def test_correlation_length_of_white_and_wandering_noise():
+    rng = np.random.default_rng(0)
+    white = rng.normal(size=(4000, 3))
+    assert correlation_length(white) < 1.5
+    dt, tau = 0.05, 2.0  # OU: integrated autocorrelation 2 tau / dt = 80 samples
+    ou = np.stack([_wander(rng, 20000, dt, tau, 1.0) for _ in range(3)], axis=1)
+    assert 40 < correlation_length(ou) < 120
+
+
+def test_long_motions_are_thinned_by_arc_length_and_fit_alike():
+    true = HelixParams(Shape.CYLINDER, np.eye(3), [0, 0, 3], radius_m=3.0, pitch_m_per_rad=0.1,
+                       angular_rate_radps=0.3, t_ref_s=0.0)
+    t = -np.geomspace(1e-3, 15.0, 1000)[::-1]  # uneven sampling: dense at the end
+    x = true.positions_at(t) + np.random.default_rng(1).normal(scale=0.03, size=(1000, 3))
+    idx = subsample_by_arc_length(x, 300)
+    assert len(idx) <= 300 and idx[0] == 0 and idx[-1] == 999 and np.all(np.diff(idx) > 0)
+    gaps = np.linalg.norm(np.diff(x[idx], axis=0), axis=1)
+    assert np.median(gaps) < 3 * 2 * math.pi * 3.0 * 0.72 / 300
+    thin = fit_helix(t, x, "cylinder")
+    full = fit_helix(t, x, "cylinder", max_points=1000)
+    assert len(thin.residual_m) == 1000
+    assert abs(thin.params.radius_m - full.params.radius_m) < 0.02
+    assert abs(thin.params.radius_m - 3.0) < 0.03
+
+
+# ------------------------------------------------------------------ golden simulated flights
+@pytest.mark.parametrize("shape", list(Shape))
+def test_golden_simulated_flight(shape):
+    """A fixed seeded pilot flight per class, cut after 250 deg: the fit's size, climb and
+    axis stay near the intended orbit's (tolerances from the pilot's wander)."""
+    from autocomplete3d.sim.orbits import random_task
+    from autocomplete3d.sim.pilots import PilotParams
+    from autocomplete3d.sim.runner import fly
+    from autocomplete3d.sim.world import random_primitive
+
+    rng = np.random.default_rng(123)
+    prim = random_primitive(rng, shape, [0.0, 0.0, 0.0], max_tilt_rad=0.1)
+    task = random_task(rng, prim, revolutions=1.0)
+    f = fly(task, PilotParams.preset("skilled"), seed=7)
+    i = int(np.searchsorted(f.orbit_angle, math.radians(250)))
+    fit = fit_helix(f.t[: i + 1], f.position[: i + 1], shape)
+    assert fit.reliable, fit.reason
+    p = fit.params
+    loc = prim.pose.local_from_world(task.intended_path(np.linspace(0, 2 * math.pi, 400)))
+    size = float(np.mean(np.hypot(loc[:, 0], loc[:, 1])))
+    if shape is Shape.BOX:
+        size = 0.5 * float(np.ptp(loc[:, 0]) + np.ptp(loc[:, 1])) / 2
+    assert abs(p.size_m - size) < 0.15 * size
+    assert abs(abs(p.climb_per_rev_m) - task.climb_per_rev_m) < 0.5
+    assert abs(float(p.axis @ prim.pose.rotation[:, 2])) > math.cos(math.radians(8))
+    centre = prim.pose.world_from_local(np.array([[0.0, 0.0, 0.0]]))[0]
+    off = p.translation - centre
+    assert np.linalg.norm(off - (off @ p.axis) * p.axis) < 0.15 * size
