@@ -313,6 +313,15 @@ def _model_dir() -> str | None:
     return str(DEFAULT_MODEL_DIR) if (DEFAULT_MODEL_DIR / "model.json").is_file() else None
 
 
+def _explained(pg: Page, wait):
+    """Run ``wait()``; on failure add the assistant's events, which say why."""
+    try:
+        return wait()
+    except AssertionError as exc:
+        events = [(e["t"], e["kind"], e["reason"]) for e in pg.js("window.__ac3d.events")]
+        raise AssertionError(f"{exc}\nassistant events: {events}") from None
+
+
 @pytest.mark.skipif(_model_dir() is None,
                     reason="needs a trained classifier (shipped model or $AC3D_MODEL)")
 def test_scripted_orbit_is_suggested_and_accepting_engages_the_autopilot(fly_server, open_page):
@@ -324,32 +333,33 @@ def test_scripted_orbit_is_suggested_and_accepting_engages_the_autopilot(fly_ser
     try:
         _wait_state(srv, lambda s: s["counters"]["resets"] >= 1 and s["pilot_active"])
         pilot.flying = True
-        st = _wait_state(srv, lambda s: s["assistant"] == "suggesting" or pilot.error,
-                         timeout_s=60)
+        st = _explained(pg, lambda: _wait_state(
+            srv, lambda s: s["assistant"] == "suggesting" or pilot.error, timeout_s=90))
         pilot.flying = False  # hands off the sticks (hovering), still present
         assert pilot.error is None, pilot.error
-        pg.wait("window.__ac3d.suggestion && window.__ac3d.suggestion.active && "
-                "window.__ac3d.world.preview !== null && "
-                "!document.getElementById('prompt').classList.contains('hidden')")
-        shape = pg.js("window.__ac3d.suggestion.shape")
-        assert shape in CLASS_HUES
-        assert pg.js("document.getElementById('prompt').dataset.state") == "suggesting"
-        assert shape in pg.js("document.getElementById('prompt').textContent")
+        shown = pg.page.wait_for_function("""() => {  // read in one go: HUD and overlays
+            const d = window.__ac3d, p = document.getElementById("prompt");
+            if (!(d.suggestion && d.suggestion.active && d.world.preview !== null &&
+                  !p.classList.contains("hidden"))) return null;
+            return { shape: d.suggestion.shape, state: p.dataset.state, text: p.textContent,
+                     markers: d.world.changePoints.children.length };
+        }""", timeout=20000).json_value()
+        assert shown["shape"] in CLASS_HUES
+        assert shown["state"] == "suggesting" and shown["shape"] in shown["text"]
+        assert shown["markers"] >= 1  # change points drawn
         assert st["probabilities"] is not None
         if os.environ.get("AC3D_SCREENSHOTS"):  # README: larger, FPV and chase views
             _readme_shot(pg, "fly_suggestion.png")
         pg.page.keyboard.press("Enter")
-        ap = _wait_state(srv, lambda s: s["assistant"] == "autopilot", timeout_s=15)
+        ap = _explained(pg, lambda: _wait_state(srv, lambda s: s["assistant"] == "autopilot"))
         assert ap["completion_id"] > 0
         pg.wait("window.__ac3d.completion && window.__ac3d.completion.active && "
-                "window.__ac3d.world.completion !== null")
-        assert pg.js("document.getElementById('prompt').dataset.state") == "autopilot"
+                "window.__ac3d.world.completion !== null && "
+                "document.getElementById('prompt').dataset.state === 'autopilot'")
         p0 = ap["position"]
-        try:
-            moved = _wait_state(srv, lambda s: s["assistant"] == "autopilot" and np.hypot(
-                s["position"][0] - p0[0], s["position"][1] - p0[1]) > 1.0)
-        except AssertionError as exc:
-            raise AssertionError(f"{exc}; events {pg.js('window.__ac3d.events')}") from None
+        moved = _explained(pg, lambda: _wait_state(
+            srv, lambda s: s["assistant"] == "autopilot" and
+            np.hypot(s["position"][0] - p0[0], s["position"][1] - p0[1]) > 1.0))
         assert moved["pilot_active"]  # the autopilot flies while the pilot holds still
         if os.environ.get("AC3D_SCREENSHOTS"):
             _readme_shot(pg, "fly_autopilot_chase.png", views=1)

@@ -191,3 +191,88 @@ def test_reset_to_a_given_pose_and_refuse_one_inside_an_obstacle(tmp_path):
     inside = s.scene.primitives[0].centroid()
     with pytest.raises(ValueError, match="obstacle"):
         s.handle(m.Reset(position=tuple(inside), yaw=0.0))
+
+
+class _Gated:
+    """ManualPipeline whose steps wait for a gate: a stand-in for a slow fit, made exact."""
+
+    def __init__(self) -> None:
+        import threading
+
+        self.inner = ManualPipeline()
+        self.gate = threading.Event()
+        self.steps: list[float] = []
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+    def step(self, t, pilot, state, *, accept=False, reject=False):
+        self.gate.wait()
+        self.steps.append(t)
+        return self.inner.step(t, pilot, state, accept=accept, reject=reject)
+
+
+def test_threaded_pipeline_never_blocks_and_keeps_every_sample_in_order():
+    from autocomplete3d.sim.vehicle import Quadrotor
+    from autocomplete3d.ui.session import ThreadedPipeline
+
+    gated = _Gated()
+    tp = ThreadedPipeline(gated, budget_s=0.001)
+    quad = Quadrotor(TUM_SIMULATOR)
+    state = quad.initial_state([0.0, 0.0, 2.0])
+    fwd = Command(vx=1.0)
+    outs = []
+    for k in range(5):  # the worker is stuck: the pilot's command still flies the drone
+        outs.append(tp.step(k * 0.1, fwd, state))
+    assert all(o.command == fwd and o.state == "manual" for o in outs)
+    assert tp.late == 5 and tp.backlog == 5
+    assert tp.step(0.5, None, state).command == Command.hover()  # no input: hover
+    gated.gate.set()
+    tp.budget_s = 5.0
+    out = tp.step(0.6, fwd, state)
+    assert gated.steps == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6])  # all, in order
+    assert out.command == fwd and tp.backlog == 0
+
+
+def _model() -> str | None:
+    import os
+
+    from autocomplete3d.classify.classifier import DEFAULT_MODEL_DIR
+
+    if os.environ.get("AC3D_MODEL"):
+        return os.environ["AC3D_MODEL"]
+    return str(DEFAULT_MODEL_DIR) if (DEFAULT_MODEL_DIR / "model.json").is_file() else None
+
+
+def _orbit(tmp_path, threaded: bool, seconds: float = 16.0):
+    """Fly a scripted box orbit in-process; returns (event kinds and times, final position)."""
+    import json
+
+    from conftest import ScriptedPilot
+
+    cfg = SessionConfig(seed=3, record_dir=str(tmp_path), model=_model(),
+                        threaded_assistant=threaded)
+    s = FlySession(cfg)
+    if threaded:
+        s.pipeline.budget_s = 60.0  # always wait: must equal the synchronous run
+    pilot, start = ScriptedPilot(0, seed=1, shape="box")._plan(json.loads(m.dumps(s.hello())))
+    s.handle(m.Reset(position=tuple(start.position), yaw=start.yaw))
+    s.step()
+    mapping, events = InputConfig(), []
+    for k in range(round(seconds / s.dt)):
+        if k % 2 == 0:
+            cmd = pilot.step(s.state.t, s.state)
+            a = mapping.axes(cmd or Command.hover(), TUM_SIMULATOR)
+            s.handle(m.Input(seq=k + 1, forward=a.forward, left=a.left, up=a.up, yaw=a.yaw))
+        events += [(e.kind, e.t) for e in s.step() if isinstance(e, m.EventMsg)]
+    return events, s.state.position.copy()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(_model() is None, reason="needs a trained classifier")
+def test_threaded_assistant_equals_the_synchronous_one_when_it_keeps_up(tmp_path):
+    ev_sync, p_sync = _orbit(tmp_path / "a", threaded=False)
+    ev_thr, p_thr = _orbit(tmp_path / "b", threaded=True)
+    assert ev_thr == ev_sync
+    assert p_thr == pytest.approx(p_sync, abs=1e-9)
+    assert any(kind == "suggested" for kind, _ in ev_sync)
