@@ -174,6 +174,7 @@ def simulate_study(
     records = [r for res in results for r in res.records]
     meta = {"kind": "simulated", "seed": config.seed, "model": model or "shipped default",
             "backend": backend, "workers": workers, "elapsed_s": round(elapsed, 1),
+            "trial_cpu_s": round(sum(r.cpu_s for r in results), 1),
             "command": command, "config": config.to_dict()}
     return write_report(out, records, tasks={r.spec.key: r.spec.task for r in results},
                         paths={r.spec.key: r.paths for r in results}, meta=meta)

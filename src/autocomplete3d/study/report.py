@@ -246,7 +246,7 @@ def render_markdown(summary: Mapping[str, Any], figures: Sequence[str] = ()) -> 
         L += ["Made with:", "", "```", str(meta["command"]), "```", ""]
     facts = [f"{summary['pilots']} pilots", f"{summary['trials']} flights",
              f"{summary['pairs']} complete pairs"]
-    for k in ("seed", "model", "backend", "workers", "elapsed_s"):
+    for k in ("seed", "model", "backend", "workers", "elapsed_s", "trial_cpu_s"):
         if k in meta and meta[k] is not None:
             facts.append(f"{k} {meta[k]}")
     L += ["; ".join(facts) + ".", ""]

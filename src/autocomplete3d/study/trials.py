@@ -181,11 +181,13 @@ class FlightPath:
 
 @dataclass(frozen=True, eq=False)
 class TrialResult:
-    """Both conditions of one trial: their records (in the order flown) and paths."""
+    """Both conditions of one trial: their records (in the order flown), paths, and the CPU
+    time the worker spent on it (s; the only field that differs between runs)."""
 
     spec: TrialSpec
     records: tuple[FlightRecord, FlightRecord]
     paths: dict[str, FlightPath]
+    cpu_s: float = math.nan
 
     def record(self, condition: str) -> FlightRecord:
         """The record of ``condition``."""
@@ -272,8 +274,11 @@ def run_trial(spec: TrialSpec, pilot, config: StudyConfig, classifier: Any) -> T
     ``classifier`` is what the assistant's recogniser classifies with (a
     :class:`~autocomplete3d.classify.classifier.MotionClassifier`).
     """
+    import time
+
     from autocomplete3d.sim.vehicle import PRESETS
 
+    cpu0 = time.process_time()
     vehicle = PRESETS[config.vehicle]
     prim = spec.task.primitive
     common = dict(pilot_id=spec.pilot_id, skill=pilot.skill.value, trial=spec.trial,
@@ -288,4 +293,4 @@ def run_trial(spec: TrialSpec, pilot, config: StudyConfig, classifier: Any) -> T
             out, path = _fly_assisted(spec, pilot, config, vehicle, classifier)
         records.append(FlightRecord(condition=condition, position=position, **common, **out))
         paths[condition] = path
-    return TrialResult(spec, (records[0], records[1]), paths)
+    return TrialResult(spec, (records[0], records[1]), paths, time.process_time() - cpu0)

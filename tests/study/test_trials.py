@@ -1,0 +1,84 @@
+"""One trial flown both ways by a simulated pilot; collisions restart with a fresh seed."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+import autocomplete3d.sim.runner as runner
+from autocomplete3d.metrics import path_length_m
+from autocomplete3d.study.plan import StudyConfig, attempt_seed, make_plan
+from autocomplete3d.study.trials import run_trial
+
+#: Small shapes: short orbits keep the flights quick.
+SMALL = dict(radius_range_m=(1.4, 1.6), cone_radius_range_m=(2.0, 2.4),
+             half_size_range_m=(1.1, 1.3), height_range_m=(3.5, 4.0),
+             standoff_range_m=(1.8, 2.0))
+
+
+@pytest.fixture(scope="module")
+def small_plan():
+    return make_plan(StudyConfig(n_pilots=1, n_trials=2, seed=4, **SMALL))
+
+
+@pytest.fixture(scope="module")
+def trial(small_plan, tiny_classifier):
+    spec = small_plan.trials[0]
+    return run_trial(spec, small_plan.pilot(spec), small_plan.config, tiny_classifier)
+
+
+def test_both_conditions_in_the_planned_order(trial):
+    spec = trial.spec
+    assert [r.condition for r in trial.records] == list(spec.order)
+    assert [r.position for r in trial.records] == [1, 2]
+    for r in trial.records:
+        assert r.completed  # after restarts if it collided
+        assert r.shape == spec.shape.value and r.pilot_id == spec.pilot_id
+        assert r.intended_length_m == pytest.approx(spec.task.path_length_m())
+        assert 0.7 * r.intended_length_m < r.distance_m < 2.0 * r.intended_length_m
+        # one revolution turns at least about 2 pi, and the floor is recorded
+        assert r.smoothness_rad > 0.9 * 2 * math.pi
+        assert r.intended_turning_rad == pytest.approx(2 * math.pi, rel=0.1)
+        assert r.min_clearance_m is not None and r.min_clearance_m > 0.0
+        assert r.seed == attempt_seed(spec.seeds[r.condition], r.collisions)
+    man = trial.record("manual")
+    assert man.suggested is None and man.accepted is None
+    ass = trial.record("assisted")
+    assert isinstance(ass.accepted, bool)
+    assert ass.suggestion_right is None or ass.suggestion_right == (ass.suggested
+                                                                    == spec.shape.value)
+
+
+def test_paths_are_the_measured_flights(trial):
+    for r in trial.records:
+        p = trial.paths[r.condition]
+        assert p.t[0] == 0.0 and p.t[-1] == pytest.approx(r.time_s)
+        # the stored path is decimated: a little shorter than the flown one, never longer
+        assert 0.95 * r.distance_m <= path_length_m(p.position) <= r.distance_m + 1e-9
+    man = trial.paths["manual"]
+    assert not man.autopilot.any()
+    assert np.all(np.diff(man.t) > 0)
+
+
+def test_collision_is_counted_and_the_flight_restarted(small_plan, tiny_classifier, monkeypatch):
+    spec = small_plan.trials[1]
+    real_fly = runner.fly
+    seeds = []
+
+    def fly_first_collides(task, pilot, **kw):
+        f = real_fly(task, pilot, **kw)
+        seeds.append(kw["seed"])
+        if len(seeds) == 1:  # the first attempt ends in a collision
+            return dataclasses.replace(f, collided=True, completed=False)
+        return f
+
+    monkeypatch.setattr(runner, "fly", fly_first_collides)
+    cfg = dataclasses.replace(small_plan.config, max_attempts=3)
+    res = run_trial(spec, small_plan.pilot(spec), cfg, tiny_classifier)
+    man = res.record("manual")
+    assert seeds == [spec.seeds["manual"], attempt_seed(spec.seeds["manual"], 1)]
+    assert man.collisions == 1 and man.completed and man.seed == seeds[1]
+    assert res.record("assisted").collisions == 0
