@@ -357,13 +357,17 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
 def _cmd_study(args: argparse.Namespace) -> int:
     import shlex
 
-    command = "autocomplete3d " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    def command(*parts) -> str:  # the canonical command line that redoes this
+        words = ["autocomplete3d", "study", *[str(p) for p in parts if p is not None]]
+        return " ".join(shlex.quote(w) for w in words)
+
     if args.action == "analyze":
         from autocomplete3d.study.human import analyze
 
         if not args.dir:
             raise ValueError("study analyze needs the study directory: study analyze DIR")
-        summary = analyze(args.dir, out=args.out, command=command)
+        summary = analyze(args.dir, out=args.out, command=command(
+            "analyze", args.dir, *(["--out", args.out] if args.out else [])))
         print(f"{summary['trials']} flights, {summary['pairs']} pairs analysed; report in "
               f"{args.out or args.dir + '/report'}")
         return 0
@@ -388,7 +392,12 @@ def _cmd_study(args: argparse.Namespace) -> int:
                          completion_speed_mps=args.completion_speed_mps)
     s = simulate_study(config, args.out, workers=args.workers, backend=args.backend,
                        model=args.model, progress=not args.no_progress,
-                       ray_address=args.ray_address, command=command)
+                       ray_address=args.ray_address, command=command(
+                           "--pilots", args.pilots, "--trials", args.trials, "--seed", args.seed,
+                           "--out", args.out, "--workers", args.workers, "--backend",
+                           args.backend, *(["--model", args.model] if args.model else []),
+                           *(["--completion-speed-mps", args.completion_speed_mps]
+                             if args.completion_speed_mps is not None else [])))
     for metric in ("time_s", "distance_m", "smoothness_rad"):
         m = s["metrics"][metric]
         red = m["reduction"]
