@@ -61,6 +61,11 @@ def test_summary_contract_and_values():
     ex = s["metrics"]["excess_turning_rad"]
     assert ex["p_value"] == pytest.approx(s["metrics"]["smoothness_rad"]["p_value"])
     assert ex["reduction"] > s["metrics"]["smoothness_rad"]["reduction"]
+    # yardstick: flying exactly the intended orbit (28 m, 6.3 rad) against the manual means
+    ideal = s["ideal_orbit"]
+    assert ideal["distance_m"]["reduction"] == pytest.approx(
+        1 - 28.0 / s["metrics"]["distance_m"]["manual_mean"])
+    assert ideal["smoothness_rad"]["reduction"] == pytest.approx(1 - 6.3 / 14.0)
 
 
 def test_targets_and_calibration():

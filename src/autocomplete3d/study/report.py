@@ -170,6 +170,7 @@ def analyse(records: Sequence[FlightRecord], tlx: Sequence[Mapping] | None = Non
         "per_skill": per_skill,
         "thesis": THESIS,
         "targets": _targets(_group(pairs), records),
+        "ideal_orbit": _ideal(pairs),
         "meta": dict(meta or {}),
     }
     if tlx:
@@ -190,6 +191,21 @@ def _targets(overall: Mapping[str, Any], records) -> dict[str, Any]:
     out["collisions"] = {"manual": col["manual"], "assisted": col["assisted"],
                          "met": col["assisted"] <= col["manual"]}
     return out
+
+
+def _ideal(pairs) -> dict[str, Any]:
+    """What flying exactly the intended orbit would give against the manual means: a yardstick
+    of how much any assistant could save with these pilots and shapes (not a strict bound: a
+    pilot who cuts inside the orbit flies less)."""
+    if not pairs or any(m.intended_length_m is None or m.intended_turning_rad is None
+                        for m, _ in pairs):
+        return {}
+    length = float(np.mean([m.intended_length_m for m, _ in pairs]))
+    turning = float(np.mean([m.intended_turning_rad for m, _ in pairs]))
+    dist = float(np.mean([m.distance_m for m, _ in pairs]))
+    turn = float(np.mean([m.smoothness_rad for m, _ in pairs]))
+    return {"distance_m": {"orbit_mean": length, "reduction": 1.0 - length / dist},
+            "smoothness_rad": {"orbit_mean": turning, "reduction": 1.0 - turning / turn}}
 
 
 def _tlx_summary(rows: Sequence[Mapping]) -> dict[str, Any]:
@@ -408,6 +424,18 @@ def _target_lines(s) -> list[str]:
     c = s["targets"]["collisions"]
     L.append(f"| collisions assisted <= manual | - | {c['assisted']} vs {c['manual']} | "
              f"{'yes' if c['met'] else 'NO'} |")
+    ideal = s.get("ideal_orbit") or {}
+    if ideal:
+        d, t = ideal["distance_m"], ideal["smoothness_rad"]
+        L += ["", "Yardstick: a flight along exactly the intended orbit (one revolution) would "
+              f"be {_f(d['orbit_mean'])} m long and turn {_f(t['orbit_mean'])} rad on "
+              f"average, {_pct(d['reduction'])} in distance and {_pct(t['reduction'])} in "
+              "total turning against these manual flights. No completion of the same "
+              "revolution can save much more than that, so where those figures are below a "
+              "target, the target cannot be met with this metric and these pilots, whatever "
+              "the assistant does. (The thesis's 30 % shorter assisted paths for the same "
+              "coverage imply manual paths 40 % longer than their orbit; its turning was "
+              "summed at the sample rate, where noise dominates.)"]
     return L + [""]
 
 
