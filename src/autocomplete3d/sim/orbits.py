@@ -279,6 +279,12 @@ def random_task(
     """A random task round ``primitive`` like the thesis's: either way round, climbing,
     level or descending, a standoff in ``standoff_range_m`` (m).
 
+    Round a cone the task always climbs or descends: an orbit at constant height round a
+    cone is a plain circle, the same motion as a level orbit round a cylinder, and no
+    recogniser can tell the two apart; the motion "around a cone" is the conical helix
+    (eq. 3.4), whose radius follows the surface as the height changes. Passing
+    ``vertical=0`` explicitly still gives a level cone orbit.
+
     The heights stay within 10-90 % of the primitive's height (10-75 % for a cone, whose
     top is too narrow to orbit) and the whole path at least ``min_altitude_m`` above
     ``ground_z``; a climb covers 30-80 % of that range over the task. Raises ``ValueError``
@@ -292,7 +298,12 @@ def random_task(
     if revs <= 0.0:
         raise ValueError(f"revolutions must be > 0, got {revolutions!r}")
     d = int(gen.choice([1, -1])) if direction is None else direction
-    v = int(gen.choice([1, 0, -1])) if vertical is None else vertical
+    if vertical is not None:
+        v = vertical
+    elif primitive.kind is Shape.CONE:
+        v = int(gen.choice([1, -1]))
+    else:
+        v = int(gen.choice([1, 0, -1]))
     standoff = float(gen.uniform(lo_s, hi_s))
     start_angle = float(gen.uniform(-math.pi, math.pi))
     height = float(primitive.height)
