@@ -228,6 +228,11 @@ def test_keyboard_flies_the_drone(shared_fly_server, open_page):
     accepts = s2["counters"]["accepts"]
     pg.page.keyboard.press("Enter")
     _wait_state(srv, lambda s: s["counters"]["accepts"] == accepts + 1)
+    pg.page.select_option("#label", "cone")
+    pg.page.keyboard.press("KeyR")  # record as the label picked, then stop: saved
+    _wait_state(srv, lambda s: s["recording"] and s["record_label"] == "cone")
+    pg.page.keyboard.press("KeyR")
+    _wait_state(srv, lambda s: not s["recording"] and s["counters"]["saved"] >= 1)
     pg.page.keyboard.press("KeyX")  # reset: back to the start
     st = _wait_state(srv, lambda s: s["counters"]["resets"] >= 1 and
                      abs(s["position"][1] - s0["position"][1]) < 0.3)

@@ -129,3 +129,31 @@ def test_state_endpoint_reflects_the_simulation(fly_server):
             break
     assert b["t"] > a["t"]
     assert json.dumps(b)
+
+
+def test_recording_survives_a_killed_server_and_a_stopped_one_loads(fly_server):
+    from autocomplete3d.dataset.io import load_dataset
+
+    srv = fly_server(3)
+    with _ws(srv) as ws:
+        m.parse_server(ws.recv(timeout=10))
+        ws.send(m.dumps(m.Record(action="start", label="cylinder")))
+        ev, _ = _recv_until(ws, lambda x: isinstance(x, m.EventMsg))
+        assert ev.kind == "record_start"
+        for seq in range(1, 16):
+            ws.send(m.dumps(m.Input(seq=seq, forward=0.5, left=0, up=0, yaw=0)))
+            _recv_until(ws, lambda x: isinstance(x, m.State))
+        ws.send(m.dumps(m.Record(action="stop")))
+        ev, _ = _recv_until(ws, lambda x: isinstance(x, m.EventMsg))
+        assert ev.kind == "record_stop"
+        ws.send(m.dumps(m.Record(action="start", label="box")))
+        st, _ = _recv_until(ws, lambda x: isinstance(x, m.State) and x.recorded_samples > 30)
+        assert st.recording and st.record_label == "box"
+    srv.proc.kill()  # SIGKILL mid-recording: no chance to close anything
+    srv.proc.wait()
+    ds = load_dataset(srv.record_dir)
+    (motion,) = ds.motions  # the stopped one, labelled as picked
+    assert motion.shape.value == "cylinder" and motion.source == "ui" and len(motion) > 20
+    assert any("never closed" in w or "ui-" in w for w in ds.warnings)  # the killed one
+    (csv,) = (srv.record_dir / "motions").glob("*-002.csv")
+    assert len(csv.read_text().splitlines()) > 30  # every flushed row is on disk

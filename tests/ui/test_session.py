@@ -9,18 +9,13 @@ import pytest
 
 from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command
 from autocomplete3d.ui import messages as m
-from autocomplete3d.ui.session import (
-    FlySession,
-    InputConfig,
-    ManualPipeline,
-    SessionConfig,
-    start_pose,
-)
+from autocomplete3d.ui.pipeline import ManualPipeline
+from autocomplete3d.ui.session import FlySession, InputConfig, SessionConfig, start_pose
 
 
 def _session(tmp_path, **kw) -> FlySession:
     cfg = SessionConfig(seed=3, record_dir=str(tmp_path), **kw)
-    return FlySession(cfg, pipeline=ManualPipeline())
+    return FlySession(cfg, pipeline=ManualPipeline(cfg.input.timeout_s))
 
 
 def _fly(s: FlySession, seconds: float, inp: m.Input | None = None) -> None:
@@ -157,7 +152,7 @@ def test_recording_writes_a_labelled_motion_that_loads(tmp_path):
     assert motion.velocity[-1] == pytest.approx([0.0, 2.0, 0.0], abs=1e-6)
     assert motion.position[-1, 1] > motion.position[0, 1] + 1.0
     assert motion.truth["scene"]["primitives"] == [p.to_dict() for p in s.scene.primitives]
-    assert motion.truth["assistant_states"] == ["hover", "manual"]  # no input before the stick
+    assert motion.truth["assistant_states"] == ["manual"]
 
 
 def test_recording_survives_without_stop(tmp_path):
@@ -214,7 +209,7 @@ class _Gated:
 
 def test_threaded_pipeline_never_blocks_and_keeps_every_sample_in_order():
     from autocomplete3d.sim.vehicle import Quadrotor
-    from autocomplete3d.ui.session import ThreadedPipeline
+    from autocomplete3d.ui.pipeline import ThreadedPipeline
 
     gated = _Gated()
     tp = ThreadedPipeline(gated, budget_s=0.001)
@@ -226,11 +221,12 @@ def test_threaded_pipeline_never_blocks_and_keeps_every_sample_in_order():
         outs.append(tp.step(k * 0.1, fwd, state))
     assert all(o.command == fwd and o.state == "manual" for o in outs)
     assert tp.late == 5 and tp.backlog == 5
-    assert tp.step(0.5, None, state).command == Command.hover()  # no input: hover
+    assert tp.step(0.6, None, state).command == fwd  # no input this tick: held
+    assert tp.step(1.0, None, state).command == Command.hover()  # none for 0.6 s: hover
     gated.gate.set()
     tp.budget_s = 5.0
-    out = tp.step(0.6, fwd, state)
-    assert gated.steps == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6])  # all, in order
+    out = tp.step(1.1, fwd, state)
+    assert gated.steps == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4, 0.6, 1.0, 1.1])  # in order
     assert out.command == fwd and tp.backlog == 0
 
 

@@ -4,8 +4,8 @@
 knows nothing of the web: the server feeds it decoded client messages (:meth:`handle`) and
 calls :meth:`step` once per fixed tick; every call returns the messages to broadcast. It
 never reads a clock: sim time advances by exactly ``1 / sim_rate_hz`` per step, and input
-loss is judged in sim time (no input for ``timeout_s`` -> the pilot command is ``None`` and
-the assistant's failsafe hovers).
+loss is judged in sim time: the pipeline gets the pilot's command on ticks where an input
+arrived and ``None`` otherwise, and after ``timeout_s`` without input its failsafe hovers.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
@@ -25,11 +25,11 @@ from autocomplete3d.sim.vehicle import (
     Command,
     Quadrotor,
     VehicleParams,
-    VehicleState,
 )
 from autocomplete3d.sim.world import Scene
 from autocomplete3d.types import SHAPE_NAMES
 from autocomplete3d.ui import messages as m
+from autocomplete3d.ui.pipeline import ManualPipeline, Pipeline, ThreadedPipeline, default_pipeline
 
 #: HUD / overlay colour of each class (CSS hex), also sent in ``hello``.
 CLASS_COLORS: dict[str, str] = {"cylinder": "#3b82f6", "cone": "#f97316", "box": "#22c55e"}
@@ -166,176 +166,6 @@ class SessionConfig:
             raise ValueError(f"pilot_id must be a non-empty string; got {self.pilot_id!r}")
 
 
-# ------------------------------------------------------------------- assistant seam
-class Pipeline(Protocol):
-    """What the session needs of the assistant (``autocomplete3d.assistant.Assistant``)."""
-
-    def reset(self) -> None: ...
-
-    def step(self, t: float, pilot: Command | None, state: VehicleState, *,
-             accept: bool = False, reject: bool = False) -> Any: ...
-
-
-@dataclass(frozen=True)
-class ManualOutput:
-    """The fields of an ``AssistantOutput`` that a manual pipeline fills."""
-
-    command: Command
-    state: str
-    events: tuple = ()
-    suggestion: Any = None
-    probabilities: dict[str, float] | None = None
-    change_points: tuple = ()
-    completion: np.ndarray | None = None
-    clearance_m: float | None = None
-
-
-class ManualPipeline:
-    """No assistance: the pilot's command goes straight to the vehicle; hover on input loss."""
-
-    def reset(self) -> None:
-        """Nothing to reset."""
-
-    def step(self, t: float, pilot: Command | None, state: VehicleState, *,
-             accept: bool = False, reject: bool = False) -> ManualOutput:
-        if pilot is None:
-            return ManualOutput(Command.hover(), "hover")
-        return ManualOutput(pilot, "manual")
-
-
-class ThreadedPipeline:
-    """Runs a pipeline's steps in order in a worker thread, so a slow step (a fit taking a
-    second) never stalls the fixed-rate loop.
-
-    :meth:`step` queues the sample and waits at most ``budget_s`` for its output; usually it
-    comes in time and the result is the same as calling the pipeline directly. When the worker
-    is behind, the vehicle gets the pilot's own command (hover without input), or the last
-    autopilot command while the autopilot flies, until the worker catches up; the events,
-    change points and suggestions of every sample still arrive, in order, a little late.
-    A step that raises is counted in :attr:`errors` and skipped.
-    """
-
-    def __init__(self, inner: Pipeline, budget_s: float = 0.008) -> None:
-        import queue
-        import threading
-
-        self.inner = inner
-        self.budget_s = float(budget_s)
-        self.errors = 0
-        self.late = 0
-        self._q: queue.Queue = queue.Queue()
-        self._cond = threading.Condition()
-        self._done: list[tuple[int, Any]] = []  # (epoch, output), guarded by _cond
-        self._sent = self._finished = 0
-        self._epoch = 0
-        self._latest: Any = None
-        self._thread = threading.Thread(target=self._work, name="assistant", daemon=True)
-        self._thread.start()
-
-    @property
-    def backlog(self) -> int:
-        """Samples queued but not yet stepped."""
-        return self._sent - self._finished
-
-    def _work(self) -> None:
-        while True:
-            epoch, item = self._q.get()
-            if item is None:
-                self.inner.reset()
-                out = None
-            else:
-                try:
-                    t, pilot, state, accept, reject = item
-                    out = self.inner.step(t, pilot, state, accept=accept, reject=reject)
-                except Exception:  # noqa: BLE001 - one bad step must not end the assistant
-                    self.errors += 1
-                    out = None
-            with self._cond:
-                self._finished += 1
-                if out is not None:
-                    self._done.append((epoch, out))
-                self._cond.notify_all()
-
-    def reset(self) -> None:
-        self._epoch += 1
-        self._sent += 1
-        self._q.put((self._epoch, None))
-        self._latest = None
-
-    def step(self, t: float, pilot: Command | None, state: VehicleState, *,
-             accept: bool = False, reject: bool = False) -> Any:
-        self._sent += 1
-        mine = self._sent
-        self._q.put((self._epoch, (t, pilot, state, accept, reject)))
-        with self._cond:
-            self._cond.wait_for(lambda: self._finished >= mine, timeout=self.budget_s)
-            done, self._done = self._done, []
-            caught_up = self._finished >= mine
-        outs = [o for e, o in done if e == self._epoch]
-        if not caught_up:
-            self.late += 1
-        if not outs:
-            return self._fallback(pilot, (), ())
-        self._latest = outs[-1]
-        if caught_up:
-            if len(outs) == 1:
-                return outs[0]
-            return _merged(outs, outs[-1].command)
-        return _merged(outs, self._fallback(pilot, (), ()).command)
-
-    def _fallback(self, pilot: Command | None, events: tuple, cps: tuple) -> Any:
-        last = self._latest
-        state = _name(last.state) if last is not None else ("manual" if pilot else "hover")
-        if state == "autopilot":
-            cmd = last.command
-        else:
-            cmd = pilot if pilot is not None else Command.hover()
-        if last is None:
-            return ManualOutput(cmd, state)
-        return _merged([last], cmd, events=events, change_points=cps)
-
-
-def _merged(outs: list[Any], command: Command, events: tuple | None = None,
-            change_points: tuple | None = None) -> ManualOutput:
-    """One output standing for several: their events and change points, the last's rest."""
-    last = outs[-1]
-    return ManualOutput(
-        command=command, state=last.state,
-        events=tuple(e for o in outs for e in o.events) if events is None else events,
-        suggestion=last.suggestion, probabilities=last.probabilities,
-        change_points=(tuple(c for o in outs for c in o.change_points)
-                       if change_points is None else change_points),
-        completion=last.completion, clearance_m=last.clearance_m)
-
-
-def default_pipeline(params: VehicleParams, scene: Scene, seed: int,
-                     model: str | None = None) -> tuple[Pipeline, str]:
-    """The assistant and a sentence saying what it is.
-
-    With ``model`` (a directory written by ``autocomplete3d train``) the assistant uses that
-    classifier, and a bad model raises ``ValueError``. Without it, the shipped model; if the
-    package has none, the pilot flies unassisted (:class:`ManualPipeline`) and the sentence
-    says why.
-    """
-    try:
-        from autocomplete3d.assistant import Assistant
-    except ImportError as exc:
-        if model is not None:
-            raise ValueError(f"--model needs autocomplete3d.assistant: {exc}") from None
-        return ManualPipeline(), f"no assistant ({exc})"
-    if model is not None:
-        from autocomplete3d.classify.classifier import MotionClassifier
-        from autocomplete3d.recognise import Recogniser
-
-        recogniser = Recogniser(MotionClassifier.load(model))
-        return Assistant(params, scene=scene, seed=seed, recogniser=recogniser), \
-            f"assistant with the model in {model}"
-    try:
-        return Assistant(params, scene=scene, seed=seed), "assistant with the shipped model"
-    except ValueError as exc:  # no shipped model: still flyable, and the page says so
-        return ManualPipeline(), f"no assistant ({exc})"
-
-
 # --------------------------------------------------------------------------- helpers
 def _r(x: float, nd: int = 3) -> float:
     return round(float(x), nd)
@@ -411,12 +241,13 @@ class FlySession:
         self.scene = Scene.random(cfg.seed, n=cfg.n_primitives)
         self.vehicle = Quadrotor(self.params, scene=self.scene, seed=cfg.seed)
         if pipeline is None:
-            pipeline, self.assistant_info = default_pipeline(self.params, self.scene, cfg.seed,
-                                                             cfg.model)
+            pipeline, self.assistant_info = default_pipeline(
+                self.params, self.scene, cfg.seed, cfg.model, cfg.input.timeout_s)
         else:
             self.assistant_info = type(pipeline).__name__
         if cfg.threaded_assistant and not isinstance(pipeline, ManualPipeline):
-            pipeline = ThreadedPipeline(pipeline, budget_s=0.5 / cfg.sim_rate_hz)
+            pipeline = ThreadedPipeline(pipeline, budget_s=0.5 / cfg.sim_rate_hz,
+                                        input_timeout_s=cfg.input.timeout_s)
         self.pipeline = pipeline
         if recorder_factory is None:
             from autocomplete3d.ui.recorder import FlightRecorder
@@ -488,7 +319,7 @@ class FlySession:
         """Apply one decoded client message; returns direct replies (to that client)."""
         out: list[Any] = []
         if isinstance(msg, m.Input):
-            self._pilot = self.config.input.command(msg, self.params)
+            self._pilot = self.config.input.command(msg, self.params)  # fresh this tick
             self._last_input_t = self.t
             self._ack_seq = max(self._ack_seq, msg.seq)
             self.counters["inputs"] += 1
@@ -555,8 +386,9 @@ class FlySession:
                                     anchor=None, reliable=False, reason="reset"))
             out.append(m.Completion(id=0, active=False, shape=None, path=()))
         t = self.t
-        lost = (t - self._last_input_t) > self.config.input.timeout_s
-        pilot = None if lost else self._pilot
+        # the pilot's command only on ticks an input arrived (None otherwise, as the assistant
+        # expects): the pipeline holds it and runs the input-loss failsafe
+        pilot, self._pilot = self._pilot, None
         res = self.pipeline.step(t, pilot, self.state, accept=self._accept, reject=self._reject)
         self._accept = self._reject = False
         if self.recorder.active:

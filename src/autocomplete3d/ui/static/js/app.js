@@ -46,9 +46,11 @@ function onButton(name, device) {
   else if (name === "view") world.cycleView();
 }
 
+let recordIntent = null; // what the last toggle asked for, until a state confirms it
 function toggleRecord() {
-  const recording = dbg.state && dbg.state.recording;
-  send(recording ? BUILDERS.record("stop") : BUILDERS.record("start", document.getElementById("label").value));
+  const recording = recordIntent ?? Boolean(dbg.state && dbg.state.recording);
+  const label = document.getElementById("label").value;
+  if (send(recording ? BUILDERS.record("stop") : BUILDERS.record("start", label))) recordIntent = !recording;
 }
 document.getElementById("rec").addEventListener("click", (e) => { e.target.blur(); toggleRecord(); });
 document.getElementById("label").addEventListener("change", (e) => e.target.blur());
@@ -84,6 +86,7 @@ const handlers = {
   },
   state(msg) {
     dbg.state = msg;
+    if (recordIntent === msg.recording) recordIntent = null;
     world.setState(msg, performance.now());
     hud.update(msg, suggestion, world.viewName);
   },
