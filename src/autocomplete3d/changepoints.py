@@ -340,18 +340,32 @@ class TurnAngleDetector(_StreamingDetector):
         self.reset()
 
     def _reset_state(self) -> None:
-        self._window: deque[np.ndarray] = deque(maxlen=self.median_samples)
-        self._smoothed: np.ndarray | None = None
+        # Plain floats: this runs once per joystick sample (and over every sample of a
+        # dataset when training), where NumPy's per-call overhead on 3-vectors dominates.
+        self._window: deque[tuple[float, float, float]] = deque(maxlen=self.median_samples)
+        self._smoothed: tuple[float, float, float] | None = None
         self._smoothed_t = -math.inf
         self._t_first = math.nan
         self._typical_speed = 0.0
-        self._heading: np.ndarray | None = None  # last perpendicular direction, unit (3,)
+        self._heading: tuple[float, float, float] | None = None  # last perpendicular direction
         self._t_last_change = math.nan
         self.turned_rad = 0.0
         self.turned_since_change_rad = 0.0
+        self._axis3 = tuple(float(a) for a in self.axis)
 
-    def _perpendicular(self, v: np.ndarray) -> np.ndarray:
-        return v - float(np.dot(v, self.axis)) * self.axis
+    def _perpendicular(self, v) -> tuple[float, float, float]:
+        ax, ay, az = self._axis3
+        d = v[0] * ax + v[1] * ay + v[2] * az
+        return (v[0] - d * ax, v[1] - d * ay, v[2] - d * az)
+
+    def _median(self) -> tuple[float, float, float]:
+        w = self._window
+        if len(w) == 1:
+            return w[0]
+        k = len(w) // 2
+        if len(w) % 2:
+            return tuple(sorted(c)[k] for c in zip(*w, strict=True))  # type: ignore[return-value]
+        return tuple(0.5 * (sorted(c)[k - 1] + sorted(c)[k]) for c in zip(*w, strict=True))  # type: ignore[return-value]
 
     def step(self, t: float, v) -> ChangePoint | None:
         """Process one sample.
@@ -371,9 +385,9 @@ class TurnAngleDetector(_StreamingDetector):
         if sample is None:
             return None
         index, tf, vec = sample
-        self._window.append(vec)
-        filtered = np.median(np.asarray(self._window), axis=0)
-        raw_speed = float(np.linalg.norm(self._perpendicular(filtered)))
+        self._window.append((float(vec[0]), float(vec[1]), float(vec[2])))
+        filtered = self._median()
+        raw_speed = math.hypot(*self._perpendicular(filtered))
         if self._smoothed is None:
             self._smoothed = filtered
             self._typical_speed = raw_speed
@@ -384,26 +398,35 @@ class TurnAngleDetector(_StreamingDetector):
                 self._smoothed = filtered
             else:
                 alpha = 1.0 - math.exp(-dt / self.smoothing_s)
-                self._smoothed = self._smoothed + alpha * (filtered - self._smoothed)
+                sm = self._smoothed
+                self._smoothed = (
+                    sm[0] + alpha * (filtered[0] - sm[0]),
+                    sm[1] + alpha * (filtered[1] - sm[1]),
+                    sm[2] + alpha * (filtered[2] - sm[2]),
+                )
             beta = 1.0 - math.exp(-dt / self.typical_speed_s)
             self._typical_speed += beta * (raw_speed - self._typical_speed)
         self._smoothed_t = tf
 
         if tf - self._t_first < self.warmup_s:
             return None  # the filters have not settled: the first headings are noise
-        perp = self._perpendicular(self._smoothed)
-        speed = float(np.linalg.norm(perp))
+        px, py, pz = self._perpendicular(self._smoothed)
+        speed = math.hypot(px, py, pz)
         floor = max(self.min_speed_mps, self.min_speed_fraction * self._typical_speed)
         if speed < floor or speed == 0.0:
             return None
-        heading = perp / speed
+        heading = (px / speed, py / speed, pz / speed)
         if self._heading is None:
             self._heading = heading
             self._t_last_change = tf
             return None
+        hx, hy, hz = self._heading
+        cx, cy, cz = (hy * heading[2] - hz * heading[1], hz * heading[0] - hx * heading[2],
+                      hx * heading[1] - hy * heading[0])
+        ax, ay, az = self._axis3
         dtheta = math.atan2(
-            float(np.dot(self.axis, np.cross(self._heading, heading))),
-            float(np.dot(self._heading, heading)),
+            ax * cx + ay * cy + az * cz,
+            hx * heading[0] + hy * heading[1] + hz * heading[2],
         )
         self._heading = heading
         if abs(dtheta) > self.max_step_rad:
