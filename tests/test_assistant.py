@@ -4,7 +4,6 @@ and a completion that would clip an obstacle is not flown as is."""
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 import pytest
@@ -24,17 +23,10 @@ from autocomplete3d.sim.world import Cylinder, Pose, Scene
 
 @pytest.fixture(scope="module")
 def make_recogniser():
-    from autocomplete3d.classify.classifier import MotionClassifier
+    """Recognisers with the shipped classifier (always in the package: no skip)."""
     from autocomplete3d.recognise import Recogniser, default_classifier
 
-    path = os.environ.get("AUTOCOMPLETE3D_MODEL")
-    if path:
-        clf = MotionClassifier.load(path)
-    else:
-        try:
-            clf = default_classifier()
-        except ValueError as exc:
-            pytest.skip(f"no classifier to recognise with: {exc}")
+    clf = default_classifier()
     return lambda: Recogniser(clf)
 
 
@@ -121,3 +113,173 @@ def test_a_completion_that_would_clip_an_obstacle_is_not_flown_as_is(make_recogn
         gap = float(np.min(pole.signed_distance(p))) - TUM_SIMULATOR.radius_m
         assert gap >= cfg.safety.min_clearance_m - 1e-3
     assert any("cylinder" in r and ("moved" in r or "not offered" in r) for r in reasons), reasons
+
+
+# ---------------------------------------------------------------------------- helpers
+def _replay(assistant, flight, between=None):
+    """Feed a recorded manual flight to ``assistant``; returns the outputs."""
+    outs = []
+    for i in range(len(flight)):
+        st = VehicleState(t=float(flight.t[i]), position=flight.position[i],
+                          velocity=flight.velocity[i], yaw=float(flight.yaw[i]))
+        outs.append(assistant.step(float(flight.t[i]),
+                                   Command(*map(float, flight.command_body[i])), st))
+        if between is not None:
+            between(assistant)
+    return outs
+
+
+def _first_plan(assistant, flight):
+    """The trajectory of the first suggestion the assistant offers on ``flight``."""
+    assistant.reset()
+    for i in range(len(flight)):
+        st = VehicleState(t=float(flight.t[i]), position=flight.position[i],
+                          velocity=flight.velocity[i], yaw=float(flight.yaw[i]))
+        assistant.step(float(flight.t[i]), Command(*map(float, flight.command_body[i])), st)
+        if assistant.state is AssistantState.SUGGESTING:
+            return assistant._plan.trajectory
+    raise AssertionError([e.reason for e in assistant.events])
+
+
+@pytest.fixture(scope="module")
+def box_flight():
+    return fly(demo_task(1, "box"), PilotParams.preset(Skill.INTERMEDIATE), seed=1)
+
+
+def test_subsample_by_arc_keeps_the_ends_and_spaces_evenly():
+    from autocomplete3d.assistant import subsample_by_arc
+
+    t = np.linspace(0.0, 10.0, 1001)
+    # Speed varies 1..3 m/s: even in time is uneven in arc length.
+    s = t + 0.1 * t**2
+    p = np.column_stack([s, np.zeros_like(s), np.zeros_like(s)])
+    ts, ps = subsample_by_arc(t, p, 50)
+    assert len(ts) <= 52 and ts[0] == t[0] and ts[-1] == t[-1]
+    gaps = np.diff(ps[:, 0])
+    assert gaps.max() < 1.2 * gaps[1:-1].mean()  # even in arc length, not in time
+    assert np.all(np.diff(ts) > 0)
+    t2, p2 = subsample_by_arc(t[:30], p[:30], 50)  # short motions are kept whole
+    assert len(t2) == 30
+    assert subsample_by_arc(t, p, None)[0] is t
+
+
+@pytest.mark.parametrize("kind", ["cylinder", "cone", "cone_exp", "box"])
+def test_advanced_helix_is_the_same_curve_further_on(kind):
+    from autocomplete3d.assistant import advanced_helix
+    from autocomplete3d.geometry.frames import rotation_from_rotvec
+    from autocomplete3d.geometry.helices import HelixParams
+    from autocomplete3d.types import Shape
+
+    rot = rotation_from_rotvec(np.array([0.2, -0.1, 0.7]))
+    common = dict(rotation=rot, translation=np.array([1.0, -2.0, 3.0]), pitch_m_per_rad=0.3,
+                  phase0_rad=0.4, direction=-1, angular_rate_radps=0.25, t_ref_s=7.0)
+    params = {
+        "cylinder": HelixParams(Shape.CYLINDER, radius_m=4.0, **common),
+        "cone": HelixParams(Shape.CONE, radius_m=4.0, radius_slope=-0.3, **common),
+        "cone_exp": HelixParams(Shape.CONE, radius_m=4.0, cone_model="exponential",
+                                taper_per_rad=0.05, **common),
+        "box": HelixParams(Shape.BOX, half_sizes_m=(3.0, 4.0), corner_radius_m=1.0, **common),
+    }[kind]
+    s = np.linspace(0.0, 5.0, 200)
+    for ds in (0.0, 0.3, 2.5):
+        adv = advanced_helix(params, ds)
+        np.testing.assert_allclose(adv.points(s), params.points(s + ds), atol=1e-9)
+        # s = 0 is reached ds / rate later, and the rate is unchanged.
+        assert adv.t_ref_s == pytest.approx(params.t_ref_s + ds / params.angular_rate_radps)
+        np.testing.assert_allclose(adv.positions_at(np.array([9.0])),
+                                   params.positions_at(np.array([9.0])), atol=1e-9)
+
+
+def test_synchronous_mode_is_identical_run_to_run(make_recogniser, box_flight):
+    """The default (synchronous) mode: two replays give the same commands and events."""
+    runs = []
+    for _ in range(2):
+        a = Assistant(TUM_SIMULATOR, scene=Scene((box_flight.task.primitive,)),
+                      recogniser=make_recogniser())
+        outs = _replay(a, box_flight)
+        runs.append(([o.command for o in outs], [(e.t, e.kind, e.reason) for e in a.events],
+                     [o.suggestion.preview for o in outs if o.suggestion is not None]))
+    assert runs[0][0] == runs[1][0]
+    assert runs[0][1] == runs[1][1] and any(k == EventKind.SUGGESTED for _, k, _ in runs[0][1])
+    assert len(runs[0][2]) == len(runs[1][2]) > 0
+    for p, q in zip(runs[0][2], runs[1][2], strict=True):
+        np.testing.assert_array_equal(p, q)
+
+
+def test_asynchronous_mode_never_fits_in_the_step(make_recogniser, box_flight, monkeypatch):
+    """``synchronous=False``: every fit runs on the worker thread and its result is used by
+    a later step (here each fit is let finish before the next tick, as a slow tick would)."""
+    import concurrent.futures
+    import threading
+
+    import autocomplete3d.geometry.fit as fitmod
+
+    threads = []
+    real = fitmod.fit_helix
+
+    def spy(*args, **kwargs):
+        threads.append(threading.current_thread() is threading.main_thread())
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(fitmod, "fit_helix", spy)
+    cfg = AssistantConfig(synchronous=False)
+    a = Assistant(TUM_SIMULATOR, scene=Scene((box_flight.task.primitive,)), config=cfg,
+                  recogniser=make_recogniser())
+    submitted = []
+
+    def settle(ass):
+        if ass._future is not None:
+            submitted.append(ass._t_last)
+            concurrent.futures.wait([ass._future])
+
+    try:
+        _replay(a, box_flight, settle)
+    finally:
+        a.close()
+    assert threads and not any(threads)  # fitted, never on the step's thread
+    sugg = next(e for e in a.events if e.kind == EventKind.SUGGESTED)
+    assert sugg.t > min(submitted)  # picked up by a step after the one that started it
+    assert a.dropped == 0
+
+
+def test_cruise_completion_is_faster_than_the_pilot_within_limits(make_recogniser, box_flight):
+    """Default speed mode: the preview is timed at the cruise speed (faster than this pilot's
+    0.9 m/s), slower where it curves (v^2 kappa <= a_lat) and within the vehicle's limits;
+    ``speed_mode="pilot"`` flies at the pilot's speed."""
+    from autocomplete3d.autopilot import path_curvature
+
+    trajs = {}
+    for mode in ("cruise", "pilot"):
+        cfg = AssistantConfig(speed_mode=mode)
+        a = Assistant(TUM_SIMULATOR, scene=Scene((box_flight.task.primitive,)), config=cfg,
+                      recogniser=make_recogniser())
+        trajs[mode] = _first_plan(a, box_flight)
+    cruise, pilot = trajs["cruise"], trajs["pilot"]
+    v_c = np.linalg.norm(cruise.velocities, axis=1)
+    v_p = np.linalg.norm(pilot.velocities, axis=1)
+    cfg = AssistantConfig()
+    assert np.ptp(v_p) < 1e-9 and 0.5 < v_p[0] < 1.3  # constant, the pilot's speed
+    assert v_c.max() == pytest.approx(cfg.cruise_speed_mps, rel=1e-6)
+    assert v_c.max() <= TUM_SIMULATOR.max_horizontal_speed_mps
+    kappa = path_curvature(cruise.positions)
+    assert np.all(v_c**2 * kappa <= cfg.max_lateral_accel_mps2 * 1.001 + 1e-9)
+    assert np.all(np.abs(cruise.velocities[:, 2]) <= TUM_SIMULATOR.max_vertical_speed_mps)
+    assert cruise.duration_s < 0.85 * pilot.duration_s
+
+
+def test_unknown_box_is_estimated_with_its_rounded_corners(make_recogniser, box_flight):
+    """No scene (obstacle unknown): the box is estimated from the fit. The estimate keeps
+    the fitted path's rounded corners in mind (a sharp box 1 m inside the sides came within
+    0.6 m of them, and the completion was refused because the pilot, cutting the corner, was
+    inside it). Now the box completion is offered, and it keeps clear of the true box."""
+    a = Assistant(TUM_SIMULATOR, scene=None, recogniser=make_recogniser())
+    outs = _replay(a, box_flight)
+    refusals = [e.reason for e in a.events if e.kind == EventKind.NOT_OFFERED]
+    assert not any("estimated box" in r for r in refusals), refusals
+    previews = [o.suggestion.preview for o in outs if o.suggestion is not None]
+    assert previews, refusals
+    box = box_flight.task.primitive
+    for p in previews:
+        assert float(np.min(box.signed_distance(p))) - TUM_SIMULATOR.radius_m > 0.5
+    clear = [o.clearance_m for o in outs if o.suggestion is not None]
+    assert all(c is not None and c > 0.0 for c in clear)  # measured to the estimate

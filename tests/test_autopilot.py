@@ -197,3 +197,37 @@ def test_default_lookahead_is_the_vehicle_lag():
     ap = Autopilot(ARDRONE2)
     assert ap.lookahead_s == pytest.approx(
         ARDRONE2.horizontal_time_constant_s + ARDRONE2.tilt_time_constant_s)
+
+
+def test_cruise_speeds_respect_curvature_climb_and_acceleration():
+    from autocomplete3d.autopilot import cruise_speeds, path_curvature
+
+    # A rounded rectangle (corners r = 0.5 m) climbing 1 m, at 0.1 m spacing.
+    from autocomplete3d.geometry.helices import resample_polyline, rounded_rectangle
+
+    u = np.linspace(0.0, 2 * math.pi, 4000)
+    xy = rounded_rectangle(4.0, 3.0, 0.5, u)
+    path = resample_polyline(np.column_stack([xy, np.linspace(2.0, 3.0, len(u))]), 0.1)
+    v = cruise_speeds(path, 1.8, 0.8, 0.5, 0.9, max_vertical_speed_mps=0.2)
+    kappa = path_curvature(path)
+    assert v.max() <= 1.8 + 1e-9 and v.min() >= 0.3 - 1e-9
+    assert np.all(v**2 * kappa <= 0.8 + 1e-6)  # v^2 kappa <= a_lat
+    assert v.min() < 0.8  # it slows for the corners (sqrt(0.8 / 2) = 0.63 m/s)...
+    assert v.max() > 1.7  # ...and cruises on the sides
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    tan_z = np.abs(np.diff(path[:, 2])) / seg
+    assert np.all(0.5 * (v[1:] + v[:-1]) * tan_z <= 0.2 + 1e-3)  # climb rate
+    dv2 = np.diff(v**2)
+    assert np.all(np.abs(dv2[v[1:] > 0.31]) <= 2 * 0.5 * seg[v[1:] > 0.31] + 1e-6)
+    assert v[0] == pytest.approx(0.9)  # starts at the vehicle's speed
+    # A 45 degree climb: v sin(45 deg) <= 0.5 m/s binds (0.71 m/s, not the 1.8 cruise).
+    line = np.column_stack([np.linspace(0, 10, 101), np.zeros(101), np.linspace(2, 12, 101)])
+    vl = cruise_speeds(line, 1.8, 0.8, 0.5, 0.71, max_vertical_speed_mps=0.5)
+    assert vl.max() == pytest.approx(0.5 / math.sqrt(0.5), rel=1e-6)
+    # Timed by those speeds: dt = ds / mean speed.
+    tr = Trajectory.from_speeds(path, v, t0=5.0)
+    assert tr.t[0] == 5.0
+    np.testing.assert_allclose(np.diff(tr.t), seg / (0.5 * (v[1:] + v[:-1])), rtol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(tr.velocities, axis=1), v, rtol=1e-9)
+    with pytest.raises(ValueError, match="speeds_mps"):
+        Trajectory.from_speeds(path, -v)

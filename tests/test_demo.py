@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-
 import pytest
 
 from autocomplete3d.cli import main
@@ -12,33 +10,20 @@ from autocomplete3d.flightlog import have_mcap, read_flightlog
 from autocomplete3d.metrics import FlightMetrics
 
 
-@pytest.fixture(scope="module")
-def model_args():
-    from autocomplete3d.recognise import default_classifier
-
-    path = os.environ.get("AUTOCOMPLETE3D_MODEL")
-    if path:
-        return ["--model", path]
-    try:
-        default_classifier()
-    except ValueError as exc:
-        pytest.skip(f"no classifier to recognise with: {exc}")
-    return []
-
-
 def test_metrics_table_has_both_columns():
     a = FlightMetrics(20.0, 15.0, 7.0, 1.2)
     m = FlightMetrics(30.0, 20.0, 9.5, None)
     text = format_metrics(a, m)
     assert "manual" in text and "assisted" in text
     assert "20.00" in text and "30.00" in text and "9.50" in text
-    assert text.splitlines()[4].split()[-2:] == ["-", "1.20"]
+    assert text.splitlines()[1].split()[-2:] == ["-33", "%"]  # time: 20 s vs 30 s
+    assert text.splitlines()[4].split()[-2:] == ["-", "1.20"]  # no change for clearance
 
 
 @pytest.mark.slow
-def test_demo_runs_headless_and_writes_outputs(tmp_path, capsys, model_args):
+def test_demo_runs_headless_and_writes_outputs(tmp_path, capsys):
     out = tmp_path / "demo"
-    code = main(["demo", "--seed", "0", "--shape", "box", "--out", str(out), *model_args])
+    code = main(["demo", "--out", str(out)])  # the README's first command (box, seed 0)
     text = capsys.readouterr().out
     assert code == 0, text
     for word in ("Timeline", "change point 1", "suggestion: box", "accepted", "completed",

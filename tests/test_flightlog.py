@@ -51,8 +51,8 @@ def test_bad_values_and_files(tmp_path):
         read_flightlog(bad)
 
 
-@pytest.mark.skipif(not have_mcap(), reason="the optional mcap package is not installed")
 def test_mcap_twin_has_the_same_messages(tmp_path):
+    assert have_mcap()  # a dependency: the twin is always written
     from mcap.reader import make_reader
 
     with FlightLogWriter(tmp_path / "a.jsonl", {"seed": 1}, mcap_path=tmp_path / "a.mcap") as w:

@@ -117,7 +117,16 @@ def test_estimated_obstacle_holds_the_true_one():
     box_helix = _helix(Shape.BOX, half_sizes_m=(3.0, 4.0), corner_radius_m=2.0)
     est = estimated_obstacle(box_helix, (0.0, 2 * math.pi))
     assert isinstance(est, Box)
-    assert (est.size_x, est.size_y) == pytest.approx((4.0, 6.0))
+    # Sides moved in by rc (1 - 1/sqrt 2) + d / sqrt 2 = 1.29 m so the rounded corners of the
+    # path keep d = 1 m from the box's corners too (a box 1 m inside the sides would come
+    # within rc - sqrt 2 (rc - d) = 0.59 m of them).
+    side = 2.0 * (1.0 - math.sqrt(0.5)) + math.sqrt(0.5)
+    assert (est.size_x, est.size_y) == pytest.approx((2 * (3.0 - side), 2 * (4.0 - side)))
+    gaps = est.signed_distance(box_helix.points(np.linspace(0, 2 * math.pi, 2000)))
+    assert gaps.min() == pytest.approx(1.0, abs=0.01)
+    sharp = Box(4.0, 6.0, 12.0, est.pose)
+    assert sharp.signed_distance(box_helix.points(np.linspace(0, 2 * math.pi, 2000))).min() \
+        == pytest.approx(2.0 - math.sqrt(2.0), abs=0.01)
 
     # Cone: radius 4 at s = 0 shrinking by 0.8 m per metre climbed (0.2 m/rad).
     cone_helix = _helix(Shape.CONE, radius_m=4.0, radius_slope=-0.8)

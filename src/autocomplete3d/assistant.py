@@ -12,8 +12,8 @@ Fed one joystick sample and the vehicle state per tick (time passed in), it
 * **SUGGESTING**: the pilot still flies; the preview is refreshed every ``refresh_interval_s``.
   *accept* refits on everything flown so far, checks again, and hands over (-> AUTOPILOT);
   *reject* or no answer within ``suggestion_timeout_s`` goes back to MANUAL, re-arms the
-  recogniser for a new motion and does not offer the same shape again for
-  ``reject_memory_s`` (no nagging).
+  recogniser (a fresh decision; the positions flown still count as this motion's) and does
+  not offer the same shape again for ``reject_memory_s`` (no nagging).
 * **AUTOPILOT**: the :class:`~autocomplete3d.autopilot.Autopilot` flies the completion; the
   safety monitor watches it. At the end it hovers, re-arms the recogniser and returns to
   MANUAL, so consecutive motions work (a cylinder then a cone round a tree, §5.2). A stick
@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Any
 
@@ -58,9 +58,18 @@ __all__ = [
     "AssistantOutput",
     "AssistantConfig",
     "Assistant",
+    "SPEED_MODES",
+    "subsample_by_arc",
+    "advanced_helix",
 ]
 
 logger = logging.getLogger("autocomplete3d.assistant")
+
+#: Largest shrink (m) of an estimated obstacle to clear the path the pilot flew.
+_MAX_DEMONSTRATED_SHRINK_M = 0.5
+
+#: Values of :attr:`AssistantConfig.speed_mode`.
+SPEED_MODES = ("cruise", "pilot")
 
 
 class AssistantState(StrEnum):
@@ -168,9 +177,28 @@ class AssistantConfig:
     takeover_blend_s : how long the command blends from autopilot (or hover) to the pilot, s.
     input_timeout_s : no pilot input for this long -> HOVER, s.
     offer_unreliable : offer suggestions whose fit is flagged unreliable.
-    completion_speed_mps : speed of the completion; ``None`` = the pilot's current speed.
+    speed_mode : how fast the completion is flown. ``"cruise"`` (default): the autopilot
+        tracks far better than a hand on a stick, so it flies at ``cruise_speed_mps`` (never
+        slower than the pilot was flying), bounded by the vehicle's and the autopilot's speed
+        limits, by ``v^2 kappa <= max_lateral_accel_mps2`` on the completion's curvature
+        (box corners, tight cones), by the vehicle's climb rate, and changing speed at most
+        ``max_accel_mps2`` (from the vehicle's speed at the hand-over, down to a stop at the
+        end). ``"pilot"``: at the pilot's current speed (the thesis's behaviour).
+    completion_speed_mps : a fixed completion speed instead (m/s, bounded by the vehicle);
+        ``None`` = as ``speed_mode`` says.
+    cruise_speed_mps, max_lateral_accel_mps2, max_accel_mps2 : see ``speed_mode``.
     min_speed_mps : slowest completion speed, m/s.
     spacing_m : point spacing of the completion, m.
+    synchronous : fit the helix inside :meth:`Assistant.step` (default: deterministic, for
+        simulation, replay and tests). ``False``: fits run in a background thread and their
+        result is picked up by a later step, so no step waits for a fit (for live flight
+        and the UI; results then depend on the machine's timing).
+    fit_max_points : the partial motion is subsampled evenly in arc length to at most this
+        many samples before fitting (the fit's cost grows with the samples; 50 Hz input gives
+        far more than a helix's handful of parameters need); ``None`` = every sample.
+    refit_on_accept : on *accept*, fit again on everything flown so far (the step blocks on
+        the fit in synchronous mode). Default: the fit behind the preview the pilot saw is
+        used, advanced along the helix to where the vehicle is now.
     autopilot, safety : settings of those stages.
     """
 
@@ -184,16 +212,24 @@ class AssistantConfig:
     takeover_blend_s: float = 0.6
     input_timeout_s: float = 0.5
     offer_unreliable: bool = False
+    speed_mode: str = "cruise"
     completion_speed_mps: float | None = None
+    cruise_speed_mps: float = 1.6
+    max_lateral_accel_mps2: float = 0.8
+    max_accel_mps2: float = 0.5
     min_speed_mps: float = 0.3
     spacing_m: float = 0.1
+    synchronous: bool = True
+    fit_max_points: int | None = 150
+    refit_on_accept: bool = False
     autopilot: AutopilotConfig = field(default_factory=AutopilotConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
 
     def __post_init__(self) -> None:
         for name in ("revolutions", "min_completion_rev", "suggestion_timeout_s",
                      "refresh_interval_s", "refit_interval_s", "input_timeout_s",
-                     "min_speed_mps", "spacing_m"):
+                     "min_speed_mps", "spacing_m", "cruise_speed_mps", "max_lateral_accel_mps2",
+                     "max_accel_mps2"):
             object.__setattr__(self, name, _check(name, getattr(self, name)))
         for name in ("reject_memory_s", "takeover_blend_s"):
             object.__setattr__(self, name, _check(name, getattr(self, name), allow_zero=True))
@@ -209,6 +245,36 @@ class AssistantConfig:
         if not isinstance(self.safety, SafetyConfig):
             raise ValueError(f"safety must be a SafetyConfig, got {self.safety!r}")
         object.__setattr__(self, "offer_unreliable", bool(self.offer_unreliable))
+        if self.speed_mode not in SPEED_MODES:
+            raise ValueError(f"speed_mode must be one of {SPEED_MODES}, got {self.speed_mode!r}")
+        object.__setattr__(self, "synchronous", bool(self.synchronous))
+        object.__setattr__(self, "refit_on_accept", bool(self.refit_on_accept))
+        if self.fit_max_points is not None:
+            n = self.fit_max_points
+            if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 10:
+                raise ValueError(f"fit_max_points must be an integer >= 10 or None, got {n!r}")
+            object.__setattr__(self, "fit_max_points", int(n))
+
+
+@dataclass(frozen=True, eq=False)
+class _Fitted:
+    """A helix fit of the partial motion of motion ``gen`` whose last sample was at ``t`` s;
+    ``fit`` is ``None`` (and ``error`` says why) when the motion could not be fitted."""
+
+    shape: Shape
+    gen: int
+    t: float
+    fit: Any
+    error: str
+    display_angle_deg: int
+    display_axis: np.ndarray
+    covered_rad: float = 0.0
+
+
+def _arc_about(params: Any, positions: np.ndarray) -> float:
+    """Angle (rad) the positions (n, 3) travel round the helix axis, first to last."""
+    q = (positions - np.asarray(params.translation)) @ np.asarray(params.rotation)
+    return float(abs(np.unwrap(np.arctan2(q[:, 1], q[:, 0]))[[0, -1]] @ [-1, 1]))
 
 
 @dataclass(frozen=True, eq=False)
@@ -224,10 +290,54 @@ class _Plan:
     display_angle_deg: int
     display_axis: np.ndarray
     done: bool = False
+    fitted: _Fitted | None = None
 
     @property
     def ok(self) -> bool:
         return self.trajectory is not None
+
+
+def subsample_by_arc(t: np.ndarray, positions: np.ndarray, max_points: int | None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """At most ``max_points`` samples of a motion (``t`` (n,) s, ``positions`` (n, 3) m),
+    evenly spaced in arc length, first and last kept (all of them if ``None`` or n is small).
+    """
+    n = len(t)
+    if max_points is None or n <= max_points:
+        return t, positions
+    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(positions, axis=0), axis=1))])
+    if cum[-1] <= 0.0:
+        idx = np.linspace(0, n - 1, max_points).round().astype(int)
+    else:
+        idx = np.searchsorted(cum, np.linspace(0.0, cum[-1], max_points), side="left")
+        idx = np.clip(idx, 0, n - 1)
+    idx = np.unique(np.concatenate([[0], idx, [n - 1]]))
+    return t[idx], positions[idx]
+
+
+def advanced_helix(params: Any, ds: float) -> Any:
+    """The same helix re-parametrised to start ``ds`` rad further along it:
+    ``advanced_helix(p, ds).points(s) == p.points(s + ds)`` (and ``s = 0`` at the time it
+    reaches that point at its fitted rate)."""
+    from dataclasses import replace
+
+    ds = float(ds)
+    if ds == 0.0:
+        return params
+    rot = np.asarray(params.rotation, dtype=float)
+    kw: dict[str, Any] = {
+        "phase0_rad": params.phase0_rad + params.direction * ds,
+        "translation": np.asarray(params.translation) + rot[:, 2] * params.pitch_m_per_rad * ds,
+    }
+    if params.angular_rate_radps > 0.0:
+        kw["t_ref_s"] = params.t_ref_s + ds / params.angular_rate_radps
+    if params.shape is Shape.CONE:
+        if params.cone_model == "exponential":
+            kw["radius_m"] = params.radius_m * math.exp(-params.taper_per_rad * ds)
+        else:
+            kw["radius_m"] = max(params.radius_m + params.radius_slope * params.pitch_m_per_rad * ds,
+                                 1e-3)
+    return replace(params, **kw)
 
 
 def _smoothstep(x: float) -> float:
@@ -284,17 +394,26 @@ class Assistant:
         self._blend: tuple[float, np.ndarray] | None = None
         self._fresh_input = False
         self._rejected: dict[Shape, float] = {}
+        self._gen = 0
+        self._future = None  # the background fit in flight (asynchronous mode)
+        if not hasattr(self, "_executor"):
+            self._executor = None
         self._rearm(None)
 
-    def _rearm(self, t: float | None) -> None:
-        """A new motion starts: forget the partial motion and any plan."""
+    def _rearm(self, t: float | None, keep_motion: bool = False) -> None:
+        """A new motion starts: forget the partial motion and any plan (``keep_motion``: the
+        same motion goes on, e.g. after a wrong suggestion was rejected; the recogniser
+        decides afresh but the positions flown so far still belong to it)."""
         self.recogniser.rearm()
-        self._pt: list[float] = []
-        self._pp: list[np.ndarray] = []
+        self._gen += 1  # a fit of the previous motion still in flight is discarded
+        self._future = None
+        self._fit_t = -math.inf
+        if not keep_motion or t is None:
+            self._pt: list[float] = []
+            self._pp: list[np.ndarray] = []
         self._plan: _Plan | None = None
         self._suggestion: Suggestion | None = None
         self._suggested_at = -math.inf
-        self._plan_t = -math.inf
         self._flying: _Plan | None = None
         self._motion_start = t
         self._refusal: tuple | None = None
@@ -320,60 +439,201 @@ class Assistant:
         start = int(moving[0]) if moving.size else 0
         return t[start:], p[start:]
 
-    def _make_plan(self, t: float, shape: Shape, state: VehicleState) -> _Plan:
-        """Fit, complete and check the motion flown so far as ``shape``."""
-        from autocomplete3d.complete import completion_from_fit, current_speed
+    def _fit_data(self) -> tuple[np.ndarray, np.ndarray]:
+        """The partial motion to fit: :meth:`_partial`, subsampled by arc length."""
+        tt, pp = self._partial()
+        return subsample_by_arc(tt, pp, self.config.fit_max_points)
+
+    @staticmethod
+    def _fit(shape: Shape, gen: int, tt: np.ndarray, pp: np.ndarray,
+             t_tail: float | None = None) -> _Fitted:
+        """Fit ``shape`` to a motion (the expensive part of planning; pure, thread-safe).
+
+        If the whole motion does not fit reliably and ``t_tail`` is given, the part from
+        ``t_tail`` on is fitted too, and used if it does: a motion that began with a
+        transition (climbing from the previous orbit to this one, consecutive motions) is not
+        a helix from its first sample. ``covered_rad`` is the angle of the whole motion round
+        the fit's axis either way.
+        """
         from autocomplete3d.geometry.fit import fit_helix
         from autocomplete3d.suggest import display_orientation
 
-        cfg = self.config
-        tt, pp = self._partial()
-
-        def refuse(reason: str, reliable: bool = False, angle: int = 0,
-                   axis: np.ndarray | None = None) -> _Plan:
-            return _Plan(shape, None, None, reliable, reason, None, angle,
-                         np.array([1.0, 0.0, 0.0]) if axis is None else axis)
-
+        t_last = float(tt[-1]) if len(tt) else -math.inf
         try:
             fit = fit_helix(tt, pp, shape)
             disp = display_orientation(pp)
         except ValueError as exc:
-            return refuse(f"the motion cannot be fitted yet: {exc}")
-        angle, axis = int(disp.nearest_deg), np.asarray(disp.major_axis)
+            fit, err = None, str(exc)
+        if (fit is None or not fit.reliable) and t_tail is not None:
+            tail = tt >= t_tail
+            if np.count_nonzero(tail) >= 10 and np.count_nonzero(~tail) > 0:
+                try:
+                    f2 = fit_helix(tt[tail], pp[tail], shape)
+                    if f2.reliable:
+                        fit = f2
+                        disp = display_orientation(pp[tail])
+                except ValueError:
+                    pass
+        if fit is None:
+            return _Fitted(shape, gen, t_last, None, err, 0, np.array([1.0, 0.0, 0.0]))
+        return _Fitted(shape, gen, t_last, fit, "", int(disp.nearest_deg),
+                       np.asarray(disp.major_axis), _arc_about(fit.params, pp))
+
+    def _tail_start(self) -> float | None:
+        """Time of this motion's first change point (a fallback start of its helix)."""
+        cps = getattr(self.recogniser, "change_points", None) or ()
+        return float(cps[0].t) if cps else None
+
+    def _fit_now(self, shape: Shape) -> _Fitted:
+        """Fit in this step (synchronous)."""
+        tt, pp = self._fit_data()
+        return self._fit(shape, self._gen, tt, pp, self._tail_start())
+
+    def _due_fit(self, t: float, shape: Shape, interval_s: float) -> _Fitted | None:
+        """A fit to plan from at this step, or ``None``: a fit is started at most every
+        ``interval_s``; synchronously it is done here, otherwise in the background worker
+        and handed back by a later step."""
+        if self.config.synchronous:
+            if t - self._fit_t < interval_s:
+                return None
+            self._fit_t = t
+            return self._fit_now(shape)
+        done = None
+        fut = self._future
+        if fut is not None and fut.done():
+            self._future = None
+            try:
+                res = fut.result()
+            except Exception as exc:  # noqa: BLE001 - a failed fit is a refusal, not a crash
+                logger.warning("background fit failed: %s", exc)
+                res = None
+            if res is not None and res.gen == self._gen and res.shape is shape:
+                done = res
+        if self._future is None and t - self._fit_t >= interval_s:
+            self._fit_t = t
+            tt, pp = self._fit_data()
+            if self._executor is None:
+                from concurrent.futures import ThreadPoolExecutor
+
+                self._executor = ThreadPoolExecutor(max_workers=1,
+                                                    thread_name_prefix="autocomplete3d-fit")
+            self._future = self._executor.submit(self._fit, shape, self._gen, tt.copy(),
+                                                 pp.copy(), self._tail_start())
+        return done
+
+    def _speeds(self, positions: np.ndarray, pilot_speed: float, state: VehicleState
+                ) -> tuple[np.ndarray, str]:
+        """(m,) speeds along a completion and a phrase saying how they were chosen."""
+        cfg, vp = self.config, self.params
+        v_max = min(vp.max_horizontal_speed_mps, cfg.autopilot.max_speed_mps)
+        if cfg.completion_speed_mps is not None or cfg.speed_mode == "pilot":
+            v = cfg.completion_speed_mps or pilot_speed
+            v = min(max(v, cfg.min_speed_mps), v_max)
+            return np.full(len(positions), v), f"at {v:.2f} m/s"
+        from autocomplete3d.autopilot import cruise_speeds
+
+        cruise = min(max(cfg.cruise_speed_mps, pilot_speed), v_max)
+        v = cruise_speeds(positions, cruise, cfg.max_lateral_accel_mps2, cfg.max_accel_mps2,
+                          float(np.linalg.norm(state.velocity)),
+                          max_vertical_speed_mps=0.9 * min(vp.max_vertical_speed_mps,
+                                                           cfg.autopilot.max_speed_mps),
+                          min_speed_mps=cfg.min_speed_mps)
+        return v, f"cruising at up to {float(v.max()):.2f} m/s"
+
+    def _estimate(self, params: Any, s_range: tuple[float, float], flown: np.ndarray) -> Any:
+        """The obstacle presumed inside the helix (scene does not know it), kept clear of the
+        path the pilot has flown: a pilot who flew somewhere showed there is no obstacle
+        there, so the estimate shrinks until every flown point (the vehicle's position, where
+        the completion starts, included) has ``min_clearance_m``, by at most
+        :data:`_MAX_DEMONSTRATED_SHRINK_M` (a pilot's wobble; a fit the pilot strays much
+        further inside of is suspect and should not be trusted on that account)."""
+        scfg = self.config.safety
+        d = scfg.assumed_standoff_m
+        est = estimated_obstacle(params, s_range, d)
+        if est is None or len(flown) == 0:
+            return est
+        gap = float(np.min(np.asarray(est.signed_distance(flown)).reshape(-1))) \
+            - self.params.radius_m
+        need = scfg.min_clearance_m + 0.05 - gap
+        if need <= 0.0:
+            return est
+        return estimated_obstacle(params, s_range, d + min(need, _MAX_DEMONSTRATED_SHRINK_M))
+
+    def _plan_from(self, fitted: _Fitted, t: float, state: VehicleState) -> _Plan:
+        """Complete and check a fit from where the vehicle is now (cheap: no fitting)."""
+        from autocomplete3d.complete import completion_from_fit, current_speed
+
+        cfg = self.config
+        shape, angle, axis = fitted.shape, fitted.display_angle_deg, fitted.display_axis
+
+        def refuse(reason: str, reliable: bool = False) -> _Plan:
+            return _Plan(shape, None, None, reliable, reason, None, angle, axis, fitted=fitted)
+
+        fit = fitted.fit
+        if fit is None:
+            return refuse(f"the motion cannot be fitted yet: {fitted.error}")
         if not fit.reliable and not cfg.offer_unreliable:
-            return refuse(f"the {shape.value} fit is not reliable yet: {fit.reason}", False,
-                          angle, axis)
-        covered = fit.arc_rad / (2.0 * math.pi)
+            return refuse(f"the {shape.value} fit is not reliable yet: {fit.reason}", False)
+        tt, pp = self._partial()
+        pos = np.asarray(state.position, dtype=float)
+        # A fit of samples up to fitted.t: continue it from the vehicle's place on it now.
+        ds = 0.0
+        if t > fitted.t:
+            par = fit.params
+            guess = par.angular_rate_radps * (t - fitted.t)
+            s = np.linspace(-0.25, 2.0 * guess + 0.5, 256)
+            ds = max(float(s[int(np.argmin(np.linalg.norm(par.points(s) - pos, axis=1)))]), 0.0)
+        params = advanced_helix(fit.params, ds)
+        covered = (max(fitted.covered_rad, fit.arc_rad) + ds) / (2.0 * math.pi)
         if covered >= cfg.revolutions:
             return _Plan(shape, None, None, fit.reliable, "the pilot has flown the whole motion",
-                         None, angle, axis, done=True)
+                         None, angle, axis, done=True, fitted=fitted)
         revs = max(cfg.revolutions - covered, cfg.min_completion_rev)
-        speed = cfg.completion_speed_mps or current_speed(tt, pp)
-        speed = min(max(speed, cfg.min_speed_mps), self.params.max_horizontal_speed_mps)
+        pilot_speed = current_speed(tt, pp) if len(tt) >= 3 else 0.0
+        fit_now = fit if ds == 0.0 else replace(fit, params=params)
         try:
-            comp = completion_from_fit(fit, np.asarray(state.position), speed, t,
+            comp = completion_from_fit(fit_now, pos, max(pilot_speed, cfg.min_speed_mps), t,
                                        revolutions=revs, spacing_m=cfg.spacing_m)
         except ValueError as exc:
-            return refuse(f"the {shape.value} fit cannot be completed: {exc}", fit.reliable,
-                          angle, axis)
-        params = fit.params
-        s_now = float(params.s_at(np.array([tt[-1]]))[0])
-        s0 = float(params.s_at(np.array([tt[0]]))[0])
-        target = self.safety.target_index(pp)
+            return refuse(f"the {shape.value} fit cannot be completed: {exc}", fit.reliable)
+        s0 = float(params.s_at(np.array([tt[0]]))[0]) if len(tt) else 0.0
+        target = self.safety.target_index(pp) if len(pp) else None
         estimate = None
         if target is None:
-            estimate = estimated_obstacle(params, (min(s0, s_now), s_now + 2 * math.pi * revs),
-                                          self.config.safety.assumed_standoff_m)
+            flown = np.vstack([subsample_by_arc(tt, pp, 200)[1], pos[None, :]])
+            estimate = self._estimate(params, (min(s0, 0.0), 2 * math.pi * revs), flown)
         report = self.safety.check(comp.positions, estimate=estimate, target=target)
         fit_note = "reliable fit" if fit.reliable else f"unreliable fit ({fit.reason})"
         if not report.ok:
-            return _Plan(shape, None, report, fit.reliable, report.reason, estimate, angle, axis)
-        traj = Trajectory.from_completion(comp)
+            return _Plan(shape, None, report, fit.reliable, report.reason, estimate, angle, axis,
+                         fitted=fitted)
+        speeds, how = self._speeds(comp.positions, pilot_speed, state)
+        traj = Trajectory.from_speeds(comp.positions, speeds, t0=t,
+                                      axis_point=params.translation, axis=params.axis)
         if report.adjusted:
             traj = traj.retimed(report.positions)
-        reason = (f"{shape.value}, {fit_note}, {revs:.2f} rev to go at {speed:.2f} m/s; "
-                  f"{report.reason}")
-        return _Plan(shape, traj, report, fit.reliable, reason, estimate, angle, axis)
+        reason = (f"{shape.value}, {fit_note}, {revs:.2f} rev to go {how}; {report.reason}")
+        return _Plan(shape, traj, report, fit.reliable, reason, estimate, angle, axis,
+                     fitted=fitted)
+
+    def _make_plan(self, t: float, shape: Shape, state: VehicleState) -> _Plan:
+        """Fit (now), complete and check the motion flown so far as ``shape``."""
+        return self._plan_from(self._fit_now(shape), t, state)
+
+    def close(self) -> None:
+        """Stop the background fitting worker (asynchronous mode); a later step restarts it."""
+        if self._executor is not None:
+            self._executor.shutdown(wait=False, cancel_futures=True)
+            self._executor = None
+        self._future = None
+
+    def _report_refusal(self, t: float, plan: _Plan, events: list[Event], what: str) -> None:
+        """A NOT_OFFERED event for a refused plan, once per kind of refusal (not every refit)."""
+        key = (plan.shape, plan.reason[:24] if plan.report is None else
+               (plan.report.status, plan.report.obstacle))
+        if key != self._refusal:
+            self._refusal = key
+            self._event(t, EventKind.NOT_OFFERED, self.state, f"{what}: {plan.reason}", events)
 
     def _suggest_from(self, plan: _Plan) -> Suggestion:
         probs = self._probs() or {s.value: float("nan") for s in SHAPES}
@@ -494,23 +754,18 @@ class Assistant:
         shape = Shape(label)
         if t - self._rejected.get(shape, -math.inf) < self.config.reject_memory_s:
             return
-        if t - self._plan_t < self.config.refit_interval_s:
+        fitted = self._due_fit(t, shape, self.config.refit_interval_s)
+        if fitted is None:
             return
-        self._plan_t = t
-        plan = self._make_plan(t, shape, state)
+        plan = self._plan_from(fitted, t, state)
         probs = self._probs() or {}
         p = probs.get(shape.value, float("nan"))
         if plan.done:
             self._rearm(t)  # flown by hand to the end: watch for the next motion
             return
         if not plan.ok:
-            key = (shape, plan.reason[:24] if plan.report is None else
-                   (plan.report.status, plan.report.obstacle))
-            if key != self._refusal:  # report each kind of refusal once, not every refit
-                self._refusal = key
-                self._event(t, EventKind.NOT_OFFERED, AssistantState.MANUAL,
-                            f"{shape.value} recognised (p={p:.2f}) but not offered: "
-                            f"{plan.reason}", events)
+            self._report_refusal(t, plan, events, f"{shape.value} recognised (p={p:.2f}) but "
+                                 "not offered")
             return
         self._plan = plan
         self._suggestion = self._suggest_from(plan)
@@ -528,11 +783,14 @@ class Assistant:
             self._rejected[shape] = t
             self._event(t, kind, AssistantState.MANUAL,
                         f"{shape.value} withdrawn: {why}; not offered again for "
-                        f"{self.config.reject_memory_s:.0f} s, watching for a new motion", events)
-            self._rearm(t)
+                        f"{self.config.reject_memory_s:.0f} s; the pilot flies on", events)
+            self._rearm(t, keep_motion=True)
             return
         if accept:
-            plan = self._make_plan(t, shape, state)
+            cfg = self.config
+            fitted = (self._fit_now(shape) if cfg.refit_on_accept and cfg.synchronous
+                      else self._plan.fitted)
+            plan = self._plan_from(fitted, t, state)
             if not plan.ok:
                 self._event(t, EventKind.NOT_FLOWN, AssistantState.MANUAL,
                             f"accepted, but the {shape.value} completion is not flown: "
@@ -548,9 +806,12 @@ class Assistant:
                         f"{plan.trajectory.length_m:.1f} m in {plan.trajectory.duration_s:.1f} s",
                         events)
             return
-        if t - self._plan_t >= self.config.refresh_interval_s:
-            self._plan_t = t
-            plan = self._make_plan(t, shape, state)
+        fitted = self._due_fit(t, shape, self.config.refresh_interval_s)
+        if fitted is not None:
+            plan = self._plan_from(fitted, t, state)
+            if not plan.ok:
+                self._report_refusal(t, plan, events, f"the {shape.value} preview on offer "
+                                     "could not be refreshed (the last one stays)")
             if plan.ok:
                 self._plan = plan
                 self._suggestion = self._suggest_from(plan)

@@ -45,6 +45,8 @@ from autocomplete3d.sim.vehicle import (
 
 __all__ = [
     "Trajectory",
+    "path_curvature",
+    "cruise_speeds",
     "AutopilotConfig",
     "AutopilotStatus",
     "AutopilotStep",
@@ -152,6 +154,27 @@ class Trajectory:
                           axis_point=axis_point, axis=axis)
 
     @staticmethod
+    def from_speeds(positions: Any, speeds_mps: Any, t0: float = 0.0,
+                    axis_point: Any = None, axis: Any = None) -> Trajectory:
+        """Time a path (m, 3) m with a speed (m,) m/s > 0 at each point (trapezoid in
+        distance), starting at ``t0`` s; velocities along the central-difference tangent."""
+        p = _frozen(positions, (3,), "positions")
+        v = np.asarray(speeds_mps, dtype=float).reshape(-1)
+        if len(v) != len(p) or not np.all(np.isfinite(v)) or np.any(v <= 0.0):
+            raise ValueError(f"speeds_mps must be {len(p)} finite speeds > 0")
+        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        keep = np.concatenate([[True], seg > 1e-9])
+        p, v = p[keep], v[keep]
+        if len(p) < 2:
+            raise ValueError("the path has no length: it needs at least two distinct points")
+        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        dt = np.diff(cum) / (0.5 * (v[:-1] + v[1:]))
+        tangent = np.gradient(p, cum, axis=0)
+        tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+        return Trajectory(t=float(t0) + np.concatenate([[0.0], np.cumsum(dt)]), positions=p,
+                          velocities=v[:, None] * tangent, axis_point=axis_point, axis=axis)
+
+    @staticmethod
     def from_completion(completion: Any, axis_point: Any = None, axis: Any = None) -> Trajectory:
         """A trajectory from anything with ``t`` (m,), ``positions`` and ``velocities`` (m, 3)
         (a :class:`~autocomplete3d.complete.Completion`); the axis defaults to its fit's."""
@@ -190,6 +213,69 @@ class Trajectory:
         p = self.positions[i] + f * (self.positions[i + 1] - self.positions[i])
         v = self.velocities[i] + f * (self.velocities[i + 1] - self.velocities[i])
         return p, v, i
+
+
+def path_curvature(positions: Any, smooth_m: float = 0.5) -> np.ndarray:
+    """(m,) curvature (1/m) of a polyline (m, 3) m: the turn of its unit tangent per metre,
+    averaged over a window of about ``smooth_m`` of path (a 0.1 m sampling of a fitted curve
+    has no noise to speak of, but a discrete tangent still jitters at the ends)."""
+    p = _frozen(positions, (3,), "positions")
+    if len(p) < 3:
+        return np.zeros(len(p))
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    tan = np.gradient(p, cum, axis=0)
+    tan /= np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-12)
+    dtan = np.gradient(tan, cum, axis=0)
+    kappa = np.linalg.norm(dtan, axis=1)
+    h = max(float(np.median(seg)), 1e-6)
+    w = max(1, int(round(smooth_m / h)))
+    if w > 1 and len(kappa) > w:
+        kernel = np.ones(w) / w
+        kappa = np.convolve(np.pad(kappa, (w // 2, w - 1 - w // 2), mode="edge"), kernel,
+                            mode="valid")
+    return kappa
+
+
+def cruise_speeds(positions: Any, cruise_mps: float, max_lateral_accel_mps2: float,
+                  max_accel_mps2: float, v_start_mps: float, *,
+                  max_vertical_speed_mps: float = math.inf, min_speed_mps: float = 0.3
+                  ) -> np.ndarray:
+    """(m,) speed (m/s) at each point of a path (m, 3) m for a cruise along it.
+
+    At most ``cruise_mps``; at most ``sqrt(a_lat / kappa)`` where the path curves (so
+    ``v^2 kappa <= max_lateral_accel_mps2``); climbing no faster than
+    ``max_vertical_speed_mps``; starting at ``v_start_mps`` (the vehicle's speed at the
+    hand-over) and changing speed at most ``max_accel_mps2`` (``v dv/ds <= a``), down to a stop
+    at the end; never below ``min_speed_mps`` (the autopilot stops on its own at the end).
+    """
+    p = _frozen(positions, (3,), "positions")
+    for name, v in (("cruise_mps", cruise_mps), ("max_lateral_accel_mps2", max_lateral_accel_mps2),
+                    ("max_accel_mps2", max_accel_mps2), ("max_vertical_speed_mps",
+                                                         max_vertical_speed_mps)):
+        if not (float(v) > 0.0):
+            raise ValueError(f"{name} must be > 0, got {v!r}")
+    v_lim = np.full(len(p), float(cruise_mps))
+    kappa = path_curvature(p)
+    with np.errstate(divide="ignore"):
+        v_lim = np.minimum(v_lim, np.sqrt(float(max_lateral_accel_mps2) / np.maximum(kappa, 1e-9)))
+    if math.isfinite(max_vertical_speed_mps) and len(p) >= 2:
+        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        tan = np.gradient(p, cum, axis=0)
+        tan /= np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-12)
+        v_lim = np.minimum(v_lim, float(max_vertical_speed_mps) / np.maximum(np.abs(tan[:, 2]),
+                                                                              1e-9))
+    ds = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    a2 = 2.0 * float(max_accel_mps2)
+    v = v_lim.copy()
+    v[0] = min(v[0], max(float(v_start_mps), min_speed_mps))
+    for i in range(1, len(v)):  # accelerate no faster than a
+        v[i] = min(v[i], math.sqrt(v[i - 1] ** 2 + a2 * ds[i - 1]))
+    v[-1] = 0.0
+    for i in range(len(v) - 2, -1, -1):  # brake no harder than a
+        v[i] = min(v[i], math.sqrt(v[i + 1] ** 2 + a2 * ds[i]))
+    return np.maximum(v, float(min_speed_mps))
 
 
 class AutopilotStatus(StrEnum):

@@ -1,6 +1,6 @@
 """The demo: one headless assisted flight round a primitive, its timeline, metrics, plot and log.
 
-:func:`run_demo` flies a simulated pilot round a cylinder, cone or box with the assistant in
+:func:`run_demo` flies a simulated pilot round a box, cone or cylinder with the assistant in
 the loop (:func:`~autocomplete3d.sim.assisted.fly_assisted`): the pilot starts the orbit, the
 assistant suggests, the pilot accepts (or rejects a wrong suggestion and flies on), the
 autopilot completes the orbit and the vehicle hovers. The same task is also flown by hand
@@ -130,14 +130,23 @@ def format_metrics(assisted: FlightMetrics, manual: FlightMetrics | None = None)
         v = getattr(m, name)
         return "-" if v is None else f"{v:.2f}"
 
+    def change(name: str) -> str:
+        a = getattr(assisted, name)
+        m = None if manual is None else getattr(manual, name)
+        if a is None or m is None or m == 0 or name == "min_clearance_m":
+            return ""
+        return f"{100.0 * (a - m) / m:+.0f} %"
+
     names = [("time [s]", "duration_s"), ("distance [m]", "distance_m"),
              ("smoothness [rad]", "smoothness_rad"), ("min clearance [m]", "min_clearance_m")]
-    head = f"{'Metrics':<20}{'manual':>10}{'assisted':>10}"
+    head = f"{'Metrics':<20}{'manual':>10}{'assisted':>10}{'change':>10}"
     lines = [head]
     for label, name in names:
-        lines.append(f"{label:<20}{fmt(manual, name):>10}{fmt(assisted, name):>10}")
+        lines.append(f"{label:<20}{fmt(manual, name):>10}{fmt(assisted, name):>10}"
+                     f"{change(name):>10}".rstrip())
     lines.append(f"(smoothness: total turning of the path resampled every "
-                 f"{assisted.spacing_m:g} m; clearance: airframe to obstacle)")
+                 f"{assisted.spacing_m:g} m; clearance: airframe to obstacle; assisted: the "
+                 "completion is flown at cruise speed)")
     return "\n".join(lines)
 
 
@@ -268,7 +277,7 @@ def write_flight_log(flight: AssistedFlight, path: str | Path, mcap_path: str | 
 # ----------------------------------------------------------------------------- demo
 def run_demo(
     seed: int = 0,
-    shape: str = "cylinder",
+    shape: str = "box",
     out: str | Path | None = DEFAULT_OUT,
     *,
     vehicle: VehicleParams | str = TUM_SIMULATOR,
@@ -284,7 +293,9 @@ def run_demo(
     Parameters
     ----------
     seed : seeds the primitive, the task, the pilot and the vehicle.
-    shape : ``"cylinder"``, ``"cone"`` or ``"box"``.
+    shape : ``"cylinder"``, ``"cone"`` or ``"box"`` (default: the box, which the shipped
+        classifier recognises surely; it splits level cylinder and cone orbits at p ~ 0.6-0.8,
+        below the recogniser's default threshold 0.9).
     out : output directory (created).
     vehicle : a :class:`VehicleParams` or a preset name.
     skill : the simulated pilot's skill.

@@ -203,7 +203,12 @@ def estimated_obstacle(params: Any, s_range: tuple[float, float], standoff_m: fl
 
     if params.shape is Shape.BOX:
         a, b = params.half_sizes_m
-        ha, hb = a - d, b - d
+        # The helix's corners are arcs of radius rc about (a - rc, b - rc); a sharp box with
+        # its sides d inside keeps only rc - sqrt(2) (rc - d) < d from them. Move the sides in
+        # until the corners keep d too.
+        rc = min(max(float(params.corner_radius_m), 0.0), a, b)
+        side = max(d, rc * (1.0 - math.sqrt(0.5)) + d * math.sqrt(0.5))
+        ha, hb = a - side, b - side
         if min(ha, hb) <= 0.05:
             return None
         return Box(2.0 * ha, 2.0 * hb, z_hi - z_lo, Pose(origin + z_lo * axis, rot))

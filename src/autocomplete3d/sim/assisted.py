@@ -12,11 +12,17 @@ lose the link for a while (input dropout: no samples reach the assistant).
 
 The flight ends ``hover_after_s`` after the pilot's task is covered and the assistant is back
 in MANUAL (or on a collision, or at ``max_time_s``).
+
+:func:`fly_assisted_sequence` flies several tasks one after the other in one scene (a cylinder
+then a cone round a "tree", the thesis's consecutive motions, §5.2): when a task is covered
+and the assistant is back in MANUAL, the same pilot starts the next one from wherever the
+vehicle is, and the assistant, re-armed after each motion, recognises the next.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,7 +43,8 @@ from autocomplete3d.sim.runner import ClearanceScene, seeds_for, start_state_for
 from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command, Quadrotor, VehicleParams
 from autocomplete3d.sim.world import Scene
 
-__all__ = ["PilotBehaviour", "AssistedFlight", "fly_assisted", "STATE_CODES"]
+__all__ = ["PilotBehaviour", "AssistedFlight", "fly_assisted", "fly_assisted_sequence",
+           "STATE_CODES"]
 
 #: Integer code of each assistant state in :attr:`AssistedFlight.state`.
 STATE_CODES: dict[AssistantState, int] = {s: i for i, s in enumerate(AssistantState)}
@@ -99,8 +106,12 @@ class AssistedFlight:
     suggestions : ``(t, Suggestion)`` each time a new suggestion appeared.
     change_points : ``(t, position (3,))`` of each change point.
     completions : ``(t, path (m, 3))`` of each completion flown (from its acceptance).
-    collided : whether the vehicle hit something.  task, scene : the truth.
-    pilot : who flew.  vehicle : the vehicle preset name.  seed : the flight's seed.
+    collided : whether the vehicle hit something.  task, scene : the truth (``task`` is the
+    first of ``tasks``).  pilot : who flew.  vehicle : the vehicle preset name.
+    seed : the flight's seed.  done_index : sample at which the last task was covered (and the
+    assistant back in MANUAL), or ``None``.
+    tasks : every task flown, in order.  task_starts : (len(tasks),) sample index at which each
+    task began.
     """
 
     t: np.ndarray
@@ -123,8 +134,13 @@ class AssistedFlight:
     vehicle_radius_m: float = 0.3
     dropped: int = 0
     done_index: int | None = None
+    tasks: tuple[OrbitTask, ...] = ()
+    task_starts: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
+        if not self.tasks:
+            object.__setattr__(self, "tasks", (self.task,))
+            object.__setattr__(self, "task_starts", (0,))
         for name in ("t", "position", "velocity", "yaw", "command", "pilot_command", "state"):
             arr = np.array(getattr(self, name))
             arr.flags.writeable = False
@@ -144,6 +160,11 @@ class AssistedFlight:
     def first_event(self, kind: str) -> Event | None:
         """The first event of ``kind``, or ``None``."""
         return next((e for e in self.events if e.kind == kind), None)
+
+    def task_slice(self, i: int) -> slice:
+        """Samples of task ``i`` (from its start to the next task's start or the end)."""
+        starts = (*self.task_starts, len(self))
+        return slice(starts[i], starts[i + 1])
 
     def metrics(self) -> FlightMetrics:
         """Time, distance, smoothness and minimum clearance from the start until the task
@@ -182,8 +203,42 @@ def fly_assisted(
     hover_after_s : keep simulating this long after the task is covered, s.
     assistant : an existing assistant to use (reset first); overrides config/recogniser.
     """
-    if not isinstance(task, OrbitTask):
-        raise ValueError(f"task must be an OrbitTask, got {type(task).__name__}")
+    return fly_assisted_sequence(
+        (task,), pilot, scene=scene, vehicle_params=vehicle_params, seed=seed, config=config,
+        recogniser=recogniser, behaviour=behaviour, max_time_s=max_time_s,
+        sim_rate_hz=sim_rate_hz, hover_after_s=hover_after_s, assistant=assistant)
+
+
+def fly_assisted_sequence(
+    tasks: Sequence[OrbitTask],
+    pilot: PilotParams,
+    *,
+    scene: Scene | None = None,
+    vehicle_params: VehicleParams = TUM_SIMULATOR,
+    seed: int = 0,
+    config: AssistantConfig | None = None,
+    recogniser: Any = None,
+    behaviour: PilotBehaviour | None = None,
+    max_time_s: float = 300.0,
+    sim_rate_hz: float = 100.0,
+    hover_after_s: float = 3.0,
+    assistant: Assistant | None = None,
+) -> AssistedFlight:
+    """Fly ``tasks`` one after the other with the assistant in the loop.
+
+    The first task starts as in :func:`fly_assisted` (which is this with one task); each next
+    one starts when the previous is covered and the assistant is back in MANUAL, with a new
+    simulated pilot of the same ``pilot`` parameters (task ``j`` > 0 seeded from the flight's
+    seed and ``j``). ``scene`` defaults to the tasks' primitives; the other parameters are
+    those of :func:`fly_assisted`.
+    """
+    tasks = tuple(tasks)
+    if not tasks:
+        raise ValueError("tasks must hold at least one OrbitTask")
+    for task in tasks:
+        if not isinstance(task, OrbitTask):
+            raise ValueError(f"task must be an OrbitTask, got {type(task).__name__}")
+    task = tasks[0]
     if not isinstance(pilot, PilotParams):
         raise ValueError(f"pilot must be a PilotParams, got {type(pilot).__name__}")
     beh = PilotBehaviour() if behaviour is None else behaviour
@@ -194,7 +249,11 @@ def fly_assisted(
         raise ValueError(f"sim_rate_hz must be >= the pilot's rate {pilot.sample_rate_hz} Hz, "
                          f"got {sim_rate_hz!r}")
     if scene is None:
-        scene = Scene((task.primitive,))
+        prims: list = []
+        for tk in tasks:
+            if not any(tk.primitive is q for q in prims):
+                prims.append(tk.primitive)
+        scene = Scene(tuple(prims))
     pilot_seed, vehicle_seed = seeds_for(seed)
     quad = Quadrotor(vehicle_params, scene=ClearanceScene(scene, vehicle_params.radius_m + 1.0),
                      seed=vehicle_seed)
@@ -217,6 +276,7 @@ def fly_assisted(
     took_over = False
     done_at: float | None = None
     done_index: int | None = None
+    j_task, starts = 0, [0]
     n_max = int(math.floor(max_time_s * fs)) + 1
     for k in range(n_max):
         t = t0 + k / fs
@@ -267,7 +327,16 @@ def fly_assisted(
         if state.collided:
             break
         if done_at is None and sim.done and assistant.state is AssistantState.MANUAL:
-            done_at, done_index = t, k
+            if j_task + 1 < len(tasks):  # the next motion starts from here
+                j_task += 1
+                task = tasks[j_task]
+                sub_seed = int(np.random.default_rng([pilot_seed, j_task]).integers(2**31))
+                sim = SimulatedPilot(pilot, task, vehicle_params, seed=sub_seed)
+                starts.append(k + 1)
+                seen_at = seen_shape = None
+                took_over, takeover_t = False, None
+            else:
+                done_at, done_index = t, k
         if done_at is not None and t - done_at >= hover_after_s:
             break
         t_next = t0 + (k + 1) / fs
@@ -281,8 +350,8 @@ def fly_assisted(
         pilot_command=np.array(rows["pilot"]), state=np.array(rows["state"]),
         events=tuple(assistant.events), suggestions=tuple(suggestions),
         change_points=tuple(cps), completions=tuple(completions),
-        collided=bool(state.collided), task=task, scene=scene, pilot=pilot,
+        collided=bool(state.collided), task=tasks[0], scene=scene, pilot=pilot,
         vehicle=vehicle_params.name, seed=int(seed), vehicle_radius_m=vehicle_params.radius_m,
-        dropped=assistant.dropped, done_index=done_index,
+        dropped=assistant.dropped, done_index=done_index, tasks=tasks, task_starts=tuple(starts),
     )
 
