@@ -109,21 +109,22 @@ class _StreamingDetector:
         self.n_seen += 1
         try:
             tf = float(t)
-            vec = np.asarray(v, dtype=float)
+            if isinstance(v, np.ndarray) and v.shape != (3,):
+                raise ValueError("not a 3-vector")
+            x, y, z = (float(c) for c in v)  # wrong length or non-numeric -> ValueError
         except (TypeError, ValueError):
             self.dropped += 1
             return None
         if (
-            vec.shape != (3,)
-            or not math.isfinite(tf)
+            not math.isfinite(tf)
             or tf <= self._last_t
-            or not np.all(np.isfinite(vec))
-            or float(np.linalg.norm(vec)) > self.max_speed_mps
+            or not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z))
+            or math.sqrt(x * x + y * y + z * z) > self.max_speed_mps
         ):
             self.dropped += 1
             return None
         self._last_t = tf
-        return index, tf, vec.copy()
+        return index, tf, np.array((x, y, z))
 
     def _fire(self, index: int, t: float, v: np.ndarray) -> ChangePoint:
         cp = ChangePoint(index=index, t=t, velocity=v)
