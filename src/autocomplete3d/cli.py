@@ -298,7 +298,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
 def _add_demo(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="a headless assisted flight: suggest, accept, complete, hover")
     p.add_argument("--seed", type=int, default=0, help="seed of the shape, pilot and vehicle")
-    p.add_argument("--shape", choices=["cylinder", "cone", "box"], default="cylinder")
+    p.add_argument("--shape", choices=["cylinder", "cone", "box"], default="box")
     p.add_argument("--out", default="out/demo", help="where the PNG and the logs go")
     p.add_argument("--vehicle", choices=["tum_simulator", "ardrone2"], default="tum_simulator")
     p.add_argument("--model", default=None, help="classifier directory (default: shipped)")
