@@ -151,9 +151,16 @@ class ScriptedPilot:
                 hello = json.loads(ws.recv(timeout=10))
                 pilot, start = self._plan(hello)
                 ws.send(m.dumps(m.Reset(position=tuple(start.position.tolist()), yaw=start.yaw)))
-                seq, reset_seen = 0, False
+                seq, reset_seen, last = 0, False, None
                 while not self._stop:
-                    d = json.loads(ws.recv(timeout=10))
+                    try:
+                        d = json.loads(ws.recv(timeout=0.1))
+                    except TimeoutError:  # no state for 0.1 s (a busy machine): keep alive
+                        if last is not None:
+                            seq += 1
+                            ws.send(m.dumps(m.Input(seq=seq, forward=last.forward,
+                                                    left=last.left, up=last.up, yaw=last.yaw)))
+                        continue
                     if d["type"] == "event" and d["kind"] == "reset":
                         reset_seen = True
                     if d["type"] != "state" or not reset_seen:
@@ -173,6 +180,7 @@ class ScriptedPilot:
                         inp = m.Input(seq=seq, forward=a.forward, left=a.left, up=a.up,
                                       yaw=a.yaw)
                     ws.send(m.dumps(inp))
+                    last = inp
         except BaseException as exc:  # noqa: BLE001 - reported by the test
             if not self._stop:
                 self.error = exc
