@@ -330,7 +330,7 @@ def _explained(pg: Page, wait):
 @pytest.mark.skipif(_model_dir() is None,
                     reason="needs a trained classifier (shipped model or $AC3D_MODEL)")
 def test_scripted_orbit_is_suggested_and_accepting_engages_the_autopilot(fly_server, open_page):
-    from conftest import ScriptedPilot
+    from fly_helpers import ScriptedPilot
 
     srv = fly_server(3, "--model", _model_dir())
     pg = open_page(srv.url, query="?observer")  # watches; the scripted pilot flies

@@ -244,7 +244,7 @@ def _orbit(tmp_path, threaded: bool, seconds: float = 16.0):
     """Fly a scripted box orbit in-process; returns (event kinds and times, final position)."""
     import json
 
-    from conftest import ScriptedPilot
+    from fly_helpers import ScriptedPilot
 
     cfg = SessionConfig(seed=3, record_dir=str(tmp_path), model=_model(),
                         threaded_assistant=threaded)

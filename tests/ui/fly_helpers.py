@@ -1,0 +1,163 @@
+"""Helpers of the UI tests: a real ``autocomplete3d fly`` server process, and a simulated
+pilot flying it over the WebSocket. (A uniquely named module: ``conftest`` is ambiguous.)"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class FlyServer:
+    """``python -m autocomplete3d fly --no-browser`` as a subprocess."""
+
+    def __init__(self, port: int, seed: int, record_dir: Path, *extra: str) -> None:
+        self.port, self.seed, self.record_dir, self.extra = port, seed, record_dir, extra
+        self.url = f"http://127.0.0.1:{port}"
+        self.proc: subprocess.Popen | None = None
+
+    def start(self, timeout_s: float = 30.0) -> FlyServer:
+        cmd = [sys.executable, "-m", "autocomplete3d", "fly", "--no-browser",
+               "--port", str(self.port), "--seed", str(self.seed),
+               "--record-dir", str(self.record_dir), *self.extra]
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                     env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"server exited: {self.proc.stdout.read().decode()}")
+            try:
+                self.get("/protocol.json")
+                return self
+            except OSError:
+                time.sleep(0.1)
+        raise RuntimeError("server did not come up")
+
+    def get(self, path: str) -> dict:
+        with urllib.request.urlopen(self.url + path, timeout=5) as r:
+            return json.loads(r.read())
+
+    def state(self) -> dict:
+        return self.get("/api/state")
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self.proc = None
+
+    def restart(self) -> FlyServer:
+        self.stop()
+        return self.start()
+
+
+
+
+class ScriptedPilot:
+    """A simulated pilot flying the server's drone through its own WebSocket (a thread).
+
+    On every ``state`` it sends an ``input``: the :class:`SimulatedPilot`'s stick while
+    ``flying``, zero sticks (a pilot who holds still but is present) otherwise.
+    """
+
+    def __init__(self, port: int, seed: int = 0, cruise_speed_mps: float = 1.4,
+                 shape: str = "cylinder", revolutions: float = 2.0) -> None:
+        self.port, self.seed, self.cruise, self.shape = port, seed, cruise_speed_mps, shape
+        self.revolutions = revolutions
+        self.flying = False
+        self.last_state: dict | None = None
+        self.error: BaseException | None = None
+        self._stop = False
+        self._thread = None
+
+    def start(self) -> ScriptedPilot:
+        import threading
+
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop = True
+        if self._thread is not None:
+            self._thread.join(timeout=10)
+
+    def _plan(self, hello: dict):
+        from dataclasses import replace
+
+        from autocomplete3d.sim.orbits import random_task
+        from autocomplete3d.sim.pilots import PilotParams, SimulatedPilot
+        from autocomplete3d.sim.runner import start_state_for
+        from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Quadrotor
+        from autocomplete3d.sim.world import Scene
+
+        scene = Scene.from_json(json.dumps(hello["scene"]))
+        prim = next(p for p in scene.primitives if p.kind.value == self.shape)
+        task = random_task(self.seed, prim, vertical=0, direction=1, revolutions=self.revolutions)
+        params = replace(PilotParams.preset("expert"), cruise_speed_mps=self.cruise,
+                         yaw_mode="face_travel", sample_rate_hz=30.0)
+        start = start_state_for(task, params, Quadrotor(TUM_SIMULATOR, scene=scene))
+        return SimulatedPilot(params, task, TUM_SIMULATOR, seed=self.seed), start
+
+    def _run(self) -> None:
+        import numpy as np
+        from websockets.sync.client import connect
+
+        from autocomplete3d.sim.vehicle import TUM_SIMULATOR, VehicleState
+        from autocomplete3d.ui import messages as m
+        from autocomplete3d.ui.session import InputConfig
+
+        mapping = InputConfig()
+        try:
+            with connect(f"ws://127.0.0.1:{self.port}/ws", open_timeout=10) as ws:
+                hello = json.loads(ws.recv(timeout=10))
+                pilot, start = self._plan(hello)
+                ws.send(m.dumps(m.Reset(position=tuple(start.position.tolist()), yaw=start.yaw)))
+                seq, reset_seen, last = 0, False, None
+                while not self._stop:
+                    try:
+                        d = json.loads(ws.recv(timeout=0.1))
+                    except TimeoutError:  # no state for 0.1 s (a busy machine): keep alive
+                        if last is not None:
+                            seq += 1
+                            ws.send(m.dumps(m.Input(seq=seq, forward=last.forward,
+                                                    left=last.left, up=last.up, yaw=last.yaw)))
+                        continue
+                    if d["type"] == "event" and d["kind"] == "reset":
+                        reset_seen = True
+                    if d["type"] != "state" or not reset_seen:
+                        continue
+                    self.last_state = d
+                    seq += 1
+                    cmd = None
+                    if self.flying:
+                        vs = VehicleState(t=d["t"], position=np.array(d["position"]),
+                                          velocity=np.array(d["velocity"]), yaw=d["yaw"],
+                                          yaw_rate=d["yaw_rate"])
+                        cmd = pilot.step(d["t"], vs)
+                    if cmd is None:
+                        inp = m.Input(seq=seq, forward=0, left=0, up=0, yaw=0)
+                    else:
+                        a = mapping.axes(cmd, TUM_SIMULATOR)
+                        inp = m.Input(seq=seq, forward=a.forward, left=a.left, up=a.up,
+                                      yaw=a.yaw)
+                    ws.send(m.dumps(inp))
+                    last = inp
+        except BaseException as exc:  # noqa: BLE001 - reported by the test
+            if not self._stop:
+                self.error = exc
