@@ -347,7 +347,7 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ray-address", default=None, help="existing Ray cluster (e.g. auto)")
     p.add_argument("--model", default=None, help="classifier directory (default: shipped)")
     p.add_argument("--completion-speed-mps", type=float, default=None,
-                   help="autopilot completion speed (default: the pilot's current speed)")
+                   help="fixed autopilot completion speed (default: the assistant's own)")
     p.add_argument("--participant", default=None, help="participant id (plan)")
     p.add_argument("--index", type=int, default=None, help="participant's 0-based index (plan)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -79,7 +79,8 @@ class StudyConfig:
     max_attempts : a collision restarts the trial's condition, at most this many flights.
     max_time_s : a flight is given up after this long, s.
     answer_delay_s : the simulated pilot answers a suggestion this long after it appears, s.
-    completion_speed_mps : speed of the autopilot's completion; ``None``: the pilot's speed.
+    completion_speed_mps : a fixed completion speed for the autopilot, m/s; ``None``: the
+        assistant's default (``AssistantConfig.speed_mode``).
     vehicle : vehicle preset name (``autocomplete3d.sim.vehicle.PRESETS``).
     """
 
