@@ -43,8 +43,8 @@ from autocomplete3d.sim.runner import ClearanceScene, seeds_for, start_state_for
 from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command, Quadrotor, VehicleParams
 from autocomplete3d.sim.world import Scene
 
-__all__ = ["PilotBehaviour", "AssistedFlight", "fly_assisted", "fly_assisted_sequence",
-           "STATE_CODES"]
+__all__ = ["PilotBehaviour", "AssistedFlight", "AssistedPilot", "FlightLog", "fly_assisted",
+           "fly_assisted_sequence", "substeps", "STATE_CODES"]
 
 #: Integer code of each assistant state in :attr:`AssistedFlight.state`.
 STATE_CODES: dict[AssistantState, int] = {s: i for i, s in enumerate(AssistantState)}
@@ -175,6 +175,148 @@ class AssistedFlight:
                               self.vehicle_radius_m)
 
 
+def substeps(t: float, t_next: float, sim_rate_hz: float) -> tuple[int, float]:
+    """Integration steps from one pilot sample at ``t`` to the next at ``t_next`` (s): their
+    number (at least 1, at most ``sim_rate_hz`` apart) and their equal length, s."""
+    n_sub = max(1, math.ceil((t_next - t) * sim_rate_hz - 1e-9))
+    return n_sub, (t_next - t) / n_sub
+
+
+class AssistedPilot:
+    """The simulated pilot's side of an assisted flight, one joystick sample at a time.
+
+    Wraps a :class:`SimulatedPilot` flying ``task`` with a :class:`PilotBehaviour`:
+    :meth:`decide` gives what reaches the assistant this sample (the stick, or ``None`` while
+    the link is down) and the answer to a suggestion on offer; :meth:`observe` reads the
+    assistant's output (hands over on acceptance, takes back when the assistant returns
+    control or at ``takeover_at_progress``). :func:`fly_assisted_sequence` and the UI's
+    server-side scripted pilot both fly with it, so they answer alike.
+
+    Parameters
+    ----------
+    sim : the simulated pilot.  task : its task (the shape it judges suggestions by).
+    behaviour : how it answers.  t0 : start of the flight, s (dropouts are timed from it).
+    """
+
+    def __init__(self, sim: SimulatedPilot, task: OrbitTask, behaviour: PilotBehaviour,
+                 t0: float) -> None:
+        self.behaviour = behaviour
+        self.t0 = float(t0)
+        self.start_task(task, sim)
+
+    def start_task(self, task: OrbitTask, sim: SimulatedPilot) -> None:
+        """Fly ``task`` next with ``sim`` (forgets the suggestion seen and any takeover)."""
+        self.task, self.sim = task, sim
+        self._seen_at: float | None = None  # when the suggestion on offer appeared
+        self._seen_shape: Any = None
+        self._takeover_t: float | None = None
+        self._took_over = False
+
+    @property
+    def done(self) -> bool:
+        """Whether the pilot has seen its task covered."""
+        return self.sim.done
+
+    def decide(self, t: float, state: Any, assistant: Any) -> tuple[Command | None, bool, bool]:
+        """``(pilot_in, accept, reject)`` at sample time ``t`` (s) for the vehicle ``state``;
+        ``assistant`` is read for its state before this step (``None`` pilot_in: dropout)."""
+        beh = self.behaviour
+        stick = self.sim.step(t, state)
+        if stick is None:
+            stick = Command.hover()  # handed over: the sticks are centred
+        if (beh.takeover_command is not None and self._takeover_t is not None
+                and t - self._takeover_t < beh.takeover_duration_s):
+            stick = beh.takeover_command
+        dropout = (beh.dropout_at_s is not None
+                   and beh.dropout_at_s <= t - self.t0 < beh.dropout_at_s + beh.dropout_s)
+        pilot_in = None if dropout else stick
+        accept = reject = False
+        if (getattr(assistant, "state", None) is AssistantState.SUGGESTING
+                and self._seen_at is not None):
+            if t - self._seen_at >= beh.answer_delay_s and beh.answer != "ignore":
+                right = self._seen_shape == self.task.shape
+                accept = beh.answer == "accept" or (beh.answer == "judge" and right)
+                reject = not accept
+        return pilot_in, accept, reject
+
+    def observe(self, t: float, out: Any, assistant: Any) -> bool:
+        """Read the assistant's output of this sample; returns whether a new suggestion
+        (or one of another shape) appeared."""
+        for ev in out.events:
+            if ev.kind == EventKind.ACCEPTED:
+                self.sim.hand_over()
+            elif ev.state_from is AssistantState.AUTOPILOT or ev.kind == EventKind.INPUT_RESTORED:
+                if not self.sim.engaged:
+                    self.sim.take_back()
+        new = False
+        if out.suggestion is not None:
+            if self._seen_at is None or out.suggestion.shape != self._seen_shape:
+                self._seen_at, self._seen_shape = t, out.suggestion.shape
+                new = True
+        else:
+            self._seen_at = self._seen_shape = None
+        beh = self.behaviour
+        if (beh.takeover_at_progress is not None and not self._took_over
+                and getattr(assistant, "state", None) is AssistantState.AUTOPILOT
+                and assistant.autopilot.progress >= beh.takeover_at_progress):
+            self._took_over = True
+            self._takeover_t = t
+            self.sim.take_back()
+        return new
+
+
+class FlightLog:
+    """The samples, suggestions, change points and completions of an assisted flight as it
+    is flown; :meth:`flight` makes the :class:`AssistedFlight`."""
+
+    def __init__(self) -> None:
+        self._rows: dict[str, list] = {k: [] for k in ("t", "p", "v", "yaw", "cmd", "pilot",
+                                                       "state")}
+        self.suggestions: list[tuple[float, Suggestion]] = []
+        self.change_points: list[tuple[float, np.ndarray]] = []
+        self.completions: list[tuple[float, np.ndarray]] = []
+
+    def __len__(self) -> int:
+        return len(self._rows["t"])
+
+    def add(self, t: float, state: Any, out: Any, pilot_in: Command | None,
+            new_suggestion: bool) -> None:
+        """One sample: the vehicle ``state`` at ``t`` (s), the assistant's output ``out``,
+        the pilot's command (``None``: none reached the assistant)."""
+        for ev in out.events:
+            if ev.kind == EventKind.ACCEPTED:
+                self.completions.append((t, np.asarray(out.completion)))
+        if new_suggestion:
+            self.suggestions.append((t, out.suggestion))
+        for cp in out.change_points:
+            self.change_points.append((t, np.asarray(cp)))
+        rows = self._rows
+        rows["t"].append(t)
+        rows["p"].append(state.position)
+        rows["v"].append(state.velocity)
+        rows["yaw"].append(state.yaw)
+        rows["cmd"].append(out.command.as_array())
+        rows["pilot"].append(np.full(4, np.nan) if pilot_in is None else pilot_in.as_array())
+        rows["state"].append(STATE_CODES[AssistantState(out.state)])
+
+    def flight(self, assistant: Any, state: Any, *, tasks: Sequence[OrbitTask], scene: Scene,
+               pilot: PilotParams, vehicle_params: VehicleParams, seed: int,
+               done_index: int | None, task_starts: tuple[int, ...]) -> AssistedFlight:
+        """The flight so far; ``state`` is the vehicle's last (for ``collided``)."""
+        rows = self._rows
+        return AssistedFlight(
+            t=np.array(rows["t"]), position=np.array(rows["p"]), velocity=np.array(rows["v"]),
+            yaw=np.array(rows["yaw"]), command=np.array(rows["cmd"]),
+            pilot_command=np.array(rows["pilot"]), state=np.array(rows["state"]),
+            events=tuple(assistant.events), suggestions=tuple(self.suggestions),
+            change_points=tuple(self.change_points), completions=tuple(self.completions),
+            collided=bool(state.collided), task=tuple(tasks)[0], scene=scene, pilot=pilot,
+            vehicle=vehicle_params.name, seed=int(seed),
+            vehicle_radius_m=vehicle_params.radius_m, dropped=assistant.dropped,
+            done_index=done_index, tasks=tuple(tasks), task_starts=tuple(task_starts),
+        )
+
+
 def fly_assisted(
     task: OrbitTask,
     pilot: PilotParams,
@@ -266,92 +408,35 @@ def fly_assisted_sequence(
 
     fs = pilot.sample_rate_hz
     t0 = state.t
-    rows: dict[str, list] = {k: [] for k in ("t", "p", "v", "yaw", "cmd", "pilot", "state")}
-    suggestions: list[tuple[float, Suggestion]] = []
-    cps: list[tuple[float, np.ndarray]] = []
-    completions: list[tuple[float, np.ndarray]] = []
-    seen_at: float | None = None  # when the suggestion on offer appeared
-    seen_shape = None
-    takeover_t: float | None = None
-    took_over = False
+    agent = AssistedPilot(sim, task, beh, t0)
+    log = FlightLog()
     done_at: float | None = None
     done_index: int | None = None
     j_task, starts = 0, [0]
     n_max = int(math.floor(max_time_s * fs)) + 1
     for k in range(n_max):
         t = t0 + k / fs
-        stick = sim.step(t, state)
-        if stick is None:
-            stick = Command.hover()  # handed over: the sticks are centred
-        if (beh.takeover_command is not None and takeover_t is not None
-                and t - takeover_t < beh.takeover_duration_s):
-            stick = beh.takeover_command
-        dropout = (beh.dropout_at_s is not None
-                   and beh.dropout_at_s <= t - t0 < beh.dropout_at_s + beh.dropout_s)
-        pilot_in = None if dropout else stick
-        accept = reject = False
-        if assistant.state is AssistantState.SUGGESTING and seen_at is not None:
-            if t - seen_at >= beh.answer_delay_s and beh.answer != "ignore":
-                right = seen_shape == task.shape
-                accept = beh.answer == "accept" or (beh.answer == "judge" and right)
-                reject = not accept
+        pilot_in, accept, reject = agent.decide(t, state, assistant)
         out = assistant.step(t, pilot_in, state, accept=accept, reject=reject)
-        for ev in out.events:
-            if ev.kind == EventKind.ACCEPTED:
-                sim.hand_over()
-                completions.append((t, np.asarray(out.completion)))
-            elif ev.state_from is AssistantState.AUTOPILOT or ev.kind == EventKind.INPUT_RESTORED:
-                if not sim.engaged:
-                    sim.take_back()
-        if out.suggestion is not None:
-            if seen_at is None or out.suggestion.shape != seen_shape:
-                seen_at, seen_shape = t, out.suggestion.shape
-                suggestions.append((t, out.suggestion))
-        else:
-            seen_at = seen_shape = None
-        for cp in out.change_points:
-            cps.append((t, np.asarray(cp)))
-        if (beh.takeover_at_progress is not None and not took_over
-                and assistant.state is AssistantState.AUTOPILOT
-                and assistant.autopilot.progress >= beh.takeover_at_progress):
-            took_over = True
-            takeover_t = t
-            sim.take_back()
-        rows["t"].append(t)
-        rows["p"].append(state.position)
-        rows["v"].append(state.velocity)
-        rows["yaw"].append(state.yaw)
-        rows["cmd"].append(out.command.as_array())
-        rows["pilot"].append(np.full(4, np.nan) if pilot_in is None else pilot_in.as_array())
-        rows["state"].append(STATE_CODES[out.state])
+        new_suggestion = agent.observe(t, out, assistant)
+        log.add(t, state, out, pilot_in, new_suggestion)
         if state.collided:
             break
-        if done_at is None and sim.done and assistant.state is AssistantState.MANUAL:
+        if done_at is None and agent.done and assistant.state is AssistantState.MANUAL:
             if j_task + 1 < len(tasks):  # the next motion starts from here
                 j_task += 1
                 task = tasks[j_task]
                 sub_seed = int(np.random.default_rng([pilot_seed, j_task]).integers(2**31))
-                sim = SimulatedPilot(pilot, task, vehicle_params, seed=sub_seed)
+                agent.start_task(task, SimulatedPilot(pilot, task, vehicle_params, seed=sub_seed))
                 starts.append(k + 1)
-                seen_at = seen_shape = None
-                took_over, takeover_t = False, None
             else:
                 done_at, done_index = t, k
         if done_at is not None and t - done_at >= hover_after_s:
             break
-        t_next = t0 + (k + 1) / fs
-        n_sub = max(1, math.ceil((t_next - t) * sim_rate_hz - 1e-9))
-        dt = (t_next - t) / n_sub
+        n_sub, dt = substeps(t, t0 + (k + 1) / fs, sim_rate_hz)
         for _ in range(n_sub):
             state = quad.step(state, out.command, dt)
-    return AssistedFlight(
-        t=np.array(rows["t"]), position=np.array(rows["p"]), velocity=np.array(rows["v"]),
-        yaw=np.array(rows["yaw"]), command=np.array(rows["cmd"]),
-        pilot_command=np.array(rows["pilot"]), state=np.array(rows["state"]),
-        events=tuple(assistant.events), suggestions=tuple(suggestions),
-        change_points=tuple(cps), completions=tuple(completions),
-        collided=bool(state.collided), task=tasks[0], scene=scene, pilot=pilot,
-        vehicle=vehicle_params.name, seed=int(seed), vehicle_radius_m=vehicle_params.radius_m,
-        dropped=assistant.dropped, done_index=done_index, tasks=tasks, task_starts=tuple(starts),
-    )
+    return log.flight(assistant, state, tasks=tasks, scene=scene, pilot=pilot,
+                      vehicle_params=vehicle_params, seed=seed, done_index=done_index,
+                      task_starts=tuple(starts))
 
