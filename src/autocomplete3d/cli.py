@@ -303,6 +303,12 @@ def _add_demo(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--vehicle", choices=["tum_simulator", "ardrone2"], default="tum_simulator")
     p.add_argument("--model", default=None, help="classifier directory (default: shipped)")
     p.add_argument("--no-manual", action="store_true", help="skip the manual comparison flight")
+    p.add_argument("--ui", action="store_true",
+                   help="show the same run in the browser (fly's server; the simulated pilot "
+                        "flies, keys take over); prints the report when it hovers, serves "
+                        "until Ctrl-C")
+    p.add_argument("--port", type=int, default=8765, help="with --ui: port on 127.0.0.1")
+    p.add_argument("--no-browser", action="store_true", help="with --ui: do not open a browser")
     p.set_defaults(func=_cmd_demo)
 
 
@@ -315,6 +321,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         from autocomplete3d.recognise import Recogniser
 
         recogniser = Recogniser(MotionClassifier.load(args.model))
+    if args.ui:
+        from autocomplete3d.demo import serve_demo
+
+        serve_demo(seed=args.seed, shape=args.shape, out=args.out, vehicle=args.vehicle,
+                   recogniser=recogniser, compare_manual=not args.no_manual, port=args.port,
+                   open_browser=not args.no_browser)
+        return 0
     res = run_demo(seed=args.seed, shape=args.shape, out=args.out, vehicle=args.vehicle,
                    recogniser=recogniser, compare_manual=not args.no_manual)
     print(res.report())

@@ -12,6 +12,7 @@ package is installed, ``flight.mcap`` (opens in Foxglove) to ``out``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,14 +23,14 @@ from autocomplete3d.assistant import AssistantConfig, AssistantState, EventKind
 from autocomplete3d.flightlog import FlightLogWriter, have_mcap
 from autocomplete3d.metrics import FlightMetrics, flight_metrics
 from autocomplete3d.sim.assisted import STATE_CODES, AssistedFlight, PilotBehaviour, fly_assisted
-from autocomplete3d.sim.orbits import random_task
+from autocomplete3d.sim.orbits import OrbitTask, random_task
 from autocomplete3d.sim.pilots import PilotParams, Skill
 from autocomplete3d.sim.runner import fly
 from autocomplete3d.sim.vehicle import PRESETS, TUM_SIMULATOR, VehicleParams
 from autocomplete3d.sim.world import Box, Cone, Cylinder, Scene, random_primitive
 from autocomplete3d.types import SHAPES, parse_shape
 
-__all__ = ["DEFAULT_OUT", "DemoResult", "run_demo", "demo_task", "format_timeline",
+__all__ = ["DEFAULT_OUT", "DemoResult", "run_demo", "serve_demo", "demo_task", "format_timeline",
            "format_metrics", "plot_flight", "write_flight_log"]
 
 #: Where the demo writes when no ``out`` is given.
@@ -304,6 +305,16 @@ def run_demo(
     compare_manual : also fly the task by hand for the metrics table.
     mcap : write ``flight.mcap`` (default: when the ``mcap`` package is installed).
     """
+    task, pilot, scene, vehicle = _setup(seed, shape, vehicle, skill)
+    flight = fly_assisted(task, pilot, scene=scene, vehicle_params=vehicle, seed=int(seed),
+                          config=config, recogniser=recogniser, behaviour=behaviour)
+    manual = _manual_metrics(task, pilot, scene, vehicle, int(seed)) if compare_manual else None
+    return _result(flight, manual, out, mcap)
+
+
+def _setup(seed: int, shape: str, vehicle: VehicleParams | str, skill: Skill | str
+           ) -> tuple[OrbitTask, PilotParams, Scene, VehicleParams]:
+    """The demo's task, pilot, scene (its primitive alone) and vehicle; ValueError if bad."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
     if isinstance(vehicle, str):
@@ -311,17 +322,23 @@ def run_demo(
             raise ValueError(f"unknown vehicle {vehicle!r}; expected one of {sorted(PRESETS)}")
         vehicle = PRESETS[vehicle]
     task = demo_task(int(seed), shape)
-    pilot = PilotParams.preset(skill)
-    scene = Scene((task.primitive,))
-    flight = fly_assisted(task, pilot, scene=scene, vehicle_params=vehicle, seed=int(seed),
-                          config=config, recogniser=recogniser, behaviour=behaviour)
+    return task, PilotParams.preset(skill), Scene((task.primitive,)), vehicle
+
+
+def _manual_metrics(task: OrbitTask, pilot: PilotParams, scene: Scene, vehicle: VehicleParams,
+                    seed: int) -> FlightMetrics:
+    """Metrics of the same task flown by hand (same pilot and seed)."""
+    mf = fly(task, pilot, vehicle_params=vehicle, scene=scene, seed=seed)
+    return flight_metrics(mf.t, mf.position, scene, vehicle.radius_m)
+
+
+def _result(flight: AssistedFlight, manual: FlightMetrics | None, out: str | Path | None,
+            mcap: bool | None) -> DemoResult:
+    """Timeline and metrics of ``flight``, and its files written to ``out`` (unless None)."""
     metrics = flight.metrics()
-    manual = None
-    if compare_manual:
-        mf = fly(task, pilot, vehicle_params=vehicle, scene=scene, seed=int(seed))
-        manual = flight_metrics(mf.t, mf.position, scene, vehicle.radius_m)
-    head = (f"autocomplete3d demo: seed {seed}, {_describe(task.primitive)}, "
-            f"{pilot.skill.value} pilot at {pilot.sample_rate_hz:g} Hz, {vehicle.name}")
+    pilot = flight.pilot
+    head = (f"autocomplete3d demo: seed {flight.seed}, {_describe(flight.task.primitive)}, "
+            f"{pilot.skill.value} pilot at {pilot.sample_rate_hz:g} Hz, {flight.vehicle}")
     timeline = (head, "", *format_timeline(flight))
     png = log = mcap_path = None
     if out is not None:
@@ -333,3 +350,62 @@ def run_demo(
         log = write_flight_log(flight, out / "flight.jsonl", mcap_path, metrics)
     return DemoResult(flight=flight, metrics=metrics, manual=manual, timeline=timeline,
                       png=png, log=log, mcap=mcap_path)
+
+
+def serve_demo(
+    seed: int = 0,
+    shape: str = "box",
+    out: str | Path | None = DEFAULT_OUT,
+    *,
+    vehicle: VehicleParams | str = TUM_SIMULATOR,
+    skill: Skill | str = Skill.INTERMEDIATE,
+    recogniser: Any = None,
+    config: AssistantConfig | None = None,
+    behaviour: PilotBehaviour | None = None,
+    compare_manual: bool = True,
+    mcap: bool | None = None,
+    port: int = 8765,
+    open_browser: bool = True,
+    on_finish: Callable[[DemoResult], Any] | None = None,
+) -> None:
+    """The demo in the browser: ``autocomplete3d fly``'s server on 127.0.0.1:``port`` flying
+    the demo's scene, with the demo's simulated pilot at the sticks (server-side).
+
+    The parameters are those of :func:`run_demo`; the assistant, the pilot, its answers, the
+    seeds and the integration rate are the headless demo's, and the assistant is stepped
+    synchronously, so the run is the headless one (until someone at the page presses keys:
+    a non-centred stick takes over, as a pilot would). When the run ends (hovering), a
+    thread writes the files to ``out`` and calls ``on_finish`` with the :class:`DemoResult`
+    (default: print its report); the server serves until interrupted (blocking).
+    """
+    from autocomplete3d.assistant import Assistant
+    from autocomplete3d.ui.scripted import ScriptedPilot
+    from autocomplete3d.ui.server import serve
+    from autocomplete3d.ui.session import FlySession, SessionConfig
+
+    if not 0 < int(port) < 65536:
+        raise ValueError(f"port must be in 1..65535; got {port!r}")
+    task, pilot, scene, vehicle = _setup(seed, shape, vehicle, skill)
+    manual = _manual_metrics(task, pilot, scene, vehicle, int(seed)) if compare_manual else None
+    assistant = Assistant(vehicle, scene=scene, config=config, seed=int(seed),
+                          recogniser=recogniser)
+    report = on_finish or (lambda res: print(res.report(), flush=True))
+
+    def finished(flight: AssistedFlight) -> None:  # on the server's loop: hand off, return
+        import threading
+
+        threading.Thread(target=lambda: report(_result(flight, manual, out, mcap)),
+                         name="demo-report", daemon=True).start()
+
+    scripted = ScriptedPilot(task, pilot, scene=scene, vehicle_params=vehicle, seed=int(seed),
+                             behaviour=behaviour, on_finish=finished)
+    record_dir = Path(out) / "recordings" if out is not None else Path("recordings")
+    session_config = SessionConfig(
+        seed=int(seed), scene=scene, vehicle=vehicle, sim_rate_hz=100.0, state_rate_hz=25.0,
+        record_dir=str(record_dir), pilot_id="demo-pilot", threaded_assistant=False)
+    session = FlySession(session_config, pipeline=assistant, scripted=scripted)
+    model = "the shipped model" if recogniser is None else "the given recogniser"
+    session.assistant_info = f"assistant with {model}; the demo's simulated pilot flies"
+    print(f"autocomplete3d demo: seed {seed}, {_describe(task.primitive)}; the simulated pilot "
+          "flies, keys take over; Ctrl-C ends", flush=True)
+    serve(session, port=int(port), open_browser=open_browser)

@@ -131,6 +131,8 @@ class SessionConfig:
     model : classifier directory for the assistant; None = the shipped model.
     threaded_assistant : step the assistant in a worker thread (:class:`ThreadedPipeline`),
         as the server does; off, every step is synchronous and runs are reproducible.
+    scene : the scene to fly in (e.g. the demo's primitive); None = a random scene of
+        ``n_primitives`` from ``seed``.
     """
 
     seed: int = 0
@@ -143,8 +145,11 @@ class SessionConfig:
     pilot_id: str = "ui-pilot"
     model: str | None = None
     threaded_assistant: bool = False
+    scene: Scene | None = None
 
     def __post_init__(self) -> None:
+        if self.scene is not None and not isinstance(self.scene, Scene):
+            raise ValueError(f"scene must be a Scene or None; got {type(self.scene).__name__}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int):
             raise ValueError(f"seed must be an int; got {self.seed!r}")
         if isinstance(self.n_primitives, bool) or not isinstance(self.n_primitives, int) \
@@ -230,16 +235,31 @@ class FlySession:
         :func:`default_pipeline`.
     recorder_factory : ``(record_dir, scene, params, **names) -> recorder``; default
         :class:`autocomplete3d.ui.recorder.FlightRecorder`.
+    scripted : a server-side pilot (:class:`~autocomplete3d.ui.scripted.ScriptedPilot`)
+        flying instead of the browser: the assistant is stepped at its sample times (the
+        vehicle integrated in between, as ``fly_assisted`` does) with its stick and answers;
+        a browser's non-centred stick overrides its stick (the assistant's takeover), a
+        browser's accept / reject is passed on, and a reset starts its run again.
     """
 
     def __init__(self, config: SessionConfig | None = None, pipeline: Pipeline | None = None,
-                 recorder_factory: Callable[..., Any] | None = None) -> None:
+                 recorder_factory: Callable[..., Any] | None = None,
+                 scripted: Any = None) -> None:
         self.config = config or SessionConfig()
         cfg = self.config
         self.session_id = uuid.uuid4().hex[:12]
         self.params = cfg.vehicle
-        self.scene = Scene.random(cfg.seed, n=cfg.n_primitives)
-        self.vehicle = Quadrotor(self.params, scene=self.scene, seed=cfg.seed)
+        self.scene = cfg.scene if cfg.scene is not None else Scene.random(cfg.seed,
+                                                                          n=cfg.n_primitives)
+        self.scripted = scripted
+        if scripted is not None:
+            if scripted.vehicle_params != self.params:
+                raise ValueError("the scripted pilot's vehicle must be the session's")
+            if cfg.threaded_assistant:  # its answers must see the assistant's state
+                raise ValueError("a scripted pilot needs threaded_assistant=False")
+            self.vehicle = scripted.vehicle()
+        else:
+            self.vehicle = Quadrotor(self.params, scene=self.scene, seed=cfg.seed)
         if pipeline is None:
             pipeline, self.assistant_info = default_pipeline(
                 self.params, self.scene, cfg.seed, cfg.model, cfg.input.timeout_s)
@@ -257,7 +277,11 @@ class FlySession:
                                          session_id=self.session_id, pilot_id=cfg.pilot_id,
                                          sample_rate_hz=cfg.sim_rate_hz)
         self.dt = 1.0 / cfg.sim_rate_hz
-        self._start, self._start_yaw = start_pose(self.scene, self.params.radius_m)
+        if scripted is not None:
+            s = scripted.start_state(self.vehicle)
+            self._start, self._start_yaw = np.asarray(s.position, dtype=float), float(s.yaw)
+        else:
+            self._start, self._start_yaw = start_pose(self.scene, self.params.radius_m)
         self.counters: dict[str, float] = {
             "ticks": 0, "inputs": 0, "accepts": 0, "rejects": 0, "resets": 0, "suggestions": 0, "events": 0,
             "states": 0, "saved": 0,
@@ -269,7 +293,13 @@ class FlySession:
     # ----------------------------------------------------------------------- flight
     def _reset_flight(self, t: float, pose: tuple[np.ndarray, float] | None = None) -> None:
         position, yaw = pose if pose is not None else (self._start, self._start_yaw)
-        self.state = self.vehicle.initial_state(position, yaw, t=t)
+        if self.scripted is not None:  # the scripted run again, from its start, new gusts
+            self.vehicle = self.scripted.vehicle()
+            self.state = self.scripted.start_state(self.vehicle, t=t)
+            self.scripted.reset(t)
+        else:
+            self.state = self.vehicle.initial_state(position, yaw, t=t)
+        self._sub, self._sub_dt, self._held = 0, self.dt, Command.hover()
         self.pipeline.reset()
         self._pilot: Command | None = None
         self._last_input_t = -math.inf
@@ -385,15 +415,35 @@ class FlySession:
                                     preview=(), display_angle_deg=None, display_axis=None,
                                     anchor=None, reliable=False, reason="reset"))
             out.append(m.Completion(id=0, active=False, shape=None, path=()))
+        if self.scripted is not None and self._sub > 0:
+            # between two samples of the scripted pilot: the vehicle flies on, as in fly_assisted
+            self._sub -= 1
+            self.state = self.vehicle.step(self.state, self._held, self._sub_dt)
+            self.counters["ticks"] += 1
+            return out
         t = self.t
         # the pilot's command only on ticks an input arrived (None otherwise, as the assistant
         # expects): the pipeline holds it and runs the input-loss failsafe
         pilot, self._pilot = self._pilot, None
-        res = self.pipeline.step(t, pilot, self.state, accept=self._accept, reject=self._reject)
+        accept, reject = self._accept, self._reject
         self._accept = self._reject = False
+        if self.scripted is not None:
+            t = self.scripted.next_time()
+            own, a, r = self.scripted.decide(t, self.state, self.pipeline)
+            if pilot is None or not np.any(pilot.as_array()):  # centred browser sticks
+                pilot = own
+            accept, reject = accept or a, reject or r
+            if pilot is not None:
+                self._last_input_t = t
+        res = self.pipeline.step(t, pilot, self.state, accept=accept, reject=reject)
+        dt = self.dt
+        if self.scripted is not None:
+            n_sub, dt = self.scripted.observe(t, self.state, res, pilot, self.pipeline,
+                                              self.config.sim_rate_hz)
+            self._sub, self._sub_dt, self._held = n_sub - 1, dt, res.command
         if self.recorder.active:
             self.recorder.add(self.state, res.command, _name(res.state))
-        self.state = self.vehicle.step(self.state, res.command, self.dt)
+        self.state = self.vehicle.step(self.state, res.command, dt)
         self.counters["ticks"] += 1
         self._assistant_state = _name(res.state)
         for ev in res.events:
