@@ -27,12 +27,16 @@ class FlyServer:
         self.url = f"http://127.0.0.1:{port}"
         self.proc: subprocess.Popen | None = None
 
+    def command(self) -> list[str]:
+        return [sys.executable, "-m", "autocomplete3d", "fly", "--no-browser",
+                "--port", str(self.port), "--seed", str(self.seed),
+                "--record-dir", str(self.record_dir), *self.extra]
+
     def start(self, timeout_s: float = 30.0) -> FlyServer:
-        cmd = [sys.executable, "-m", "autocomplete3d", "fly", "--no-browser",
-               "--port", str(self.port), "--seed", str(self.seed),
-               "--record-dir", str(self.record_dir), *self.extra]
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        self.proc = subprocess.Popen(self.command(), stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT,
                                      env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        self._started()
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
@@ -64,6 +68,37 @@ class FlyServer:
     def restart(self) -> FlyServer:
         self.stop()
         return self.start()
+
+    def _started(self) -> None:
+        """Hook run once the process is spawned (before it serves)."""
+
+
+class DemoServer(FlyServer):
+    """``python -m autocomplete3d demo --ui --no-browser`` as a subprocess; its output is
+    collected line by line in :attr:`lines` (a reader thread)."""
+
+    def __init__(self, port: int, seed: int, out_dir: Path, *extra: str) -> None:
+        super().__init__(port, seed, out_dir, *extra)
+        self.lines: list[str] = []
+
+    def command(self) -> list[str]:
+        return [sys.executable, "-m", "autocomplete3d", "demo", "--ui", "--no-browser",
+                "--port", str(self.port), "--seed", str(self.seed),
+                "--out", str(self.record_dir), *self.extra]
+
+    def _started(self) -> None:
+        import threading
+
+        proc = self.proc
+
+        def read() -> None:
+            for raw in proc.stdout:
+                self.lines.append(raw.decode(errors="replace").rstrip("\n"))
+
+        threading.Thread(target=read, daemon=True).start()
+
+    def output(self) -> str:
+        return "\n".join(self.lines)
 
 
 

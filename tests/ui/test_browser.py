@@ -371,3 +371,35 @@ def test_scripted_orbit_is_suggested_and_accepting_engages_the_autopilot(fly_ser
         assert pg.errors == []
     finally:
         pilot.stop()
+
+
+@pytest.mark.slow
+def test_demo_ui_shows_the_suggestion_and_the_autopilot_in_the_hud(tmp_path, open_page):
+    """``demo --ui``: the page only watches (its sticks stay centred); the HUD shows the
+    demo pilot's suggestion, then the autopilot flying its completion."""
+    from fly_helpers import DemoServer, free_port
+
+    srv = DemoServer(free_port(), 0, tmp_path / "demo", "--no-manual").start()
+    try:
+        pg = open_page(srv.url)
+        assert pg.js("window.__ac3d.hello.scene.primitives.map((p) => p.kind)") == ["box"]
+        prompt = """(want) => {  // read in one go: the HUD prompt and the overlays
+            const d = window.__ac3d, p = document.getElementById("prompt");
+            if (p.classList.contains("hidden") || p.dataset.state !== want) return null;
+            return { text: p.textContent, suggestion: d.suggestion && d.suggestion.active ?
+                     d.suggestion.shape : null, preview: d.world.preview !== null,
+                     completion: d.world.completion !== null,
+                     markers: d.world.changePoints.children.length };
+        }"""
+        shown = pg.page.wait_for_function(prompt, arg="suggesting",
+                                          timeout=90_000).json_value()
+        assert shown["suggestion"] == "box" and "box" in shown["text"] and shown["preview"]
+        assert shown["markers"] >= 1  # change points drawn
+        flying = pg.page.wait_for_function(prompt, arg="autopilot", timeout=30_000).json_value()
+        assert flying["completion"]
+        st = srv.state()
+        assert st["assistant"] in ("autopilot", "manual")  # accepted by the demo's pilot
+        assert st["counters"]["accepts"] == 0  # no accept came from the page
+        assert pg.errors == []
+    finally:
+        srv.stop()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 import urllib.request
 
 import pytest
@@ -157,3 +158,57 @@ def test_recording_survives_a_killed_server_and_a_stopped_one_loads(fly_server):
     assert any("never closed" in w or "ui-" in w for w in ds.warnings)  # the killed one
     (csv,) = (srv.record_dir / "motions").glob("*-002.csv")
     assert len(csv.read_text().splitlines()) > 30  # every flushed row is on disk
+
+
+def _until(pred, timeout_s: float, what: str, poll_s: float = 0.1):
+    """Call ``pred()`` until it returns something true; AssertionError naming ``what``."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        got = pred()
+        if got:
+            return got
+        time.sleep(poll_s)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+@pytest.mark.slow
+def test_demo_ui_flies_itself_to_the_autopilot_and_hovers(tmp_path):
+    """``demo --ui``: the demo's scene; the server-side pilot flies with no browser input,
+    accepts, the autopilot completes, the drone hovers; the report is the headless one's."""
+    from fly_helpers import DemoServer, free_port
+
+    from autocomplete3d.demo import run_demo
+
+    srv = DemoServer(free_port(), 0, tmp_path / "demo", "--no-manual").start()
+    try:
+        with _ws(srv) as ws:
+            hello = m.parse_server(ws.recv(timeout=10))
+        assert [p["kind"] for p in hello.scene["primitives"]] == ["box"]  # the demo's, alone
+        assert hello.seed == 0 and "simulated pilot" in hello.assistant
+        seen: list[str] = []
+
+        def hovering_after_autopilot():
+            st = srv.state()
+            if not seen or seen[-1] != st["assistant"]:
+                seen.append(st["assistant"])
+            speed = sum(v * v for v in st["velocity"]) ** 0.5
+            return ("autopilot" in seen and st["assistant"] == "manual" and speed < 0.1
+                    and st)
+
+        st = _until(hovering_after_autopilot, 150, "the autopilot, then hover")
+        assert seen[0] == "manual" and "autopilot" in seen and "hover" not in seen, seen
+        assert st["counters"]["inputs"] == 0  # nothing came from a browser
+        assert st["pilot_active"] and not st["collided"]
+        _until(lambda: "Wrote" in srv.output(), 60, "the report")
+        t = st["t"]
+        later = _until(lambda: (s := srv.state())["t"] > t + 1.0 and s, 30, "more states")
+        assert later["assistant"] == "manual"  # still serving, hovering
+        assert max(abs(a - b) for a, b in zip(later["position"], st["position"],
+                                              strict=True)) < 0.2
+    finally:
+        srv.stop()
+    text = srv.output()
+    headless = run_demo(seed=0, out=None, compare_manual=False)
+    for line in headless.timeline:  # the same run: the headless demo's timeline, line for line
+        assert line in text, line
+    assert (tmp_path / "demo" / "flight.png").is_file()
