@@ -8,8 +8,8 @@ decisions :func:`~autocomplete3d.sim.assisted.fly_assisted` makes. The session a
 pilot's sample times, input and answers, and for the vehicle (seeded and placed as the headless
 flight's); with an unthreaded assistant and ``sim_rate_hz`` that of ``fly_assisted``, the run is
 that flight. It logs the run and, ``hover_after_s`` after the task is covered, hands the
-:class:`~autocomplete3d.sim.assisted.AssistedFlight` to ``on_finish`` (once); the pilot then
-holds centred sticks, and the drone hovers.
+:class:`~autocomplete3d.sim.assisted.AssistedFlight` to ``on_finish`` (once a run; a reset
+starts the run again); the pilot then holds centred sticks, and the drone hovers.
 """
 
 from __future__ import annotations
