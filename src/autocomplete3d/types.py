@@ -7,10 +7,10 @@ from a clock.
 
 from __future__ import annotations
 
-from enum import Enum
+from enum import StrEnum
 
 
-class Shape(str, Enum):
+class Shape(StrEnum):
     """The three motion primitives: an orbit round a cylinder, a cone or a box."""
 
     CYLINDER = "cylinder"
