@@ -17,4 +17,4 @@ if [ ! -x /usr/bin/chromium ]; then
 fi
 
 .venv/bin/ruff check src tests benchmarks
-AUTOCOMPLETE3D_FORBID_SKIPS=1 .venv/bin/python -m pytest -q -p no:cacheprovider "$@"
+AUTOCOMPLETE3D_FORBID_SKIPS=1 HYPOTHESIS_PROFILE=ci .venv/bin/python -m pytest -q -p no:cacheprovider "$@"

@@ -8,6 +8,7 @@ README screenshots to docs/img/.
 from __future__ import annotations
 
 import io
+import math
 import os
 import time
 from collections.abc import Iterator
@@ -219,12 +220,15 @@ def test_keyboard_flies_the_drone(shared_fly_server, open_page):
     assert s1["pilot_active"]
     pg.page.keyboard.down("KeyQ")  # yaw left (anticlockwise)
     try:
-        _wait_state(srv, lambda s: s["yaw_rate"] > 0.5)
+        # Hold the key until the heading has turned (not for a fixed time: under CPU load
+        # the page's key events and the server's ticks do not keep a fixed pace).
+        _wait_state(srv, lambda s: s["yaw_rate"] > 0.5
+                    and math.remainder(s["yaw"] - s1["yaw"], math.tau) > 0.2)
     finally:
         pg.page.keyboard.up("KeyQ")
     s2 = _wait_state(srv, lambda s: abs(s["yaw_rate"]) < 0.05 and
                      s["counters"]["inputs"] > s1["counters"]["inputs"])
-    assert s2["yaw"] > s1["yaw"] + 0.1
+    assert math.remainder(s2["yaw"] - s1["yaw"], math.tau) > 0.2
     accepts = s2["counters"]["accepts"]
     pg.page.keyboard.press("Enter")
     _wait_state(srv, lambda s: s["counters"]["accepts"] == accepts + 1)
@@ -332,7 +336,9 @@ def _explained(pg: Page, wait):
 def test_scripted_orbit_is_suggested_and_accepting_engages_the_autopilot(fly_server, open_page):
     from fly_helpers import ScriptedPilot
 
-    srv = fly_server(3, "--model", _model_dir())
+    # A generous input timeout: under CPU load the test's pilot thread can stall for longer
+    # than the default 0.5 s, and an input-loss hover would withdraw the suggestion.
+    srv = fly_server(3, "--model", _model_dir(), "--input-timeout-s", "3.0")
     pg = open_page(srv.url, query="?observer")  # watches; the scripted pilot flies
     pilot = ScriptedPilot(srv.port, seed=1, shape="box").start()
     try:

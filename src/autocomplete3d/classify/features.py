@@ -32,7 +32,7 @@ import numpy as np
 from autocomplete3d.resample import DEFAULT_LENGTH, interpolate, resample
 
 RESAMPLINGS: tuple[str, ...] = ("interpolate", "paa")
-CHANNELS: dict[str, int] = {"velocity": 3, "kinematic": 5}
+CHANNELS: dict[str, int] = {"velocity": 3, "kinematic": 5, "geometric": 6}
 
 #: Samples of the resampled motion averaged to find the initial heading.
 _HEADING_SAMPLES = 5
@@ -52,8 +52,11 @@ class FeatureConfig:
         Linear interpolation over normalised time (anti-aliased), or Algorithm 2 of the thesis.
     normalise : bool
         Divide by the mean speed, rotate the initial heading to +x, mirror to counter-clockwise.
-    channels : {"velocity", "kinematic"}
-        Three velocity channels (thesis) or five (plus horizontal speed and turning rate).
+    channels : {"velocity", "kinematic", "geometric"}
+        Three velocity channels (thesis), five (plus horizontal speed and turning rate), or
+        six (plus the horizontal curvature relative to its mean over the motion: flat for a
+        cylinder's orbit, trending as a cone's orbit shrinks or widens, peaked at a box's
+        corners; it does not change with the pilot's speed).
     """
 
     length: int = DEFAULT_LENGTH
@@ -100,7 +103,10 @@ class AugmentConfig:
     time_stretch : (float, float)
         Log-uniform range of a length factor (sample-rate change, by linear resampling).
     speed_wobble : float
-        Amplitude of a slow random speed modulation ``1 + a sin(...)``, fraction.
+        Amplitude of a slow random speed modulation ``1 + a sin(...)``, fraction. Off by
+        default: scaling the speed while keeping each sample's turn changes the path's
+        curvature (a slower pilot who turns as much per sample flies a tighter circle), which
+        is exactly the signal that tells a cone's shrinking orbit from a cylinder's.
     noise : float
         Standard deviation of white noise, as a fraction of the mean speed.
     """
@@ -110,7 +116,7 @@ class AugmentConfig:
     tilt_max_rad: float = 0.3
     speed_scale: tuple[float, float] = (0.5, 2.0)
     time_stretch: tuple[float, float] = (0.5, 2.0)
-    speed_wobble: float = 0.2
+    speed_wobble: float = 0.0
     noise: float = 0.05
 
     def __post_init__(self) -> None:
@@ -375,4 +381,27 @@ def features(
     for w in np.unique(width):
         rows = width == w
         turn[rows] = _smooth_rows(turn[rows], int(w), valid[rows])
-    return np.concatenate([x, hspeed[:, :, None], turn[:, :, None]], axis=2).astype(np.float32)
+    out = [x, hspeed[:, :, None], turn[:, :, None]]
+    if cfg.channels == "geometric":
+        out.append(_relative_curvature(turn, hspeed, valid)[:, :, None])
+    return np.concatenate(out, axis=2).astype(np.float32)
+
+
+def _relative_curvature(turn: np.ndarray, hspeed: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Horizontal curvature ``(b, n)`` divided by its mean over each motion's real samples.
+
+    ``turn`` is about ``|u|^2 dtheta`` per step, so ``turn / |u|^3`` is proportional to the
+    turn per distance flown; slow samples (below 30 % of the mean horizontal speed) carry no
+    reliable heading and are held at 1; the result is clipped to [-3, 3].
+    """
+    b, n = turn.shape
+    mask = np.arange(n)[None, :] < valid[:, None]
+    mean_h = (hspeed * mask).sum(axis=1) / np.maximum(mask.sum(axis=1), 1)
+    slow = hspeed < 0.3 * mean_h[:, None]
+    kappa = turn / np.maximum(hspeed, 1e-6) ** 3
+    kappa = np.where(mask & ~slow, kappa, np.nan)
+    with np.errstate(all="ignore"):
+        mean_k = np.nanmean(kappa, axis=1)
+    mean_k = np.where(np.isfinite(mean_k) & (np.abs(mean_k) > 1e-9), mean_k, 1.0)
+    rel = np.where(np.isfinite(kappa), kappa / mean_k[:, None], 1.0)
+    return np.clip(rel, -3.0, 3.0) * mask

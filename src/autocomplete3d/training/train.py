@@ -49,8 +49,9 @@ class TrainConfig:
         Speed / heading / turning-direction normalisation of the inputs.
     resampling : {"interpolate", "paa"}
         Input resampling (``"paa"`` is the thesis's Algorithm 2).
-    channels : {"velocity", "kinematic"}
-        Thesis's 3 velocity channels, or 5 with horizontal speed and turning rate.
+    channels : {"velocity", "kinematic", "geometric"}
+        Thesis's 3 velocity channels, 5 with horizontal speed and turning rate, or 6 with
+        the relative horizontal curvature too (the default).
     length : int
         Network input length.
     conv_channels, kernel_size, hidden_size, dropout
@@ -78,7 +79,7 @@ class TrainConfig:
     augment: bool = True
     normalise: bool = True
     resampling: str = "interpolate"
-    channels: str = "kinematic"
+    channels: str = "geometric"
     length: int = 200
     conv_channels: int = 32
     kernel_size: int = 5
