@@ -87,6 +87,30 @@ def _check_positive(name: str, value: float, allow_zero: bool = False) -> float:
     return val
 
 
+def accept_sample(t, v, last_t: float, max_speed_mps: float) -> tuple[float, np.ndarray] | None:
+    """``(t, v (3,))`` as floats if the sample is usable, else ``None``.
+
+    Unusable: ``v`` not three numbers, NaN/inf anywhere, speed above ``max_speed_mps``, or
+    ``t`` not after ``last_t``. Plain floats: this runs once per joystick sample, where NumPy's
+    per-call overhead on 3-vectors dominates.
+    """
+    try:
+        tf = float(t)
+        if isinstance(v, np.ndarray) and v.shape != (3,):
+            raise ValueError("not a 3-vector")
+        x, y, z = (float(c) for c in v)  # wrong length or non-numeric -> ValueError
+    except (TypeError, ValueError):
+        return None
+    if (
+        not math.isfinite(tf)
+        or tf <= last_t
+        or not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z))
+        or math.sqrt(x * x + y * y + z * z) > max_speed_mps
+    ):
+        return None
+    return tf, np.array((x, y, z))
+
+
 class _StreamingDetector:
     """Shared bookkeeping: sample validation, indices, dropped count, change points."""
 
@@ -107,24 +131,12 @@ class _StreamingDetector:
         """Count the sample; return ``(index, t, v)`` if usable, else count it as dropped."""
         index = self.n_seen
         self.n_seen += 1
-        try:
-            tf = float(t)
-            if isinstance(v, np.ndarray) and v.shape != (3,):
-                raise ValueError("not a 3-vector")
-            x, y, z = (float(c) for c in v)  # wrong length or non-numeric -> ValueError
-        except (TypeError, ValueError):
+        sample = accept_sample(t, v, self._last_t, self.max_speed_mps)
+        if sample is None:
             self.dropped += 1
             return None
-        if (
-            not math.isfinite(tf)
-            or tf <= self._last_t
-            or not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z))
-            or math.sqrt(x * x + y * y + z * z) > self.max_speed_mps
-        ):
-            self.dropped += 1
-            return None
-        self._last_t = tf
-        return index, tf, np.array((x, y, z))
+        self._last_t = sample[0]
+        return index, sample[0], sample[1]
 
     def _fire(self, index: int, t: float, v: np.ndarray) -> ChangePoint:
         cp = ChangePoint(index=index, t=t, velocity=v)

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from autocomplete3d.changepoints import DETECTORS, MAX_SPEED_MPS, ChangePoint
+from autocomplete3d.changepoints import DETECTORS, MAX_SPEED_MPS, ChangePoint, accept_sample
 from autocomplete3d.types import SHAPES, Shape
 
 _DEFAULT_CLASSIFIER = None
@@ -156,27 +156,22 @@ class Recogniser:
             return np.empty(0), np.empty((0, 3))
         return np.asarray(self._t), np.asarray(self._v)
 
-    def _accept(self, t, v) -> np.ndarray | None:
-        try:
-            t = float(t)
+    def _accept(self, t, v) -> tuple[float, np.ndarray] | None:
+        try:  # a (1, 3) row is a sample too
             v = np.asarray(v, dtype=float).reshape(-1)
         except (TypeError, ValueError):
             return None
-        if v.shape != (3,) or not math.isfinite(t) or not np.all(np.isfinite(v)):
-            return None
-        if t <= self._last_t or float(np.linalg.norm(v)) > self.config.max_speed_mps:
-            return None
-        return v
+        return accept_sample(t, v, self._last_t, self.config.max_speed_mps)
 
     def step(self, t: float, v) -> Recognition | None:
         """Feed one sample; return a :class:`Recognition` at a decision point, else ``None``."""
         index = self._next_index
         self._next_index += 1
-        vv = self._accept(t, v)
-        if vv is None:
+        sample = self._accept(t, v)
+        if sample is None:
             self.dropped += 1
             return None
-        t = float(t)
+        t, vv = sample
         self._last_t = t
         self._t.append(t)
         self._v.append(vv)
