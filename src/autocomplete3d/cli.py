@@ -41,7 +41,16 @@ def _cmd_dataset_generate(args: argparse.Namespace) -> int:
 
 
 def _add_fly(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("fly", help="fly the simulated drone from a browser (first-person view)")
+    p = sub.add_parser(
+        "fly", help="fly the simulated drone from a browser (first-person view)",
+        description=(
+            "Serve the first-person flying page on 127.0.0.1. With --study DIR the page runs "
+            "the human study instead: the operator enters a participant id; each trial of "
+            "their randomised, counterbalanced plan is flown manually and assisted (in the "
+            "plan's order), each flight followed by a NASA-TLX form; everything is written "
+            "to DIR as it happens, and reopening the page or restarting the server resumes "
+            "at the next unfinished step. 'autocomplete3d study analyze DIR' builds the "
+            "report."))
     p.add_argument("--port", type=int, default=8765, help="port on 127.0.0.1")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
     p.add_argument("--seed", type=int, default=0, help="seed of the scene")
@@ -56,6 +65,18 @@ def _add_fly(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--pilot", default="ui-pilot", help="pilot id written with recordings")
     p.add_argument("--model", default=None, metavar="MODEL",
                    help="classifier directory (autocomplete3d train); default: the shipped one")
+    g = p.add_argument_group("human study")
+    g.add_argument("--study", default=None, metavar="DIR",
+                   help="run the human study in DIR (created if new, resumed otherwise)")
+    g.add_argument("--study-trials", type=int, default=None, metavar="T",
+                   help="trials per participant of a new study (default 5; an existing "
+                        "study keeps its own)")
+    g.add_argument("--study-seed", type=int, default=None, metavar="S",
+                   help="seed of a new study's plans (default 0; an existing study keeps its "
+                        "own)")
+    g.add_argument("--study-revolutions", type=float, default=1.0, metavar="F",
+                   help="fraction of the revolution to cover before a flight ends (default 1, "
+                        "the study's rule; smaller only to rehearse or test)")
     p.set_defaults(func=_cmd_fly)
 
 
@@ -74,7 +95,18 @@ def _cmd_fly(args: argparse.Namespace) -> int:
                           max_yaw_rate_radps=args.max_yaw_rate_radps,
                           timeout_s=args.input_timeout_s),
     )
-    serve(FlySession(config), port=args.port, open_browser=not args.no_browser)
+    if args.study is None:
+        for name in ("study_trials", "study_seed"):
+            if getattr(args, name) is not None:
+                raise ValueError(f"--{name.replace('_', '-')} needs --study DIR")
+        serve(FlySession(config), port=args.port, open_browser=not args.no_browser)
+        return 0
+    from autocomplete3d.ui.study import StudyConfig, StudySession
+
+    session = StudySession(StudyConfig(study_dir=args.study, seed=args.study_seed,
+                                       n_trials=args.study_trials,
+                                       revolutions=args.study_revolutions, session=config))
+    serve(session, port=args.port, open_browser=not args.no_browser)
     return 0
 
 

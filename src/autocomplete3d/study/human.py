@@ -38,7 +38,8 @@ from autocomplete3d.study.tlx import TLXResponse
 from autocomplete3d.study.trials import FlightPath, FlightRecord
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "NextStep", "HumanTrialRecorder", "init_study",
-           "participant_plan", "next_step", "save_tlx", "load_human_study", "analyze"]
+           "open_study", "check_participant_id", "join_participant", "participant_plan",
+           "next_step", "steps_done", "save_tlx", "load_human_study", "analyze"]
 
 FORMAT = "autocomplete3d.study"
 FORMAT_VERSION = 1
@@ -84,6 +85,52 @@ def init_study(study_dir: str | Path, seed: int = 0, n_trials: int = 5) -> dict:
     StudyConfig(n_trials=int(n_trials), seed=int(seed))  # validates them
     _write_json(path, meta)
     return meta
+
+
+def open_study(study_dir: str | Path, seed: int | None = None,
+               n_trials: int | None = None) -> dict:
+    """The study of ``study_dir``: created with ``seed`` and ``n_trials`` (defaults 0 and 5)
+    if it has no ``study.json`` yet, else reloaded (``ValueError`` if a given value differs),
+    so an operator restarting the UI need not repeat them."""
+    path = Path(study_dir) / "study.json"
+    if not path.exists():
+        return init_study(study_dir, 0 if seed is None else seed,
+                          5 if n_trials is None else n_trials)
+    old = _read_json(path)
+    return init_study(study_dir, old.get("seed") if seed is None else seed,
+                      old.get("n_trials") if n_trials is None else n_trials)
+
+
+def check_participant_id(pid: Any) -> str:
+    """``pid`` if it is a valid participant id (1-64 letters, digits, '_', '.', '-'),
+    else ``ValueError`` saying what a valid one looks like."""
+    return _check_pid(pid)
+
+
+def join_participant(study_dir: str | Path, participant_id: str) -> tuple[TrialSpec, ...]:
+    """The plan of ``participant_id``: reloaded if they have one, otherwise created with the
+    next free participant index (participants are numbered in the order they join, which
+    is what the counterbalancing of :func:`participant_plan` expects)."""
+    pdir = _pdir(study_dir, participant_id)
+    path = pdir / "plan.json"
+    if path.exists():
+        index = int(_read_json(path)["participant_index"])
+    else:
+        root = Path(study_dir) / "participants"
+        used = [int(_read_json(p / "plan.json")["participant_index"])
+                for p in (root.iterdir() if root.is_dir() else ()) if (p / "plan.json").exists()]
+        index = max(used, default=-1) + 1
+    return participant_plan(study_dir, participant_id, index)
+
+
+def steps_done(study_dir: str | Path, participant_id: str) -> tuple[int, int]:
+    """``(done, total)``: finished steps (a flight or a form each) of the participant's plan
+    and how many there are (``4 * n_trials``: two flights and two forms a trial)."""
+    pdir = _pdir(study_dir, participant_id)
+    trials = _read_json(pdir / "plan.json")["trials"]
+    done = sum((pdir / f"{_stem(int(t['trial']), c)}{ext}").exists()
+               for t in trials for c in CONDITIONS for ext in (".json", ".tlx.json"))
+    return done, 4 * len(trials)
 
 
 def _pdir(study_dir: str | Path, pid: str) -> Path:
@@ -201,6 +248,11 @@ class HumanTrialRecorder:
         self._t_last = t
         self.n_samples += 1
 
+    @property
+    def last_t(self) -> float:
+        """Time of the last sample of the current file, s (``-inf`` before the first)."""
+        return self._t_last
+
     def collision(self) -> None:
         """Count a collision: the flight so far is kept as an attempt file and the flight
         starts again (the UI resets the vehicle to the trial's start)."""
@@ -220,6 +272,13 @@ class HumanTrialRecorder:
         """The participant accepted a suggestion at ``t`` (s)."""
         if self.accepted_at is None:
             self.accepted_at = float(t)
+
+    def abort(self) -> None:
+        """Close the flight without an outcome (the participant left mid-flight): its rows
+        stay on disk and :func:`next_step` still has the flight to fly."""
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
 
     def finish(self, completed: bool = True, note: str = "") -> Path:
         """Close the flight and write its outcome JSON; returns its path."""

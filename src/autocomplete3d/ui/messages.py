@@ -20,7 +20,9 @@ from dataclasses import MISSING, dataclass, field, fields
 from typing import Any, ClassVar, Literal, Union
 
 #: Bumped on any incompatible change; client and server refuse other versions.
-PROTOCOL_VERSION = 1
+#: 2: the study messages (``study`` from the server; ``study_join``, ``study_start``,
+#: ``study_tlx``, ``study_leave`` from the page).
+PROTOCOL_VERSION = 2
 
 #: A point or vector ``[x, y, z]`` (m or m/s, world ENU).
 Vec3 = tuple[float, float, float]
@@ -30,10 +32,14 @@ MAX_CLIENT_MESSAGE_BYTES = 4096
 
 RecordAction = Literal["start", "stop"]
 
+#: Phases of a study session (``autocomplete3d fly --study DIR``).
+StudyPhase = Literal["participant", "briefing", "flying", "tlx", "complete"]
+
 __all__ = [
     "PROTOCOL_VERSION",
-    "Hello", "State", "Suggestion", "Completion", "EventMsg", "Pong", "ErrorMsg",
+    "Hello", "State", "Suggestion", "Completion", "EventMsg", "Pong", "ErrorMsg", "StudyMsg",
     "Input", "Accept", "Reject", "Record", "Reset", "Ping",
+    "StudyJoin", "StudyStart", "StudyTLX", "StudyLeave",
     "CLIENT_MESSAGES", "SERVER_MESSAGES", "parse_client", "parse_server", "schema", "dumps",
 ]
 
@@ -301,6 +307,38 @@ class ErrorMsg(_Message):
     dropped: int
 
 
+@dataclass(frozen=True)
+class StudyMsg(_Message):
+    """Where the study session is: sent on connect, on every change and while flying.
+
+    ``phase``: ``participant`` (waiting for an id), ``briefing`` (the next flight, not yet
+    started), ``flying``, ``tlx`` (the form after the flight), ``complete``. ``trial`` (1-based, 0 = none) of ``n_trials``, ``condition``
+    (``manual`` / ``assisted``) and its ``position`` (1 or 2) in the trial's order;
+    ``step`` of ``n_steps`` finished steps (a flight or a form each); ``attempts``: flights
+    of this trial and condition ended by a collision; ``progress``: fraction of the shape
+    covered (0-1); ``subscales`` and ``pairs`` (``"a|b"``) of the TLX form; ``error``: why
+    the page's last study request was refused (only in the reply to that page). A server
+    running no study never sends it.
+    """
+
+    type: ClassVar[str] = "study"
+    phase: StudyPhase
+    participant_id: str | None
+    trial: int
+    n_trials: int
+    condition: str | None
+    position: int
+    shape: str | None
+    instructions: str
+    step: int
+    n_steps: int
+    attempts: int
+    progress: float
+    subscales: tuple[str, ...]
+    pairs: tuple[str, ...]
+    error: str | None = None
+
+
 # ---------------------------------------------------------------- client -> server
 @dataclass(frozen=True)
 class Input(_Message):
@@ -361,11 +399,53 @@ class Ping(_Message):
     nonce: int = field(default=0)
 
 
+@dataclass(frozen=True)
+class StudyJoin(_Message):
+    """The operator enters a participant id: their plan is created or reloaded and the
+    study resumes at their next unfinished step."""
+
+    type: ClassVar[str] = "study_join"
+    participant_id: str
+
+
+@dataclass(frozen=True)
+class StudyStart(_Message):
+    """Start the flight shown in the briefing."""
+
+    type: ClassVar[str] = "study_start"
+
+
+@dataclass(frozen=True)
+class StudyTLX(_Message):
+    """The NASA-TLX form of ``trial`` / ``condition``: the six ``ratings`` (0-100) and
+    optionally the 15 pairwise ``choices`` (the winner of each pair, in ``pairs`` order)."""
+
+    type: ClassVar[str] = "study_tlx"
+    trial: int
+    condition: Literal["manual", "assisted"]
+    ratings: dict[str, float]
+    choices: tuple[str, ...] | None = None
+
+    def _check(self) -> None:
+        for k, v in self.ratings.items():
+            if not 0.0 <= v <= 100.0:
+                raise ValueError(f"study_tlx.ratings.{k} must be in [0, 100]; got {v!r}")
+
+
+@dataclass(frozen=True)
+class StudyLeave(_Message):
+    """Back to the participant screen (a flight in progress is dropped, to be flown again)."""
+
+    type: ClassVar[str] = "study_leave"
+
+
 SERVER_MESSAGES: dict[str, type[_Message]] = {
-    m.type: m for m in (Hello, State, Suggestion, Completion, EventMsg, Pong, ErrorMsg)
+    m.type: m for m in (Hello, State, Suggestion, Completion, EventMsg, Pong, ErrorMsg,
+                        StudyMsg)
 }
 CLIENT_MESSAGES: dict[str, type[_Message]] = {
-    m.type: m for m in (Input, Accept, Reject, Record, Reset, Ping)
+    m.type: m for m in (Input, Accept, Reject, Record, Reset, Ping, StudyJoin, StudyStart,
+                        StudyTLX, StudyLeave)
 }
 
 

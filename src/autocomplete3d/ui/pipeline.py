@@ -75,6 +75,9 @@ class ManualPipeline:
         return ManualOutput(self._held, "manual")
 
 
+_STOP = object()  # the worker thread's end marker
+
+
 class ThreadedPipeline:
     """Runs a pipeline's steps in order in a worker thread, so a slow step (a fit taking a
     second) never stalls the fixed-rate loop.
@@ -111,6 +114,8 @@ class ThreadedPipeline:
     def _work(self) -> None:
         while True:
             epoch, item = self._q.get()
+            if item is _STOP:
+                return
             if item is None:
                 self.inner.reset()
                 out = None
@@ -126,6 +131,10 @@ class ThreadedPipeline:
                 if out is not None:
                     self._done.append((epoch, out))
                 self._cond.notify_all()
+
+    def close(self) -> None:
+        """End the worker thread (after the steps already queued); the pipeline is done."""
+        self._q.put((self._epoch, _STOP))
 
     def reset(self) -> None:
         self._held.reset()

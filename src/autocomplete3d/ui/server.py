@@ -7,7 +7,10 @@ session. A bad message is dropped, counted and answered with an ``error`` messag
 client loses old ``state`` messages rather than stalling the loop.
 
 Routes: ``/`` the page, ``/static/*`` its files, ``/protocol.json`` the message schema,
-``/api/state`` the latest state as JSON, ``/ws`` the WebSocket.
+``/api/state`` the latest state as JSON, ``/api/study`` where a study is (``fly --study``;
+404 otherwise), ``/ws`` the WebSocket. The session is a
+:class:`~autocomplete3d.ui.session.FlySession` or, in study mode, a
+:class:`~autocomplete3d.ui.study.StudySession` (the same interface).
 """
 
 from __future__ import annotations
@@ -216,6 +219,12 @@ def create_app(session: FlySession) -> FastAPI:
     @app.get("/api/state")
     async def state() -> JSONResponse:
         return JSONResponse(hub.last_state or session.state_message().to_dict())
+
+    @app.get("/api/study")
+    async def study() -> JSONResponse:
+        if not hasattr(session, "message"):
+            return JSONResponse({"error": "this server runs no study"}, status_code=404)
+        return JSONResponse(session.message().to_dict())
 
     @app.websocket("/ws")
     async def ws_endpoint(ws: WebSocket) -> None:

@@ -133,6 +133,8 @@ class SessionConfig:
         as the server does; off, every step is synchronous and runs are reproducible.
     scene : the scene to fly in (e.g. the demo's primitive); None = a random scene of
         ``n_primitives`` from ``seed``.
+    start_position, start_yaw : where a flight starts (m, world) facing ``start_yaw`` (rad),
+        e.g. a study trial's start; None = :func:`start_pose` south of the scene.
     """
 
     seed: int = 0
@@ -146,8 +148,19 @@ class SessionConfig:
     model: str | None = None
     threaded_assistant: bool = False
     scene: Scene | None = None
+    start_position: tuple[float, float, float] | None = None
+    start_yaw: float = math.pi / 2
 
     def __post_init__(self) -> None:
+        if self.start_position is not None:
+            p = tuple(float(v) for v in self.start_position)
+            if len(p) != 3 or not all(math.isfinite(v) for v in p):
+                raise ValueError(f"start_position must be 3 finite numbers; got "
+                                 f"{self.start_position!r}")
+            object.__setattr__(self, "start_position", p)
+        if not math.isfinite(float(self.start_yaw)):
+            raise ValueError(f"start_yaw must be finite; got {self.start_yaw!r}")
+        object.__setattr__(self, "start_yaw", float(self.start_yaw))
         if self.scene is not None and not isinstance(self.scene, Scene):
             raise ValueError(f"scene must be a Scene or None; got {type(self.scene).__name__}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int):
@@ -280,6 +293,10 @@ class FlySession:
         if scripted is not None:
             s = scripted.start_state(self.vehicle)
             self._start, self._start_yaw = np.asarray(s.position, dtype=float), float(s.yaw)
+        elif cfg.start_position is not None:
+            self._start = np.array(cfg.start_position)
+            self._start_yaw = cfg.start_yaw
+            self.vehicle.initial_state(self._start, self._start_yaw)  # ValueError if not clear
         else:
             self._start, self._start_yaw = start_pose(self.scene, self.params.radius_m)
         self.counters: dict[str, float] = {
@@ -320,6 +337,11 @@ class FlySession:
     def t(self) -> float:
         """Sim time (s)."""
         return self.state.t
+
+    @property
+    def assistant_state(self) -> str:
+        """The assistant's state after the last step (``manual``, ``autopilot``, ...)."""
+        return self._assistant_state
 
     def hello(self) -> m.Hello:
         """The ``hello`` message opening every connection."""

@@ -1,7 +1,7 @@
 // The browser side of the wire protocol (Python: autocomplete3d/ui/messages.py).
 // Builders make every client message; validate() checks a message against /protocol.json.
 
-export const PROTOCOL_VERSION = 1;
+export const PROTOCOL_VERSION = 2;
 
 const unit = (x) => Math.round(Math.max(-1, Math.min(1, Number(x) || 0)) * 1000) / 1000;
 
@@ -14,10 +14,19 @@ export const BUILDERS = {
   record: (action, label = null) => ({ type: "record", action, label }),
   reset: () => ({ type: "reset" }),
   ping: (nonce) => ({ type: "ping", nonce }),
+  study_join: (participantId) => ({ type: "study_join", participant_id: String(participantId) }),
+  study_start: () => ({ type: "study_start" }),
+  // ratings: {subscale: 0-100}; choices: the 15 pair winners in the server's pair order, or null
+  study_tlx: (trial, condition, ratings, choices = null) => ({
+    type: "study_tlx", trial, condition,
+    ratings: Object.fromEntries(Object.entries(ratings).map(([k, v]) => [k, Number(v)])),
+    choices }),
+  study_leave: () => ({ type: "study_leave" }),
 };
 
 /** Server message types this page handles (app.js has one handler for each). */
-export const SERVER_TYPES = ["hello", "state", "suggestion", "completion", "event", "pong", "error"];
+export const SERVER_TYPES = ["hello", "state", "suggestion", "completion", "event", "pong", "error",
+                             "study"];
 
 function splitTop(s, sep) {
   // split on sep outside brackets
@@ -90,5 +99,15 @@ export function examples() {
     BUILDERS.record("stop"),
     BUILDERS.reset(),
     BUILDERS.ping(42),
+    BUILDERS.study_join("P01"),
+    BUILDERS.study_start(),
+    BUILDERS.study_tlx(2, "assisted", { mental_demand: "70", physical_demand: 40,
+      temporal_demand: 55, performance: 20, effort: 65, frustration: 10 }),
+    BUILDERS.study_tlx(1, "manual", { mental_demand: 0, physical_demand: 0, temporal_demand: 0,
+      performance: 100, effort: 0, frustration: 0 },
+      ["mental_demand", "mental_demand", "performance", "effort", "frustration",
+       "physical_demand", "performance", "effort", "frustration", "performance",
+       "effort", "frustration", "performance", "performance", "effort"]),
+    BUILDERS.study_leave(),
   ];
 }
