@@ -23,9 +23,11 @@ from autocomplete3d.geometry.helices import (
     random_helix,
     resample_polyline,
     rounded_rectangle,
+    rounded_rectangle_jac,
     rounded_rectangle_perimeter,
     sample_by_arc_length,
 )
+from autocomplete3d.geometry.init import box_u_from_angle
 from autocomplete3d.geometry.thesis import thesis_local
 from autocomplete3d.types import Shape
 
@@ -122,6 +124,28 @@ def test_rounded_rectangle_limits_perimeter_and_constant_speed():
         np.testing.assert_allclose(xy[0], [a, 0.0], atol=1e-12)
     # Anticlockwise: the first quarter goes up the +x side.
     assert rounded_rectangle(3.0, 2.0, 0.5, np.array([0.1]))[0, 1] > 0
+
+
+@pytest.mark.parametrize("a, b, rc", [(3.0, 2.0, 0.5), (2.0, 5.0, 1.9), (4.0, 4.0, 0.0), (1.0, 3.0, 0.3)])
+def test_rounded_rectangle_derivatives_match_central_differences(a, b, rc):
+    u = np.random.default_rng(0).uniform(-7.0, 14.0, 2000)
+    xy, d = rounded_rectangle_jac(a, b, rc, u)
+    np.testing.assert_allclose(xy, rounded_rectangle(a, b, rc, u), atol=1e-12)
+    h = 1e-6
+    for j, (du, da, db, dr) in enumerate(np.eye(4) * h):
+        fd = (rounded_rectangle(a + da, b + db, rc + dr, u + du)
+              - rounded_rectangle(a - da, b - db, rc - dr, u - du)) / (2 * h)
+        if j == 3 and rc == 0.0:  # rc is clipped at 0: one-sided
+            fd = (rounded_rectangle(a, b, h, u) - rounded_rectangle(a, b, 0.0, u)) / h
+        np.testing.assert_allclose(d[:, :, j], fd, atol=2e-5)
+
+
+@pytest.mark.parametrize("a, b, rc", [(3.0, 2.0, 0.5), (2.0, 5.0, 2.0), (4.0, 4.0, 0.0), (5.0, 1.0, 0.99)])
+def test_box_parameter_from_polar_angle_inverts_the_rectangle(a, b, rc):
+    u = np.random.default_rng(1).uniform(0.0, 2 * math.pi, 3000)
+    xy = rounded_rectangle(a, b, rc, u)
+    got = box_u_from_angle(a, b, rc, np.arctan2(xy[:, 1], xy[:, 0]))
+    np.testing.assert_allclose(np.mod(got - u + math.pi, 2 * math.pi) - math.pi, 0.0, atol=1e-9)
 
 
 def test_thesis_box_equation_traces_the_sharp_rectangle():

@@ -31,6 +31,7 @@ from autocomplete3d.geometry.helices import (
     box_local,
     cone_local,
     cylinder_local,
+    rounded_rectangle_jac,
 )
 from autocomplete3d.geometry.init import Guess, axis_candidates, box_u_from_angle, guess_for_axis
 from autocomplete3d.types import Shape, parse_shape
@@ -163,15 +164,20 @@ def _local_jac(shape: Shape, cone_model: str, d: int, sx: np.ndarray, phase: flo
     n = len(s)
     out = np.zeros((n, 3, 2 + len(sx)))
     if shape is Shape.BOX:
-        loc = _local(shape, cone_model, d, sx, phase, s)
-        h = 1e-6
-        out[:, :, 0] = (_local(shape, cone_model, d, sx, phase + h, s) - loc) / h
-        out[:, :2, 1] = d * out[:, :2, 0] * tau[:, None]
+        a, b = abs(sx[0]) + 1e-9, abs(sx[1]) + 1e-9
+        frac = min(max(sx[2], 0.0), 1.0)
+        rc = frac * min(a, b)
+        xy, dxy = rounded_rectangle_jac(a, b, rc, phase + d * s)
+        loc = np.concatenate([xy, (sx[3] * s)[:, None]], axis=-1)
+        out[:, :2, 0] = dxy[:, :, 0]
+        out[:, :2, 1] = d * dxy[:, :, 0] * tau[:, None]
         out[:, 2, 1] = sx[3] * tau
-        for j, step in ((0, 1e-6 * (1 + abs(sx[0]))), (1, 1e-6 * (1 + abs(sx[1]))), (2, 1e-6)):
-            e = np.array(sx, dtype=float)
-            e[j] += step
-            out[:, :2, 2 + j] = (_local(shape, cone_model, d, e, phase, s)[:, :2] - loc[:, :2]) / step
+        # rc = frac * min(a, b): it follows the smaller half size, and frac inside [0, 1].
+        sa, sb = (1.0 if sx[0] >= 0 else -1.0), (1.0 if sx[1] >= 0 else -1.0)
+        out[:, :2, 2] = sa * (dxy[:, :, 1] + (frac * dxy[:, :, 3] if a < b else 0.0))
+        out[:, :2, 3] = sb * (dxy[:, :, 2] + (frac * dxy[:, :, 3] if a >= b else 0.0))
+        if 0.0 < sx[2] < 1.0:
+            out[:, :2, 4] = min(a, b) * dxy[:, :, 3]
         out[:, 2, 5] = s
         return loc, out
     r, p = sx[0], sx[1]
@@ -255,10 +261,12 @@ class _Model:
                                g.shape_params])
 
     def frame(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        w = np.zeros(3)
-        w[: self.nrot] = x[: self.nrot]
-        rot = self.r0 @ rotation_from_rotvec(w)
-        return rot, self.r0 @ x[self.nrot: self.nrot + 3]
+        key = x[: self.nrot].tobytes()
+        if getattr(self, "_frame_key", None) != key:  # fun and jac come in pairs at one x
+            w = np.zeros(3)
+            w[: self.nrot] = x[: self.nrot]
+            self._frame_key, self._rot = key, self.r0 @ rotation_from_rotvec(w)
+        return self._rot, self.r0 @ x[self.nrot: self.nrot + 3]
 
     def jac(self, x: np.ndarray) -> np.ndarray:
         """Analytic Jacobian (3n, len(x)) of the flattened positions."""
@@ -279,7 +287,7 @@ class _Model:
             cr[:, 2] = a[0] * loc[:, 1] - a[1] * loc[:, 0]
             jac[:, :, j] = cr @ rot.T
         jac[:, :, self.nrot: k] = self.r0
-        jac[:, :, k:] = np.einsum("ab,nbj->naj", rot, dloc)
+        jac[:, :, k:] = np.matmul(rot, dloc)
         return jac.reshape(3 * n, len(x))
 
     def positions(self, x: np.ndarray) -> np.ndarray:

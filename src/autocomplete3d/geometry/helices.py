@@ -235,21 +235,66 @@ def rounded_rectangle(a: float, b: float, rc: float, u: np.ndarray) -> np.ndarra
     ``u`` is 2 pi times the perimeter fraction, anticlockwise from the middle of the +x side.
     """
     rc = min(max(rc, 0.0), a, b)
-    l1, l2, l3 = b - rc, 0.5 * math.pi * rc, a - rc  # first quadrant: side, arc, top half
-    quarter = l1 + l2 + l3
-    ell = np.mod(u, TWO_PI) * (4.0 * quarter / TWO_PI)
-    q = np.minimum(np.floor(ell / quarter), 3.0)
-    f = ell - q * quarter
+    l1, l2 = b - rc, 0.5 * math.pi * rc  # first quadrant: side, arc, then the top half
+    quarter = a + b + (0.5 * math.pi - 2.0) * rc
+    ell = np.mod(u, TWO_PI) * (4.0 / TWO_PI)  # quarters travelled, in [0, 4)
+    q = np.minimum(np.floor(ell), 3.0)
+    alpha = ell - q
     odd = (q == 1) | (q == 3)
-    g = np.where(odd, quarter - f, f)
-    phi = np.clip((g - l1) / max(rc, 1e-12), 0.0, 0.5 * math.pi)
-    on_side = g < l1
-    on_arc = ~on_side & (g < l1 + l2)
-    x = np.where(on_side, a, np.where(on_arc, a - rc + rc * np.cos(phi), a - rc - (g - l1 - l2)))
-    y = np.where(on_side, g, np.where(on_arc, b - rc + rc * np.sin(phi), b))
+    g = np.where(odd, 1.0 - alpha, alpha) * quarter  # distance from the +x side's middle
+    phi = np.clip((g - l1) * (1.0 / max(rc, 1e-12)), 0.0, 0.5 * math.pi)
+    # Each coordinate is its side's value, then the arc's, then the top's, in order along g.
+    x = np.where(g < l1 + l2, a - rc + rc * np.cos(phi), a + l1 + l2 - rc - g)
+    y = np.where(g < l1, g, b - rc + rc * np.sin(phi))
     sx = np.where((q == 1) | (q == 2), -1.0, 1.0)
     sy = np.where(q >= 2, -1.0, 1.0)
     return np.stack([sx * x, sy * y], axis=-1)
+
+
+def rounded_rectangle_jac(a: float, b: float, rc: float, u: np.ndarray
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """Points (n, 2) of :func:`rounded_rectangle` and their analytic derivatives (n, 2, 4) by
+    ``(u, a, b, rc)``, for the box fit's Jacobian.
+
+    In a quadrant the point sits at the fixed fraction ``beta`` of the quarter perimeter
+    ``Q = a + b + (pi/2 - 2) rc``, so ``dP/dtheta = dP/dtheta|_g + T beta dQ/dtheta`` with ``T``
+    the unit tangent of the first-quadrant path. ``rc`` must lie in ``[0, min(a, b)]``.
+    """
+    rc = min(max(rc, 0.0), a, b)
+    l1, l2 = b - rc, 0.5 * math.pi * rc
+    quarter = a + b + (0.5 * math.pi - 2.0) * rc
+    ell = np.mod(u, TWO_PI) * (4.0 / TWO_PI)  # quarters travelled, in [0, 4)
+    q = np.minimum(np.floor(ell), 3.0)
+    alpha = ell - q
+    odd = (q == 1) | (q == 3)
+    beta = np.where(odd, 1.0 - alpha, alpha)
+    g = beta * quarter
+    on_side = g < l1
+    on_arc = ~on_side & (g < l1 + l2)
+    on_top = ~on_side & ~on_arc
+    phi = np.clip((g - l1) / max(rc, 1e-12), 0.0, 0.5 * math.pi)
+    c, s = np.cos(phi), np.sin(phi)
+    n = len(g)
+    px = np.where(on_side, a, np.where(on_arc, a - rc + rc * c, a - rc - (g - l1 - l2)))
+    py = np.where(on_side, g, np.where(on_arc, b - rc + rc * s, b))
+    tx = np.where(on_side, 0.0, np.where(on_arc, -s, -1.0))  # dP/dg, unit speed
+    ty = np.where(on_side, 1.0, np.where(on_arc, c, 0.0))
+    d = np.zeros((n, 2, 4))
+    d[:, 0, 1] = 1.0  # dP/da at fixed g: x moves with a everywhere
+    d[:, 0, 2] = np.where(on_arc, s, np.where(on_top, 1.0, 0.0))
+    d[:, 1, 2] = np.where(on_arc, 1.0 - c, np.where(on_top, 1.0, 0.0))
+    d[:, 0, 3] = np.where(on_arc, c - 1.0 - (1.0 - phi) * s, np.where(on_top, 0.5 * math.pi - 2.0, 0.0))
+    d[:, 1, 3] = np.where(on_arc, s - 1.0 + (1.0 - phi) * c, 0.0)
+    dq = np.array([0.0, 1.0, 1.0, 0.5 * math.pi - 2.0])
+    d += (beta[:, None] * dq[None, :])[:, None, :] * np.stack([tx, ty], axis=-1)[:, :, None]
+    # u moves g by +-4Q/2pi (down the quadrant's mirrored half when odd).
+    gu = np.where(odd, -1.0, 1.0) * (4.0 * quarter / TWO_PI)
+    d[:, 0, 0], d[:, 1, 0] = tx * gu, ty * gu
+    sx = np.where((q == 1) | (q == 2), -1.0, 1.0)
+    sy = np.where(q >= 2, -1.0, 1.0)
+    d[:, 0, :] *= sx[:, None]
+    d[:, 1, :] *= sy[:, None]
+    return np.stack([sx * px, sy * py], axis=-1), d
 
 
 def rounded_rectangle_perimeter(a: float, b: float, rc: float) -> float:

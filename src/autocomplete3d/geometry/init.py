@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from autocomplete3d.geometry.frames import rotation_from_axis
-from autocomplete3d.geometry.helices import TWO_PI, rounded_rectangle
+from autocomplete3d.geometry.helices import TWO_PI
 from autocomplete3d.types import Shape
 
 
@@ -93,11 +93,32 @@ def _rot_z(angle: float) -> np.ndarray:
 
 
 def box_u_from_angle(a: float, b: float, rc: float, angle: np.ndarray) -> np.ndarray:
-    """Perimeter parameter (n,) of the points of a rounded rectangle at polar ``angle``."""
-    u = np.linspace(0.0, TWO_PI, 721)
-    xy = rounded_rectangle(a, b, rc, u)
-    pol = np.unwrap(np.arctan2(xy[:, 1], xy[:, 0]))
-    return np.interp(np.mod(angle, TWO_PI), pol, u)
+    """Perimeter parameter (n,) in ``[0, 2 pi)`` of the points of a rounded rectangle at polar
+    ``angle`` (n,) rad: where the ray from the centre crosses it (closed form, per quadrant)."""
+    rc = min(max(rc, 0.0), a, b)
+    half_pi = 0.5 * math.pi
+    psi = np.mod(angle, TWO_PI)
+    q = np.minimum(np.floor(psi / half_pi), 3.0)
+    f = psi - q * half_pi
+    odd = (q == 1) | (q == 3)
+    f = np.where(odd, half_pi - f, f)  # mirrored into the first quadrant
+    c, s = np.cos(f), np.sin(f)
+    l1, l2 = b - rc, half_pi * rc
+    quarter = a + b + (half_pi - 2.0) * rc
+    cx, cy = a - rc, b - rc  # corner circle centre
+    side = s * a <= c * l1  # the ray meets x = a below the corner
+    top = s * cx >= c * b  # ... or y = b left of it
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g_side = a * s / c
+        g_top = l1 + l2 + cx - b * c / s
+        ec = c * cx + s * cy
+        r = ec + np.sqrt(np.maximum(ec * ec - (cx * cx + cy * cy) + rc * rc, 0.0))
+        phi = np.arctan2(r * s - cy, r * c - cx)
+    g_arc = l1 + rc * np.clip(phi, 0.0, half_pi)
+    g = np.where(side, g_side, np.where(top, g_top, g_arc))
+    alpha = np.clip(g / quarter, 0.0, 1.0)
+    alpha = np.where(odd, 1.0 - alpha, alpha)
+    return np.mod((q + alpha) * half_pi, TWO_PI)
 
 
 def guess_for_axis(t: np.ndarray, positions: np.ndarray, axis: np.ndarray, shape: Shape,
