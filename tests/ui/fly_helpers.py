@@ -196,3 +196,104 @@ class ScriptedPilot:
         except BaseException as exc:  # noqa: BLE001 - reported by the test
             if not self._stop:
                 self.error = exc
+
+
+class StudyServer(FlyServer):
+    """``python -m autocomplete3d fly --study DIR`` as a subprocess (``record_dir`` is the
+    study directory)."""
+
+    def command(self) -> list[str]:
+        return [sys.executable, "-m", "autocomplete3d", "fly", "--no-browser",
+                "--port", str(self.port), "--seed", str(self.seed),
+                "--study", str(self.record_dir), *self.extra]
+
+    def study(self) -> dict:
+        return self.get("/api/study")
+
+
+class StudyPilot:
+    """A simulated participant flying the study's flights through its own WebSocket (a
+    thread): whenever the study is ``flying``, the :class:`SimulatedPilot` of the trial's task
+    (from the participant's ``plan.json``) flies it, a new one for every attempt. With
+    ``crash_first`` the first flight begins by flying straight at the shape (a collision)."""
+
+    def __init__(self, port: int, study_dir: Path, crash_first: bool = False) -> None:
+        self.port, self.study_dir, self.crash_first = port, Path(study_dir), crash_first
+        self.study: dict | None = None
+        self.flights: list[tuple] = []  # (participant, trial, condition, attempt) flown
+        self.error: BaseException | None = None
+        self._stop = False
+        self._thread = None
+
+    def start(self) -> StudyPilot:
+        import threading
+
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop = True
+        if self._thread is not None:
+            self._thread.join(timeout=10)
+
+    def _pilot(self, d: dict):
+        from dataclasses import replace
+
+        from autocomplete3d.sim.pilots import PilotParams, SimulatedPilot
+        from autocomplete3d.sim.vehicle import TUM_SIMULATOR
+        from autocomplete3d.study.plan import TrialSpec
+
+        plan = json.loads((self.study_dir / "participants" / d["participant_id"]
+                           / "plan.json").read_text())
+        spec = next(TrialSpec.from_dict(t) for t in plan["trials"] if t["trial"] == d["trial"])
+        params = replace(PilotParams.preset("expert"), cruise_speed_mps=1.4,
+                         yaw_mode="face_travel", sample_rate_hz=30.0)
+        return SimulatedPilot(params, spec.task, TUM_SIMULATOR, seed=d["trial"])
+
+    def _run(self) -> None:
+        import numpy as np
+        from websockets.sync.client import connect
+
+        from autocomplete3d.sim.vehicle import TUM_SIMULATOR, VehicleState
+        from autocomplete3d.ui import messages as m
+        from autocomplete3d.ui.session import InputConfig
+
+        mapping = InputConfig()
+        try:
+            with connect(f"ws://127.0.0.1:{self.port}/ws", open_timeout=10) as ws:
+                key, pilot, seq, crash = None, None, 0, self.crash_first
+                while not self._stop:
+                    try:
+                        d = json.loads(ws.recv(timeout=0.1))
+                    except TimeoutError:
+                        continue
+                    if d["type"] == "study":
+                        self.study = d
+                        k = (d["participant_id"], d["trial"], d["condition"], d["attempts"])
+                        if d["phase"] == "flying" and k != key:
+                            key, pilot = k, self._pilot(d)
+                            self.flights.append(k)
+                        elif d["phase"] != "flying":
+                            key, pilot = None, None
+                        if d["attempts"] > 0:
+                            crash = False
+                        continue
+                    if d["type"] != "state" or pilot is None or d["collided"]:
+                        continue
+                    seq += 1
+                    if crash:  # the start faces the shape's axis: straight ahead hits it
+                        inp = m.Input(seq=seq, forward=1.0, left=0.0, up=0.0, yaw=0.0)
+                    else:
+                        vs = VehicleState(t=d["t"], position=np.array(d["position"]),
+                                          velocity=np.array(d["velocity"]), yaw=d["yaw"],
+                                          yaw_rate=d["yaw_rate"])
+                        cmd = pilot.step(d["t"], vs)
+                        a = mapping.axes(cmd, TUM_SIMULATOR) if cmd is not None else None
+                        inp = (m.Input(seq=seq, forward=0, left=0, up=0, yaw=0) if a is None
+                               else m.Input(seq=seq, forward=a.forward, left=a.left,
+                                            up=a.up, yaw=a.yaw))
+                    ws.send(m.dumps(inp))
+        except BaseException as exc:  # noqa: BLE001 - reported by the test
+            if not self._stop:
+                self.error = exc

@@ -36,6 +36,15 @@ def _example(cls: type) -> object:
         m.Input: m.Input(seq=3, forward=0.5, left=-1, up=0, yaw=1),
         m.Accept: m.Accept(), m.Reject: m.Reject(), m.Reset: m.Reset(position=(1, 2, 3), yaw=0.5),
         m.Record: m.Record(action="start", label="box"), m.Ping: m.Ping(nonce=9),
+        m.StudyMsg: m.StudyMsg(phase="tlx", participant_id="P01", trial=2, n_trials=5,
+                               condition="assisted", position=1, shape="cone",
+                               instructions="rate it", step=5, n_steps=20, attempts=1,
+                               progress=1.0, subscales=("effort",), pairs=("effort|performance",),
+                               error=None),
+        m.StudyJoin: m.StudyJoin(participant_id="P01"), m.StudyStart: m.StudyStart(),
+        m.StudyTLX: m.StudyTLX(trial=2, condition="manual", ratings={"effort": 55},
+                               choices=("effort",)),
+        m.StudyLeave: m.StudyLeave(),
     }
     return examples[cls]
 
@@ -57,9 +66,15 @@ def test_round_trip_through_json(cls):
 def test_schema_lists_every_message_and_field():
     s = m.schema()
     assert s["version"] == m.PROTOCOL_VERSION
-    assert set(s["client"]) == {"input", "accept", "reject", "record", "reset", "ping"}
+    assert set(s["client"]) == {"input", "accept", "reject", "record", "reset", "ping",
+                                "study_join", "study_start", "study_tlx", "study_leave"}
     assert set(s["server"]) == {"hello", "state", "suggestion", "completion", "event", "pong",
-                                "error"}
+                                "error", "study"}
+    assert s["client"]["study_tlx"]["fields"] == {
+        "trial": "int", "condition": "enum[manual,assisted]", "ratings": "dict[str,float]",
+        "choices": "list[str]|null"}
+    assert s["server"]["study"]["fields"]["phase"] == \
+        "enum[participant,briefing,flying,tlx,complete]"
     assert s["client"]["input"]["fields"] == {"seq": "int", "forward": "float",
                                               "left": "float", "up": "float", "yaw": "float"}
     assert s["client"]["record"]["fields"]["action"] == "enum[start,stop]"
@@ -92,6 +107,16 @@ def test_schema_lists_every_message_and_field():
     ('{"type": "accept", "now": true}', "unknown field(s) ['now']"),
     ('{"type": "record", "action": "pause"}', "record.action must be one of"),
     ('{"type": "record", "action": "start", "label": 3}', "record.label must be a string"),
+    ('{"type": "study_join"}', "missing field(s) ['participant_id']"),
+    ('{"type": "study_join", "participant_id": 7}', "study_join.participant_id must be a string"),
+    ('{"type": "study_tlx", "trial": 1, "condition": "both", "ratings": {}}',
+     "study_tlx.condition must be one of"),
+    ('{"type": "study_tlx", "trial": 1, "condition": "manual", "ratings": {"effort": -1}}',
+     "study_tlx.ratings.effort must be in [0, 100]"),
+    ('{"type": "study_tlx", "trial": 1, "condition": "manual", "ratings": {"effort": "a"}}',
+     "study_tlx.ratings.effort must be a number"),
+    ('{"type": "study_tlx", "trial": 1, "condition": "manual", "ratings": {}, "choices": [1]}',
+     "study_tlx.choices[0] must be a string"),
 ])
 def test_bad_client_messages_are_refused_with_a_reason(text, needle):
     with pytest.raises(ValueError) as err:

@@ -240,10 +240,7 @@ class StudySession:
                              "the flight)")
         if self.phase == "flying":
             return self.flight.handle(msg)
-        if isinstance(msg, m.Input):
-            return []  # sticks are read only while flying
-        raise ValueError(f"{msg.type} is only accepted while flying (the study is at "
-                         f"{self.phase})")
+        return []  # sticks and accept / reject are read only while flying
 
     def _study_request(self, msg: Any) -> None:
         if isinstance(msg, m.StudyJoin):

@@ -4,6 +4,7 @@ import { BUILDERS, PROTOCOL_VERSION, SERVER_TYPES, checkAgainst, examples, valid
 import { PilotInput } from "./input.js";
 import { World3D } from "./scene.js";
 import { Hud } from "./hud.js";
+import { StudyUi } from "./study.js";
 
 const params = new URLSearchParams(location.search);
 const OBSERVER = params.has("observer"); // render and send buttons, but no stick input
@@ -11,7 +12,7 @@ const INPUT_HZ = 30;
 
 const dbg = { connected: false, hellos: 0, sessionId: null, state: null, sent: 0, received: 0,
               errors: [], events: [], suggestion: null, completion: null, buttons: [],
-              xrPresenting: false, protocolProblems: [], pongs: {} };
+              xrPresenting: false, protocolProblems: [], pongs: {}, study: null };
 window.__ac3d = dbg;
 
 let schema = null;
@@ -34,11 +35,13 @@ function send(msg) {
   return true;
 }
 dbg.send = send;
+const study = new StudyUi(send); // shown once the server sends a study message (fly --study)
 dbg.builders = BUILDERS;
 dbg.examples = examples;
 
 function onButton(name, device) {
   dbg.buttons.push([name, device]);
+  if (study.active && (name === "reset" || name === "record")) return; // a study has neither
   if (name === "accept") send(BUILDERS.accept());
   else if (name === "reject") send(BUILDERS.reject());
   else if (name === "reset") send(BUILDERS.reset());
@@ -104,7 +107,15 @@ const handlers = {
     if (msg.kind === "reset") world.clearTrail(), world.clearChangePoints();
   },
   pong(msg) { dbg.pongs[msg.nonce] = performance.now(); },
-  error(msg) { dbg.errors.push(msg.message); console.warn("server dropped a message:", msg.message); },
+  error(msg) {
+    dbg.errors.push(msg.message);
+    console.warn("server dropped a message:", msg.message);
+    if (study.active) study.error(msg.message);
+  },
+  study(msg) {
+    dbg.study = msg;
+    study.update(msg);
+  },
 };
 
 function connect() {
