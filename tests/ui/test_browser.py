@@ -174,6 +174,17 @@ def test_js_protocol_agrees_with_the_python_schema(shared_fly_server, open_page)
           {type: 'record', label: 'box'},
           {type: 'ping'}, {type: 'ping', nonce: 'x'}, {type: 'accept', now: true},
           {type: 'warp'},
+          {type: 'study_join', participant_id: 'P01'}, {type: 'study_join'},
+          {type: 'study_join', participant_id: 7}, {type: 'study_start'},
+          {type: 'study_start', now: 1}, {type: 'study_leave'},
+          {type: 'study_tlx', trial: 1, condition: 'manual', ratings: {effort: 40}},
+          {type: 'study_tlx', trial: 1, condition: 'assisted', ratings: {effort: 40},
+           choices: ['effort']},
+          {type: 'study_tlx', trial: 1, condition: 'both', ratings: {effort: 40}},
+          {type: 'study_tlx', trial: 1.5, condition: 'manual', ratings: {effort: 40}},
+          {type: 'study_tlx', trial: 1, condition: 'manual', ratings: {effort: '40'}},
+          {type: 'study_tlx', trial: 1, condition: 'manual', ratings: {effort: 40}, choices: [3]},
+          {type: 'study_tlx', trial: 1, condition: 'manual'},
         ];
         return {
           examples: p.examples(),
@@ -409,3 +420,103 @@ def test_demo_ui_shows_the_suggestion_and_the_autopilot_in_the_hud(tmp_path, ope
         assert pg.errors == []
     finally:
         srv.stop()
+
+
+def _fill_tlx(pg: Page, ratings: dict[str, int]) -> None:
+    for name, value in ratings.items():
+        pg.page.fill(f"#tlx-{name}", str(value))
+        assert pg.js(f"document.getElementById('tlx-{name}-value').textContent") == str(value)
+
+
+def test_study_in_the_browser_from_participant_id_to_study_complete(tmp_path, open_page):
+    """``fly --study``: the operator enters a participant id in the page; the trial is flown
+    both ways (a simulated participant at the sticks over its own WebSocket, the page only
+    watching), each flight followed by the NASA-TLX form filled in the page; a reload
+    resumes; the files on disk hold it all and ``study analyze`` reports it."""
+    import json
+    import subprocess
+    import sys
+
+    from fly_helpers import StudyPilot, StudyServer, free_port
+
+    root = tmp_path / "study"
+    srv = StudyServer(free_port(), 0, root, "--study-trials", "1",
+                      "--study-revolutions", "0.25").start()
+    pilot = StudyPilot(srv.port, root).start()
+    first_ratings = {"mental_demand": 70, "physical_demand": 35, "temporal_demand": 50,
+                     "performance": 20, "effort": 60, "frustration": 15}
+    second_ratings = {"mental_demand": 30, "physical_demand": 10, "temporal_demand": 25,
+                      "performance": 10, "effort": 25, "frustration": 5}
+    try:
+        pg = open_page(srv.url, query="?observer")
+        pg.wait("window.__ac3d.study && window.__ac3d.study.phase === 'participant'")
+        assert pg.page.is_visible("#study-pid") and not pg.page.is_visible("#rec")
+        pg.page.fill("#study-pid", "bad id")  # refused in the page
+        pg.page.click("#study-join-go")
+        assert "participant id" in pg.page.inner_text("#study-error")
+        pg.js("window.__ac3d.send(window.__ac3d.builders.study_join('-x'))")  # and by the server
+        pg.wait("document.getElementById('study-error').textContent.includes('must be 1-64')")
+        pg.page.fill("#study-pid", "P42")
+        pg.page.click("#study-join-go")
+        pg.wait("window.__ac3d.study.phase === 'briefing'")
+        study = pg.js("window.__ac3d.study")
+        first = study["condition"]
+        head = pg.page.inner_text("#study-head")
+        assert "P42" in head and "Trial 1 of 1" in head and first.upper() in head
+        assert study["shape"] in pg.page.inner_text("#study-text")
+        assert pg.page.inner_text("#study-error") == ""
+        kinds = pg.js("window.__ac3d.hello.scene.primitives.map((p) => p.kind)")
+        assert kinds == [study["shape"]]  # the trial's scene is drawn
+
+        for k, ratings in enumerate((first_ratings, second_ratings)):
+            pg.page.click("#study-start")
+            pg.wait("window.__ac3d.study.phase === 'flying'")
+            assert pg.page.is_visible("#study-strip") and not pg.page.is_visible("#study")
+            pg.wait("window.__ac3d.study.phase === 'tlx'", timeout_s=120)
+            assert pilot.error is None
+            assert pg.page.is_visible("#study-tlx")
+            _fill_tlx(pg, ratings)
+            if k == 1:  # the pairwise weights: refused until all 15 are answered
+                pg.page.check("#study-weights")
+                pg.page.check("input[name='pair-0'][value='mental_demand']")
+                pg.page.click("#study-tlx-go")
+                assert "answer all 15 pairs" in pg.page.inner_text("#study-error")
+                pairs = pg.js("window.__ac3d.study.pairs")
+                for i, pair in enumerate(pairs):
+                    pg.page.check(f"input[name='pair-{i}'][value='{pair.split('|')[1]}']")
+            pg.page.click("#study-tlx-go")
+            if k == 0:
+                pg.wait("window.__ac3d.study.phase === 'briefing'")
+                pg.page.reload()  # a reload resumes at the next step
+                pg.wait("window.__ac3d && window.__ac3d.study && "
+                        "window.__ac3d.study.phase === 'briefing'")
+                second = pg.js("window.__ac3d.study.condition")
+                assert second != first and pg.page.is_visible("#study-start")
+        pg.wait("window.__ac3d.study.phase === 'complete'")
+        assert "Study complete for participant P42" in pg.page.inner_text("#study-text")
+        assert pg.page.is_visible("#study-next")
+        assert pg.errors == []
+    finally:
+        pilot.stop()
+        srv.stop()
+
+    pdir = root / "participants" / "P42"
+    plan = json.loads((pdir / "plan.json").read_text())
+    assert plan["participant_index"] == 0 and plan["trials"][0]["order"] == [first, second]
+    for cond, ratings in ((first, first_ratings), (second, second_ratings)):
+        out = json.loads((pdir / f"t1-{cond}.json").read_text())
+        assert out["completed"] and out["condition"] == cond
+        rows = (pdir / f"t1-{cond}.csv").read_text().splitlines()
+        assert rows[0] == "t,x,y,z,autopilot" and len(rows) == out["samples"] + 1
+        tlx = json.loads((pdir / f"t1-{cond}.tlx.json").read_text())
+        assert tlx["ratings"] == {k: float(v) for k, v in ratings.items()}
+    tlx = json.loads((pdir / f"t1-{second}.tlx.json").read_text())
+    assert tlx["weights"]["mental_demand"] == 0 and tlx["weights"]["frustration"] == 5
+    assert tlx["weighted"] == pytest.approx(
+        sum(tlx["weights"][k] * v for k, v in second_ratings.items()) / 15)
+    done = subprocess.run([sys.executable, "-m", "autocomplete3d", "study", "analyze",
+                           str(root)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((root / "report" / "summary.json").read_text())
+    assert (summary["kind"], summary["pairs"], summary["tlx"]["forms"]) == ("human", 1, 2)
+    assert "NASA-TLX" in (root / "report" / "report.md").read_text()
