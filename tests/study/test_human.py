@@ -160,3 +160,61 @@ def test_analyze_builds_the_report_with_tlx(tmp_path):
     assert (tmp_path / "report" / "trajectories.png").exists()
     with (tmp_path / "report" / "trials.csv").open() as fh:
         assert len(list(csv.DictReader(fh))) == 8
+
+
+def test_open_study_reuses_an_existing_study_and_refuses_a_different_one(tmp_path):
+    from autocomplete3d.study.human import open_study
+
+    assert open_study(tmp_path / "new")["n_trials"] == 5  # defaults for a new study
+    init_study(tmp_path / "s", seed=4, n_trials=2)
+    assert (open_study(tmp_path / "s")["seed"], open_study(tmp_path / "s")["n_trials"]) == (4, 2)
+    assert open_study(tmp_path / "s", seed=4)["n_trials"] == 2
+    with pytest.raises(ValueError, match="not 4 and 3"):
+        open_study(tmp_path / "s", n_trials=3)
+
+
+def test_join_participant_numbers_participants_in_order_and_counts_steps(tmp_path):
+    from autocomplete3d.study.human import check_participant_id, join_participant, steps_done
+
+    init_study(tmp_path, seed=2, n_trials=2)
+    a = join_participant(tmp_path, "A")
+    b = join_participant(tmp_path, "B")
+    assert (a[0].pilot_index, b[0].pilot_index) == (0, 1)
+    assert [s.to_dict() for s in join_participant(tmp_path, "A")] == [s.to_dict() for s in a]
+    assert steps_done(tmp_path, "A") == (0, 8)
+    cond = a[0].order[0]
+    _fly(tmp_path, "A", a[0], cond, square_path(2.0, 1))
+    assert steps_done(tmp_path, "A") == (1, 8)
+    save_tlx(tmp_path, "A", 1, cond, RATINGS)
+    assert steps_done(tmp_path, "A") == (2, 8)
+    assert check_participant_id("P-01.x") == "P-01.x"
+    for bad in ("", "-a", "a b", "../a", "x" * 65, 7):
+        with pytest.raises(ValueError, match="participant id must be"):
+            check_participant_id(bad)
+
+
+def test_an_interrupted_flight_is_kept_and_its_collisions_count(tmp_path):
+    init_study(tmp_path, seed=1, n_trials=1)
+    spec = participant_plan(tmp_path, "P", 0)[0]
+    cond = spec.order[0]
+    rec = HumanTrialRecorder(tmp_path, "P", spec, cond)
+    rec.sample(0.0, [1, 2, 3])
+    rec.collision()
+    rec.sample(1.0, [1, 2, 3])
+    rec.sample(2.0, [1, 2, 4])
+    rec.abort()  # the participant left (or the program stopped) mid-flight
+    assert next_step(tmp_path, "P").action == "fly"
+    pdir = tmp_path / "participants" / "P"
+    rec = HumanTrialRecorder(tmp_path, "P", spec, cond)
+    assert rec.collisions == 1
+    kept = (pdir / f"t1-{cond}.interrupted1.csv").read_text().splitlines()
+    assert kept == ["t,x,y,z,autopilot", "1.0000,1.0000,2.0000,3.0000,0",
+                    "2.0000,1.0000,2.0000,4.0000,0"]
+    rec.sample(5.0, [0, 0, 1])
+    rec.collision()  # numbering goes on after the kept attempt
+    assert (pdir / f"t1-{cond}.attempt2.csv").exists()
+    assert (pdir / f"t1-{cond}.attempt1.csv").read_text().count("\n") == 2
+    for k, p in enumerate(square_path(2.0, 1)):
+        rec.sample(10.0 + 0.1 * k, p)
+    out = json.loads(rec.finish().read_text())
+    assert out["collisions"] == 2 and out["completed"]

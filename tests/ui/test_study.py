@@ -306,3 +306,23 @@ def test_bad_study_options_are_one_line_errors(tmp_path):
                            "--port", str(free_port()), "--study", str(tmp_path / "s2"),
                            "--study-trials", "3"], capture_output=True, text=True, timeout=60)
     assert done.returncode != 0 and "not 4 and 3" in done.stderr
+
+
+def test_leaving_mid_flight_keeps_the_rows_and_the_flight_is_flown_again(tmp_path):
+    s = _session(tmp_path)
+    s.handle(m.StudyJoin(participant_id="P01"))
+    cond = s.step_info.condition
+    s.handle(m.StudyStart())
+    for k in range(30):
+        s.handle(m.Input(seq=k + 1, forward=0.0, left=0.5, up=0.0, yaw=0.0))
+        s.step()
+    s.handle(m.StudyLeave())
+    assert [x.phase for x in s.step() if isinstance(x, m.StudyMsg)] == ["participant"]
+    s.handle(m.StudyJoin(participant_id="P01"))
+    s.step()
+    assert (s.phase, s.step_info.condition) == ("briefing", cond)
+    s.handle(m.StudyStart())
+    pdir = tmp_path / "study" / "participants" / "P01"
+    rows = (pdir / f"t1-{cond}.interrupted1.csv").read_text().splitlines()
+    assert len(rows) == 1 + 31  # the start sample and one a tick
+    assert s.message().attempts == 0

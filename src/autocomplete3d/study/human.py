@@ -9,6 +9,8 @@ Files (everything plain text, written as it happens, one study per directory)::
     DIR/participants/<pid>/t<k>-<cond>.csv       the flight: t,x,y,z,autopilot (s, m, 0/1),
                                                  one flushed row per sample
     DIR/participants/<pid>/t<k>-<cond>.attempt<j>.csv   a flight ended by a collision
+    DIR/participants/<pid>/t<k>-<cond>.interrupted<j>.csv   a flight never finished (the
+                                                 program stopped, the participant left)
     DIR/participants/<pid>/t<k>-<cond>.json      the outcome, written when the flight ends
     DIR/participants/<pid>/t<k>-<cond>.tlx.json  the NASA-TLX form filled in after it
 
@@ -202,6 +204,10 @@ class HumanTrialRecorder:
     spec : the trial (from :func:`participant_plan`).  condition : ``manual``/``assisted``.
     vehicle_radius_m : airframe radius for the clearance, m.
     overwrite : replace a finished flight of the same trial and condition.
+
+    A flight of this trial and condition that was started but never finished is kept: its
+    rows as ``.interrupted<j>.csv``, and its collisions (attempt files) count towards this
+    flight's, whose attempt files continue their numbering.
     """
 
     def __init__(self, study_dir: str | Path, participant_id: str, spec: TrialSpec,
@@ -217,6 +223,12 @@ class HumanTrialRecorder:
         self.position = spec.order.index(condition) + 1
         self.vehicle_radius_m = float(vehicle_radius_m)
         self.collisions = 0
+        if not overwrite:  # a flight interrupted earlier (crash, participant left): keep it
+            self.collisions = len(list(self.dir.glob(f"{self.stem}.attempt*.csv")))
+            partial = self.dir / f"{self.stem}.csv"
+            if partial.exists():
+                k = len(list(self.dir.glob(f"{self.stem}.interrupted*.csv"))) + 1
+                os.replace(partial, self.dir / f"{self.stem}.interrupted{k}.csv")
         self.suggestion: str | None = None
         self.suggested_at: float | None = None
         self.accepted_at: float | None = None

@@ -27,7 +27,7 @@ export class StudyUi {
     $("study-weights").addEventListener("change", (e) => {
       $("study-pairs").classList.toggle("hidden", !e.target.checked);
     });
-    for (const id of ["study-leave", "study-next"]) {
+    for (const id of ["study-leave", "study-next", "study-abort"]) {
       $(id).addEventListener("click", (e) => { e.target.blur(); this.send(BUILDERS.study_leave()); });
     }
   }
@@ -122,7 +122,7 @@ export class StudyUi {
     $("study-text").textContent = m.instructions;
     if (ph === "tlx") this.buildTlx(m);
     if (ph === "flying") {
-      $("study-strip").textContent = `Trial ${m.trial}/${m.n_trials} · ${cond} · ${m.shape} · ` +
+      $("study-strip-text").textContent = `Trial ${m.trial}/${m.n_trials} · ${cond} · ${m.shape} · ` +
         `${Math.round(100 * m.progress)} % covered` + (m.attempts ? ` · attempt ${m.attempts + 1}` : "");
       $("study-strip").className = `panel study-${m.condition}`;
     }
