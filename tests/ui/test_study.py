@@ -10,6 +10,7 @@ import math
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -326,3 +327,53 @@ def test_leaving_mid_flight_keeps_the_rows_and_the_flight_is_flown_again(tmp_pat
     rows = (pdir / f"t1-{cond}.interrupted1.csv").read_text().splitlines()
     assert len(rows) == 1 + 31  # the start sample and one a tick
     assert s.message().attempts == 0
+
+
+def test_an_assisted_flight_accepted_and_completed_by_the_autopilot(tmp_path):
+    """Study seed 0, participant 0: trial 1 is a box flown assisted first. A simulated
+    participant flies it by hand and accepts the shipped model's right suggestion; the
+    autopilot flies the rest, and the flight ends only once it has handed back."""
+    from autocomplete3d.sim.pilots import PilotParams, SimulatedPilot
+    from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command
+    from autocomplete3d.study.human import load_human_study
+    from autocomplete3d.ui.session import InputConfig
+
+    s = StudySession(StudyConfig(study_dir=str(tmp_path / "study"), n_trials=1, seed=0,
+                                 session=SessionConfig()))
+    s.handle(m.StudyJoin(participant_id="P01"))
+    ns = s.step_info
+    assert (ns.condition, ns.spec.shape.value) == ("assisted", "box")
+    s.handle(m.StudyStart())
+    s.step()
+    pilot = SimulatedPilot(replace(PilotParams.preset("intermediate"), sample_rate_hz=30.0),
+                           ns.spec.task, TUM_SIMULATOR, seed=1)
+    mapping, kinds, n = InputConfig(), [], 0
+    while s.phase == "flying" and n < 60 * 150:
+        if n % 2 == 0:  # the pilot's 30 Hz
+            st = s.flight.state
+            a = mapping.axes(pilot.step(st.t, st) or Command.hover(), TUM_SIMULATOR)
+            s.handle(m.Input(seq=n, forward=a.forward, left=a.left, up=a.up, yaw=a.yaw))
+        for msg in s.step():
+            if isinstance(msg, m.Suggestion) and msg.active and msg.shape == "box":
+                s.handle(m.Accept())
+            elif isinstance(msg, m.EventMsg):
+                kinds.append(msg.kind)
+                if msg.kind == "accepted":
+                    pilot.hand_over()
+                elif msg.state_from == "autopilot" and not pilot.engaged:
+                    pilot.take_back()
+        n += 1
+    assert s.phase == "tlx"
+    assert kinds[:3] == ["suggested", "accepted", "completed"]
+    pdir = tmp_path / "study" / "participants" / "P01"
+    out = json.loads((pdir / "t1-assisted.json").read_text())
+    assert out["suggested"] == "box" and out["accepted_at_s"] > out["suggested_at_s"] - 0.01
+    rows = np.loadtxt(pdir / "t1-assisted.csv", delimiter=",", skiprows=1)
+    auto = rows[:, 4] > 0.5
+    assert auto.any() and not auto[-1]  # the autopilot flew, then handed back
+    assert Coverage(ns.spec.task).update(rows[0, 1:4]) == pytest.approx(0.0, abs=0.05)
+    angle = ns.spec.task.orbit_angle(rows[:, 1:4])
+    assert angle[-1] >= 2 * math.pi and angle[-2] < 2 * math.pi + 0.2
+    records, *_ = load_human_study(tmp_path / "study")
+    (rec,) = records
+    assert rec.accepted and rec.suggestion_right and 0.2 < rec.hand_fraction < 0.9
