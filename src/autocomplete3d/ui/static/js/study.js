@@ -118,7 +118,7 @@ export class StudyUi {
     const where = m.trial ? `Trial ${m.trial} of ${m.n_trials} · ${cond} (flight ${m.position} of 2) · ${m.shape}` : "";
     $("study-head").textContent = m.participant_id
       ? `Participant ${m.participant_id}${where ? " · " + where : ""} · step ${Math.min(m.step + 1, m.n_steps)} of ${m.n_steps}`
-      : "NASA-TLX study";
+      : "Human study";
     $("study-text").textContent = m.instructions;
     if (ph === "tlx") this.buildTlx(m);
     if (ph === "flying") {
