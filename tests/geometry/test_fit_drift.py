@@ -144,3 +144,31 @@ def test_golden_simulated_flight(shape):
     centre = prim.pose.world_from_local(np.array([[0.0, 0.0, 0.0]]))[0]
     off = p.translation - centre
     assert np.linalg.norm(off - (off @ p.axis) * p.axis) < 0.15 * size
+
+
+def test_tilt_prior_keeps_a_wandering_level_orbit_upright():
+    """Over a partial turn a tilted axis and a climb look alike; the prior on the tilt from
+    ``up`` (weighted against the pilot's wander) pulls a level orbit's axis towards vertical,
+    the more the narrower it is (the default's effect on flights is in bench_fit.py)."""
+    tilt = {0.03: [], 0.15: [], None: []}
+    for seed in range(6):
+        t, x = _pilot_like(0.0, seed, wander_m=0.25)
+        sel = t >= -10.0  # about 230 deg
+        for prior in tilt:
+            p = fit_helix(t[sel], x[sel], "cylinder", tilt_prior_rad=prior).params
+            tilt[prior].append(math.degrees(math.acos(min(1.0, abs(float(p.axis[2]))))))
+    assert np.mean(tilt[0.03]) < np.mean(tilt[0.15]) <= np.mean(tilt[None])
+    assert np.mean(tilt[0.03]) < 0.5 * np.mean(tilt[None])
+
+
+def test_tilt_prior_does_not_bias_a_clean_tilted_orbit():
+    rot = np.array([[1.0, 0.0, 0.0], [0.0, math.cos(0.5), -math.sin(0.5)],
+                    [0.0, math.sin(0.5), math.cos(0.5)]])  # 29 deg from vertical
+    true = HelixParams(Shape.CYLINDER, rot, [0, 0, 5], radius_m=3.0, pitch_m_per_rad=0.1,
+                       angular_rate_radps=0.3, t_ref_s=0.0)
+    t = np.linspace(-math.radians(220) / 0.3, 0.0, 300)
+    x = true.positions_at(t) + np.random.default_rng(2).normal(scale=0.01, size=(300, 3))
+    p = fit_helix(t, x, "cylinder").params
+    assert abs(float(p.axis @ true.axis)) > math.cos(math.radians(1.0))
+    with pytest.raises(ValueError, match="tilt_prior_rad"):
+        fit_helix(t, x, "cylinder", tilt_prior_rad=-1.0)

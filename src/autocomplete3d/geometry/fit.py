@@ -40,6 +40,8 @@ from autocomplete3d.types import Shape, parse_shape
 DEFAULT_CONE_MODEL = "linear"
 #: A robust pass runs when the 99th percentile sample distance exceeds this many medians.
 OUTLIER_RATIO = 3.5
+#: One-sigma prior (rad) on the orbit axis's tilt from the world vertical.
+TILT_PRIOR_RAD = 0.15
 #: Fewest samples accepted by the fitters.
 MIN_POINTS = 8
 #: Coordinates beyond this (m) are a unit or parsing mistake, not a flight.
@@ -516,6 +518,29 @@ def _penalised(fun, jac, rows: dict[int, float], nx: int):
     return f, j
 
 
+def _tilt_prior(m: _Model, fun, jac, up: np.ndarray, w: float):
+    """``fun``/``jac`` with rows ``w (I - up up^T) axis`` appended: ``w sin(tilt)`` in norm."""
+    proj = np.eye(3) - np.outer(up, up)
+    nrot = m.nrot
+
+    def f(p):
+        rot, _ = m.frame(p)
+        return np.concatenate([fun(p), w * (proj @ rot[:, 2])])
+
+    def j(p):
+        rot, _ = m.frame(p)
+        w3 = np.zeros(3)
+        w3[:nrot] = p[:nrot]
+        jr = _right_jacobian(w3)
+        rows = np.zeros((3, len(p)))
+        for k in range(nrot):  # d(R e_z)/dw_k = R ((J_r e_k) x e_z)
+            a = jr[:, k]
+            rows[:, k] = w * (proj @ (rot @ np.array([a[1], -a[0], 0.0])))
+        return np.vstack([jac(p), rows])
+
+    return f, j
+
+
 # -- the fitter ---------------------------------------------------------------------------------
 def fit_helix(
     t: np.ndarray,
@@ -531,6 +556,7 @@ def fit_helix(
     evidence: float = 2.0,
     up: np.ndarray | None = (0.0, 0.0, 1.0),
     max_points: int = 300,
+    tilt_prior_rad: float | None = TILT_PRIOR_RAD,
 ) -> FitResult:
     """Fit a partial motion to a placed helix of kind ``shape``.
 
@@ -545,6 +571,9 @@ def fit_helix(
     cone_model : ``"linear"`` or ``"exponential"`` cone radius.
     n_starts : at most this many starts are optimised (best initial error first); later ones
         only run while the fit so far looks poor (rmse > 5 % of the size).
+    tilt_prior_rad : one-sigma Gaussian prior (rad) on the axis's tilt from ``up`` (objects
+        stand on the ground; over a partial turn a tilted axis and a climb look alike), its
+        weight set against the pilot's wander; ``None`` (or ``up=None``) for no prior.
     """
     sh = parse_shape(shape)
     if method not in ("trf", "lm", "dogbox"):
@@ -561,6 +590,8 @@ def fit_helix(
         if up.shape != (3,) or not np.all(np.isfinite(up)) or not np.linalg.norm(up) > 0:
             raise ValueError(f"up must be a non-zero finite (3,) vector or None, got {up!r}")
         up = up / np.linalg.norm(up)
+    if tilt_prior_rad is not None and not (math.isfinite(tilt_prior_rad) and tilt_prior_rad > 0):
+        raise ValueError(f"tilt_prior_rad must be a positive angle or None, got {tilt_prior_rad!r}")
     if int(max_points) < MIN_POINTS:
         raise ValueError(f"max_points must be >= {MIN_POINTS}, got {max_points!r}")
     t_all, x_all = check_motion(t, positions)
@@ -600,11 +631,19 @@ def fit_helix(
 
     robust: bool | None = None  # decided once, on the first plain pass
 
+    tilt_w = 0.0  # weight of the tilt prior rows, set after the first fit
+
+    def extras(m: _Model, fun, jac, hold, nx):
+        if hold:
+            fun, jac = _penalised(fun, jac, hold, nx)
+        if tilt_w > 0:
+            fun, jac = _tilt_prior(m, fun, jac, up, tilt_w)
+        return fun, jac
+
     def solve(m: _Model, x0: np.ndarray, hold: dict[int, float] | None = None):
         nonlocal f_scale, robust
         fun, jac = (lambda p: (m.positions(p) - xc).ravel()), m.jac
-        if hold:
-            fun, jac = _penalised(fun, jac, hold, len(x0))
+        fun, jac = extras(m, fun, jac, hold, len(x0))
         r = least_squares(fun, x0, jac=jac, **kw)
         ne = r.nfev
         if robust is None and loss != "linear":
@@ -616,8 +655,7 @@ def fit_helix(
                 d = np.linalg.norm(r.fun[: 3 * len(xc)].reshape(-1, 3), axis=1)
                 f_scale = max(float(np.median(d)), 1e-6 * (1.0 + float(np.ptp(xc))))
             fun, jac = _robust_problem(m, xc, loss, f_scale)
-            if hold:
-                fun, jac = _penalised(fun, jac, hold, len(x0))
+            fun, jac = extras(m, fun, jac, hold, len(x0))
             r = least_squares(fun, r.x, jac=jac, **kw)
             ne += r.nfev
         return r, ne
@@ -635,6 +673,16 @@ def fit_helix(
         if math.sqrt(float(np.sum(e * e)) / len(t)) < 0.05 * max(size, 1e-9) and best[2].success:
             break
     _, m, r = best
+    n3 = 3 * len(xc)
+    if tilt_prior_rad is not None and up is not None:
+        # Posterior weight: the data's cost counts each correlated stretch of the pilot's
+        # wander once, so the prior row is sigma * sqrt(correlation length) / prior sigma.
+        res = r.fun[:n3].reshape(-1, 3)
+        sigma2 = float(np.sum(res * res)) / max(n3 - len(r.x), 1)
+        tilt_w = math.sqrt(sigma2 * correlation_length(res)) / float(tilt_prior_rad)
+        if retime < 1:
+            r, ne = solve(m, r.x)
+            nfev += ne
     for _ in range(int(retime)):  # sample parameters from the geometry, not the clock
         m = m.with_tau(m.retimed(r.x, xc))
         r, ne = solve(m, r.x)
@@ -645,7 +693,9 @@ def fit_helix(
         # it stands out of the pilot's wander, judged with the residuals' correlation length.
         res = m.positions(r.x) - xc
         corr = correlation_length(res)
-        std = param_std_from_jacobian(r.jac[: 3 * len(xc)], r.fun[: 3 * len(xc)], names)
+        # Posterior std: the Jacobian's rows include the tilt prior's, which tell a climb from
+        # a tilted axis (alike over a partial turn: a level orbit would look like a climb).
+        std = param_std_from_jacobian(r.jac, r.fun[:n3], names)
         cand = ["pitch_m_per_rad"] + (["radius_slope"] if "radius_slope" in names else [])
         hold = {}
         for name in cand:
@@ -666,7 +716,6 @@ def fit_helix(
             r, ne = solve(m, x1, hold)
             nfev += ne
             r.x[list(hold)] = 0.0
-    n3 = 3 * len(xc)
     params = _params_from_x(m, r.x, origin, float(t[-1]))
     xc_all = x_all - origin
     m_all = m.with_tau(t_all - t_all[-1])
