@@ -166,6 +166,62 @@ def test_short_arc_and_heavy_noise_are_flagged_unreliable():
     assert good.reliable and good.reason == ""
 
 
+@pytest.mark.parametrize("shape", list(Shape))
+def test_a_clean_half_turn_is_reliable(shape):
+    true = random_helix(np.random.default_rng(21), shape, tilt=False, t_ref_s=0.0)
+    if shape is Shape.CONE:  # narrowing upward, as cones stand
+        true = HelixParams(Shape.CONE, np.eye(3), [0, 0, 5], radius_m=3.0, pitch_m_per_rad=0.2,
+                           radius_slope=-0.3, angular_rate_radps=0.3, t_ref_s=0.0)
+    t, x = _partial(true, math.pi, noise=0.02, seed=5)
+    fit = fit_helix(t, x, shape)
+    assert fit.reliable and fit.reason == "", fit.reason
+    assert fit.completion_std_rel < 0.03
+
+
+def test_a_short_noisy_climb_is_unreliable_because_its_completion_is_uncertain():
+    """125 deg with 10 cm noise: every sample is close to the fitted curve (rms under 5 % of
+    the radius), but the climb and the far side of the orbit are poorly pinned down."""
+    true = HelixParams(Shape.CYLINDER, np.eye(3), [0, 0, 5], radius_m=4.0, pitch_m_per_rad=0.05,
+                       angular_rate_radps=0.3, t_ref_s=0.0)
+    for seed in range(3):
+        t, x = _partial(true, math.radians(125), n=150, noise=0.1, seed=seed)
+        fit = fit_helix(t, x, "cylinder", evidence=0.0)
+        assert fit.rmse < 0.05 * 4.0
+        assert not fit.reliable and "completion is uncertain" in fit.reason
+        assert fit.completion_std_rel > 0.12
+
+
+def test_completion_spread_grows_with_noise_and_shrinks_with_arc():
+    true = HelixParams(Shape.CYLINDER, np.eye(3), [0, 0, 5], radius_m=4.0, pitch_m_per_rad=0.05,
+                       angular_rate_radps=0.3, t_ref_s=0.0)
+    spread = {}
+    for arc in (150, 300):
+        for noise in (0.02, 0.2):
+            t, x = _partial(true, math.radians(arc), noise=noise, seed=7)
+            spread[arc, noise] = fit_helix(t, x, "cylinder", evidence=0.0).completion_std_rel
+    assert spread[150, 0.2] > 5 * spread[150, 0.02]
+    assert spread[150, 0.2] > 1.5 * spread[300, 0.2]
+
+
+def test_completion_spread_is_calibrated_on_repeated_noisy_fits():
+    """White noise: the predicted across-path spread of the next revolution matches the rms
+    across-path distance of the fitted revolutions from the true one (within 40 %)."""
+    true = HelixParams(Shape.CYLINDER, np.eye(3), [1, 2, 5], radius_m=3.0, pitch_m_per_rad=0.05,
+                       angular_rate_radps=0.4, t_ref_s=0.0)
+    s = np.linspace(0.0, 2 * math.pi, 400)
+    ref = true.points(s)
+    pred, got = [], []
+    for seed in range(30):
+        t, x = _partial(true, math.radians(180), n=200, noise=0.1, seed=100 + seed)
+        fit = fit_helix(t, x, "cylinder", evidence=0.0, tilt_prior_rad=None, loss="linear", retime=0)
+        pts = fit.params.points(s)
+        d = np.min(np.linalg.norm(pts[:, None, :] - ref[None, :, :], axis=2), axis=1)
+        got.append(np.mean(d**2))
+        pred.append(fit.completion_std_rel**2)
+    ratio = math.sqrt(np.mean(pred)) * 3.0 / math.sqrt(np.mean(got))
+    assert 0.6 < ratio < 1.4, ratio
+
+
 def test_thesis_baseline_fits_one_noise_free_turn():
     """Its own assumption (one turn observed): close. Its parameter t is the angle about the
     PCA centroid, which is off the axis for an incomplete turn, so it is not exact."""

@@ -71,12 +71,21 @@ def parameter_names(shape: Shape | str, cone_model: str = "linear") -> tuple[str
 
 @dataclass(frozen=True)
 class ReliabilityConfig:
-    """Thresholds of :attr:`FitResult.reliable` (SI units)."""
+    """Thresholds of :attr:`FitResult.reliable` (SI units).
+
+    ``max_completion_std_rel`` (spread of the completion from the parameter covariance, see
+    :func:`completion_spread`) and ``max_rmse_ratio`` (rms residual over the size: the
+    pilot's wander, which the fit cannot tell from the orbit) were calibrated together on 90
+    simulated flights (``benchmarks/bench_fit.py --seed 0``, cut after 200-300 deg): the pair
+    keeping most flights with completion error <= 0.25 reliable (86 %) while at most 3 % of
+    the reliable ones exceed it. Held-out seeds are reported by the benchmark.
+    """
 
     min_arc_rad: float = math.radians(120.0)
-    max_rmse_ratio: float = 0.15
+    max_rmse_ratio: float = 0.05
     max_size_rel_std: float = 0.25
     max_axis_std_rad: float = math.radians(15.0)
+    max_completion_std_rel: float = 0.08
     min_size_m: float = 0.3
     max_size_m: float = 100.0
 
@@ -98,6 +107,9 @@ class FitResult:
     axis; ``param_std`` one-sigma uncertainties from the Jacobian, ``(J^T J)^-1 sigma^2``, keyed
     by :func:`parameter_names` plus derived ``axis_rad`` (tilt of the axis) and ``size_rel``.
     ``reason`` is ``""`` when ``reliable``, otherwise sentences saying why not.
+    ``completion_std_rel`` is the one-sigma spread, across the path and over the fitted size,
+    of the next revolution implied by the parameter covariance (:func:`completion_spread`):
+    how far the completion may stray because the partial motion leaves the orbit uncertain.
     """
 
     params: HelixParams
@@ -114,6 +126,7 @@ class FitResult:
     residual_m: np.ndarray
     method: str
     loss: str
+    completion_std_rel: float = math.nan
 
 
 # -- input checks -------------------------------------------------------------------------------
@@ -358,7 +371,7 @@ def _data_arc(params: HelixParams, positions: np.ndarray) -> float:
 
 
 def assess(params: HelixParams, rmse: float, arc_rad: float, std: dict[str, float],
-           success: bool, config: ReliabilityConfig) -> str:
+           success: bool, config: ReliabilityConfig, completion_std_rel: float = math.nan) -> str:
     """Reasons (``""`` if none) why a fit should not be trusted."""
     reasons = []
     size = params.size_m
@@ -377,6 +390,9 @@ def assess(params: HelixParams, rmse: float, arc_rad: float, std: dict[str, floa
         reasons.append(f"the fitted size is uncertain ({100 * std['size_rel']:.0f}% std)")
     if std.get("axis_rad", 0.0) > config.max_axis_std_rad:
         reasons.append(f"the fitted axis is uncertain ({math.degrees(std['axis_rad']):.0f} deg std)")
+    if not completion_std_rel <= config.max_completion_std_rel and math.isfinite(completion_std_rel):
+        reasons.append(f"the completion is uncertain ({100 * completion_std_rel:.0f}% of the size, "
+                       f"one sigma; allowed {100 * config.max_completion_std_rel:.0f}%)")
     return "; ".join(reasons)
 
 
@@ -393,7 +409,7 @@ def _derived_std(shape: Shape, std: dict[str, float], params: HelixParams) -> di
 def finish(shape: Shape, params: HelixParams, x: np.ndarray, fun: np.ndarray, jac: np.ndarray,
            positions: np.ndarray, cost: float, success: bool, message: str, nfev: int,
            names: tuple[str, ...], method: str, loss: str, config: ReliabilityConfig,
-           fun_w: np.ndarray | None = None) -> FitResult:
+           fun_w: np.ndarray | None = None, completion_std_rel: float = math.nan) -> FitResult:
     """Assemble a :class:`FitResult` (shared with the thesis baseline).
 
     ``fun`` (3n,) are the plain residuals (model - data); ``jac`` and ``fun_w`` the Jacobian
@@ -406,11 +422,49 @@ def finish(shape: Shape, params: HelixParams, x: np.ndarray, fun: np.ndarray, ja
     if shape is not None and "rot_x_rad" in std:
         std = _derived_std(shape, std, params)
     arc = _data_arc(params, positions)
-    reason = assess(params, rmse, arc, std, success, config)
+    reason = assess(params, rmse, arc, std, success, config, completion_std_rel)
     return FitResult(params=params, x=np.asarray(x, dtype=float).copy(), cost=float(cost),
                      rmse=rmse, success=bool(success), message=str(message), nfev=int(nfev),
                      param_std=std, reliable=not reason, reason=reason, arc_rad=arc,
-                     residual_m=dist, method=method, loss=loss)
+                     residual_m=dist, method=method, loss=loss,
+                     completion_std_rel=float(completion_std_rel))
+
+
+def completion_spread(model: _Model, x: np.ndarray, jac: np.ndarray, fun_data: np.ndarray,
+                      corr: float, size_m: float, fixed: tuple[int, ...] = (),
+                      n_points: int = 48) -> float:
+    """One-sigma spread (fraction of ``size_m``) of the next revolution across its path.
+
+    The parameter covariance ``(J^T J)^+ sigma^2 corr`` (``jac`` the solver's, prior rows
+    included; ``corr`` the residuals' correlation length: a pilot's wander is not white) is
+    pushed through the model's Jacobian at travelled angles ``s`` in ``[0, 2 pi]`` (fixed ``s``:
+    the rate does not move the path), keeping the part across the path (along it the
+    completion is only early or late). Parameters ``fixed`` (held by a decision) have no
+    spread. The rms over the revolution, over ``size_m``.
+    """
+    k = model.nrot + 3
+    omega = float(x[k + 1])
+    if not (abs(omega) > 1e-9 and size_m > 0):
+        return math.inf
+    free = np.setdiff1d(np.arange(jac.shape[1]), np.asarray(fixed, dtype=int))
+    jac = jac[:, free]
+    m, n = jac.shape
+    sigma2 = float(fun_data @ fun_data) / max(len(fun_data) - n, 1)
+    lam, vec = np.linalg.eigh(jac.T @ jac)
+    tol = max(float(lam[-1]), 0.0) * max(m, n) * 1e-12
+    inv = np.where(lam > tol, 1.0 / np.maximum(lam, tol), 0.0)
+    cov = (vec * inv) @ vec.T * (sigma2 * corr)
+    s = np.linspace(0.0, TWO_PI, n_points)
+    mf = model.with_tau(s / omega)
+    jf = mf.jac(x).reshape(n_points, 3, -1)
+    jf[:, :, k + 1] = 0.0
+    jf = jf[:, :, free]
+    pts = mf.positions(x)
+    tan = np.gradient(pts, axis=0)
+    tan /= np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-12)
+    jn = jf - tan[:, :, None] * np.einsum("ni,nij->nj", tan, jf)[:, None, :]  # across the path
+    var = np.einsum("nij,jk,nik->n", jn, cov, jn)
+    return float(math.sqrt(max(float(np.mean(var)), 0.0)) / size_m)
 
 
 # -- robust loss per point ---------------------------------------------------------------------
@@ -722,8 +776,13 @@ def fit_helix(
     if int(retime) > 0:
         m_all = m_all.with_tau(m_all.retimed(r.x, xc_all))
     resid = (m_all.positions(r.x) - xc_all).ravel()
+    # Data rows and the tilt prior's (the last 3, if any); held parameters are fixed.
+    jac_post = np.vstack([r.jac[:n3], r.jac[len(r.fun) - 3:]]) if tilt_w > 0 else r.jac[:n3]
+    spread = completion_spread(m, r.x, jac_post, r.fun[:n3],
+                               correlation_length(r.fun[:n3].reshape(-1, 3)), params.size_m,
+                               fixed=tuple(names.index(h) for h in held))
     return finish(sh, params, r.x, resid, r.jac[:n3], x_all, r.cost, r.success, r.message, nfev,
-                  names, method, loss, config, fun_w=r.fun[:n3])
+                  names, method, loss, config, fun_w=r.fun[:n3], completion_std_rel=spread)
 
 
 def fit_helix_thesis(t: np.ndarray, positions: np.ndarray, shape: Shape | str) -> FitResult:
