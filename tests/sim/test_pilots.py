@@ -273,3 +273,94 @@ def test_hand_over_then_take_back_completes():
     # Where it ended is where the task ends (within the pilot's reaction).
     end = task.intended_point(task.total_angle_rad)
     assert np.linalg.norm(state.position - end) < 1.0
+
+
+# ------------------------------------------------------------------ intermittent pilots
+def _upright_cylinder_task():
+    return OrbitTask(Cylinder(1.0, 5.0, Pose.identity()), 1, 1, 1.8, 0.0, 1.0, 1.5, 1.0)
+
+
+def test_steady_style_is_the_pilot_drawn_before_styles_existed():
+    for skill in SKILLS:
+        a = PilotParams.random(np.random.default_rng(5), skill)
+        b = PilotParams.random(np.random.default_rng(5), skill, style="steady")
+        c = PilotParams.random(np.random.default_rng(5), skill, style="intermittent")
+        assert a == b
+        assert a.intermittent_s == a.pause_rate_hz == a.finish_margin_rad == 0.0
+        assert c.intermittent_s > 0.0 and c.perception_error_m > 0.0 and c.pause_rate_hz > 0.0
+        # Only the intermittent fields differ.
+        assert (c.reaction_delay_s, c.tremor_std, c.yaw_mode) == (
+            a.reaction_delay_s, a.tremor_std, a.yaw_mode)
+    with pytest.raises(ValueError, match="style"):
+        PilotParams.random(1, "novice", style="wobbly")
+
+
+@pytest.mark.parametrize("field,value", [
+    ("intermittent_s", -0.1), ("intermittent_s", 5.0), ("perception_error_m", float("nan")),
+    ("pause_rate_hz", 2.0), ("finish_margin_rad", 4.0),
+])
+def test_intermittent_fields_reject_bad_values(field, value):
+    with pytest.raises(ValueError, match=field):
+        PilotParams(**{**PilotParams.preset("novice").to_dict(), field: value})
+    with pytest.raises(ValueError, match="pause_s"):
+        PilotParams(**{**PilotParams.preset("novice").to_dict(), "pause_rate_hz": 0.1})
+
+
+def test_intermittent_pilots_weave_and_fly_further_than_steady_ones():
+    task = _upright_cylinder_task()
+    ratios = {}
+    for style in ("steady", "intermittent"):
+        r = []
+        for seed in range(5):
+            pilot = PilotParams.random(np.random.default_rng(seed), "intermediate", style=style)
+            f = fly(task, pilot, seed=seed)
+            if f.collided:  # weaving close to the surface sometimes touches it, as people do
+                assert style == "intermittent"
+                continue
+            assert f.completed
+            r.append(f.path_length_m / task.path_length_m())
+        assert len(r) >= 3
+        ratios[style] = float(np.mean(r))
+    assert ratios["steady"] < 1.1
+    assert ratios["intermittent"] > ratios["steady"] + 0.1
+
+
+def test_intermittent_correction_is_held_between_rereads():
+    pilot = PilotParams(**{**PilotParams.preset("skilled").to_dict(), "intermittent_s": 1.0,
+                           "tremor_std": 0.0, "perception_error_m": 0.3})
+    sim = SimulatedPilot(pilot, _upright_cylinder_task(), seed=3)
+    quad = Quadrotor(TUM_SIMULATOR)
+    state = quad.initial_state(position=_upright_cylinder_task().intended_path(0.0)[0])
+    held = []
+    for k in range(60):
+        t = k / pilot.sample_rate_hz
+        sim.step(t, state)
+        held.append(sim._correction)
+    changes = sum(a != b for a, b in zip(held[:-1], held[1:], strict=True))
+    assert changes == 1  # 60 samples at 30 Hz = 2 s: re-read at t=0 and t=1 only
+
+
+def test_finish_margin_flies_past_the_end_by_hand_not_after_an_autopilot():
+    task = _upright_cylinder_task()
+    base = PilotParams.preset("skilled")
+    margin = PilotParams(**{**base.to_dict(), "finish_margin_rad": 0.5})
+    a = fly(task, base, seed=2)
+    b = fly(task, margin, seed=2)
+    assert a.completed and b.completed
+    assert a.orbit_angle[-1] < task.total_angle_rad + 0.15
+    assert task.total_angle_rad + 0.05 < b.orbit_angle[-1] <= task.total_angle_rad + 1.0 + 0.15
+    # Handed over once: the revolution the autopilot reports is not in doubt.
+    sim = SimulatedPilot(margin, task, seed=2)
+    sim.hand_over()
+    sim.take_back()
+    assert sim._finish_rad > task.total_angle_rad and sim._assisted
+
+
+def test_pauses_let_go_of_the_sticks_and_cost_time_not_distance():
+    task = _upright_cylinder_task()
+    base = PilotParams.preset("skilled")
+    paused = PilotParams(**{**base.to_dict(), "pause_rate_hz": 0.2, "pause_s": 2.0})
+    a, b = fly(task, base, seed=4), fly(task, paused, seed=4)
+    assert a.completed and b.completed
+    assert b.duration_s > a.duration_s + 3.0
+    assert abs(b.path_length_m - a.path_length_m) < 0.15 * a.path_length_m

@@ -77,7 +77,9 @@ def test_collision_is_counted_and_the_flight_restarted(small_plan, tiny_classifi
 
     monkeypatch.setattr(runner, "fly", fly_first_collides)
     cfg = dataclasses.replace(small_plan.config, max_attempts=3)
-    res = run_trial(spec, small_plan.pilot(spec), cfg, tiny_classifier)
+    # A steady pilot, so that only the forced collision restarts a flight.
+    pilot = dataclasses.replace(small_plan.pilot(spec), intermittent_s=0.0)
+    res = run_trial(spec, pilot, cfg, tiny_classifier)
     man = res.record("manual")
     assert seeds == [spec.seeds["manual"], attempt_seed(spec.seeds["manual"], 1)]
     assert man.collisions == 1 and man.completed and man.seed == seeds[1]

@@ -22,7 +22,7 @@ import numpy as np
 
 from autocomplete3d.dataset.io import MotionWriter, init_dataset
 from autocomplete3d.sim.orbits import OrbitTask, random_task
-from autocomplete3d.sim.pilots import SKILLS, PilotParams
+from autocomplete3d.sim.pilots import PILOT_STYLES, SKILLS, PilotParams
 from autocomplete3d.sim.runner import Flight, fly
 from autocomplete3d.sim.vehicle import PRESETS, TUM_SIMULATOR, VehicleParams
 from autocomplete3d.sim.world import random_primitive
@@ -75,6 +75,8 @@ class GenerationConfig:
     revolutions : (low, high) range of revolutions a motion covers.
     sim_rate_hz : vehicle integration rate, Hz.
     max_time_s : longest flight, s.
+    pilot_styles : styles of the cohort's pilots (``autocomplete3d.sim.pilots.PILOT_STYLES``),
+        given in turn to each block of one pilot per skill.
     """
 
     balance: str = "balanced"
@@ -84,8 +86,14 @@ class GenerationConfig:
     revolutions: tuple[float, float] = (1.0, 1.25)
     sim_rate_hz: float = 50.0
     max_time_s: float = 180.0
+    pilot_styles: tuple[str, ...] = PILOT_STYLES
 
     def __post_init__(self) -> None:
+        styles = tuple(self.pilot_styles)
+        if not styles or any(st not in PILOT_STYLES for st in styles):
+            raise ValueError(f"pilot_styles must be a non-empty selection of {PILOT_STYLES}, "
+                             f"got {self.pilot_styles!r}")
+        object.__setattr__(self, "pilot_styles", styles)
         if self.balance not in BALANCES:
             raise ValueError(f"balance must be one of {BALANCES}, got {self.balance!r}")
         if self.vehicle not in PRESETS:
@@ -106,14 +114,20 @@ class GenerationConfig:
         return PRESETS[self.vehicle]
 
 
-def make_cohort(n_pilots: int, seed: int) -> tuple[PilotParams, ...]:
+def make_cohort(n_pilots: int, seed: int, styles: tuple[str, ...] = PILOT_STYLES
+                ) -> tuple[PilotParams, ...]:
     """``n_pilots`` pilots, skills in turn (novice, intermediate, skilled, expert, ...), each
-    varied round its preset by :meth:`PilotParams.random`."""
+    varied round its preset by :meth:`PilotParams.random`; each block of one pilot per skill
+    takes the next of ``styles`` in turn."""
     if isinstance(n_pilots, bool) or not isinstance(n_pilots, (int, np.integer)) or n_pilots < 1:
         raise ValueError(f"n_pilots must be a positive integer, got {n_pilots!r}")
+    styles = tuple(styles)
+    if not styles or any(st not in PILOT_STYLES for st in styles):
+        raise ValueError(f"styles must be a non-empty selection of {PILOT_STYLES}, got {styles!r}")
     seqs = np.random.SeedSequence([int(seed), 1_000_003]).spawn(int(n_pilots))
     return tuple(
-        PilotParams.random(np.random.default_rng(s), SKILLS[j % len(SKILLS)])
+        PilotParams.random(np.random.default_rng(s), SKILLS[j % len(SKILLS)],
+                           style=styles[(j // len(SKILLS)) % len(styles)])
         for j, s in enumerate(seqs)
     )
 
@@ -230,7 +244,7 @@ def generate_dataset(
     counts = class_counts(n, cfg.balance)
     if pilots is None or isinstance(pilots, (int, np.integer)):
         n_pilots = max(6, round(n / 10)) if pilots is None else int(pilots)
-        cohort = make_cohort(n_pilots, seed)
+        cohort = make_cohort(n_pilots, seed, cfg.pilot_styles)
     else:
         cohort = tuple(pilots)
         if not cohort or not all(isinstance(p, PilotParams) for p in cohort):
@@ -251,7 +265,8 @@ def generate_dataset(
     init_dataset(out, seed=int(seed), n=int(n), balance=cfg.balance,
                  class_counts={s.value: counts[s] for s in SHAPES}, complete=False,
                  source="sim", created_by_command=command,
-                 config={**cfg.__dict__, "revolutions": list(cfg.revolutions)},
+                 config={**cfg.__dict__, "revolutions": list(cfg.revolutions),
+                         "pilot_styles": list(cfg.pilot_styles)},
                  n_pilots=len(cohort),
                  pilots={_pilot_id(seed, j): p.to_dict() for j, p in enumerate(cohort)})
 

@@ -8,12 +8,20 @@ and the task (:class:`~autocomplete3d.sim.orbits.OrbitTask`). Each sample it
 2. picks the point of the intended path at that angle, with its own slowly wandering
    standoff and height errors (Ornstein-Uhlenbeck, ``standoff_error_m``/``height_error_m``),
    and the path direction ``lookahead_s`` ahead (anticipating turns);
-3. wants ``cruise speed x tangent + correction_gain x position error`` (a pursuit law);
+3. wants ``cruise speed x tangent + correction_gain x position error`` (a pursuit law); an
+   *intermittent* pilot (``intermittent_s > 0``) re-reads its position error only every
+   ``intermittent_s`` and holds the correction in between, as people track in discrete
+   ballistic moves (intermittent control): with its reaction delay the correction then
+   overshoots and the path weaves round the intended orbit;
 4. swings the horizontal direction of that wish by at most ``max_turn_rate_radps``;
 5. turns it into stick deflections (body frame; yaw either faces the travel direction or the
    object), adds hand tremor (band-limited noise, ``tremor_std`` of full stick), and the
    joystick quantises each axis to ``quantisation_bits`` and applies its dead-zone (rescaled
    so full deflection stays 1, as ROS ``joy`` does).
+
+A hesitant pilot (``pause_rate_hz > 0``) now and then lets go of the sticks for a while (mean
+``pause_s``) to find the shape again in the first-person view: time passes, the path does not
+grow.
 
 The command is the stick times the vehicle's limits (``cmd_vel``). Everything random is drawn
 from ``numpy.random.default_rng(seed)`` with a fixed number of draws per sample, so the same
@@ -42,6 +50,8 @@ __all__ = [
     "SKILLS",
     "YAW_MODES",
     "STANDOFF_BAND_M",
+    "PILOT_STYLES",
+    "INTERMITTENT",
     "PilotParams",
     "SimulatedPilot",
     "quantise_stick",
@@ -107,6 +117,16 @@ class PilotParams:
     wander_time_s : correlation time of the wandering errors, s.
     yaw_mode : "face_travel" (nose along the velocity) or "face_object" (nose at the axis).
     yaw_gain : yaw rate asked per rad of heading error, 1/s.
+    intermittent_s : how often the position error is re-read and the correction re-aimed, s
+        (0: continuously).
+    pause_rate_hz : how often the pilot lets go of the sticks, 1/s (0: never).
+    pause_s : mean length of such a pause, s.
+    perception_error_m : standard deviation of the misjudged position error at each re-read
+        of an intermittent pilot, m (depth is hard to judge in a first-person view).
+    finish_margin_rad : mean angle flown past the end before the pilot is sure the shape is
+        covered, rad (0: it stops exactly there). In a first-person view the start point is
+        behind the pilot, so a person goes on a little to be sure; each flight draws its
+        margin uniformly in 0-2x this mean.
     """
 
     skill: Skill
@@ -126,11 +146,18 @@ class PilotParams:
     wander_time_s: float = 6.0
     yaw_mode: str = "face_travel"
     yaw_gain: float = 1.5
+    intermittent_s: float = 0.0
+    pause_rate_hz: float = 0.0
+    pause_s: float = 0.0
+    perception_error_m: float = 0.0
+    finish_margin_rad: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "skill", _parse_skill(self.skill))
         nonneg = ("reaction_delay_s", "lookahead_s", "tremor_std", "speed_wander",
-                  "standoff_error_m", "height_error_m")
+                  "standoff_error_m", "height_error_m", "intermittent_s", "pause_rate_hz",
+                  "pause_s", "perception_error_m",
+                  "finish_margin_rad")
         pos = ("correction_gain", "tremor_bandwidth_hz", "max_turn_rate_radps",
                "cruise_speed_mps", "wander_time_s", "yaw_gain")
         for name in nonneg + pos + ("deadzone", "sample_rate_hz"):
@@ -152,6 +179,18 @@ class PilotParams:
             raise ValueError(f"sample_rate_hz must be in [10, 50] Hz, got {self.sample_rate_hz!r}")
         if self.reaction_delay_s > 2.0:
             raise ValueError(f"reaction_delay_s must be <= 2 s, got {self.reaction_delay_s!r}")
+        if self.intermittent_s > 3.0:
+            raise ValueError(f"intermittent_s must be <= 3 s, got {self.intermittent_s!r}")
+        if self.perception_error_m > 3.0:
+            raise ValueError(
+                f"perception_error_m must be <= 3 m, got {self.perception_error_m!r}")
+        if self.finish_margin_rad > math.pi:
+            raise ValueError(
+                f"finish_margin_rad must be <= pi, got {self.finish_margin_rad!r}")
+        if self.pause_rate_hz > 1.0:
+            raise ValueError(f"pause_rate_hz must be <= 1 /s, got {self.pause_rate_hz!r}")
+        if self.pause_rate_hz > 0.0 and self.pause_s <= 0.0:
+            raise ValueError("pause_s must be > 0 when pause_rate_hz > 0")
         if self.tremor_std > 0.5:
             raise ValueError(f"tremor_std must be <= 0.5 of full stick, got {self.tremor_std!r}")
         bits = self.quantisation_bits
@@ -172,16 +211,24 @@ class PilotParams:
         return _PRESETS[_parse_skill(skill)]
 
     @staticmethod
-    def random(rng: np.random.Generator | int, skill: Skill | str | None = None) -> PilotParams:
+    def random(rng: np.random.Generator | int, skill: Skill | str | None = None,
+               style: str = "steady") -> PilotParams:
         """A pilot varied round the preset of ``skill`` (random skill if ``None``): a cohort
         member. Each parameter is scaled by a log-normal factor (about +-20 %); the sample
-        rate is uniform in 10-50 Hz and the yaw mode either one."""
+        rate is uniform in 10-50 Hz and the yaw mode either one.
+
+        ``style`` ``"steady"`` corrects continuously; ``"intermittent"`` flies like the
+        :data:`INTERMITTENT` preset of its skill (discrete, overshooting corrections,
+        misjudged distances, pauses, a margin past the end), each of those varied too. A
+        steady pilot is the same for the same ``rng`` whatever the other style would draw."""
+        if style not in PILOT_STYLES:
+            raise ValueError(f"style must be one of {PILOT_STYLES}, got {style!r}")
         gen = np.random.default_rng(rng)
         sk = SKILLS[int(gen.integers(len(SKILLS)))] if skill is None else _parse_skill(skill)
         base = _PRESETS[sk]
         f = np.exp(0.2 * gen.standard_normal(12))
         band = STANDOFF_BAND_M[sk]
-        return replace(
+        params = replace(
             base,
             reaction_delay_s=min(0.6, base.reaction_delay_s * f[0]),
             correction_gain=base.correction_gain * f[1],
@@ -198,6 +245,13 @@ class PilotParams:
             sample_rate_hz=float(gen.uniform(10.0, 50.0)),
             yaw_mode=YAW_MODES[int(gen.integers(2))],
         )
+        if style == "steady":
+            return params
+        g = np.exp(0.2 * gen.standard_normal(len(_INTERMITTENT_KEYS)))
+        human = INTERMITTENT[sk]
+        return replace(params, **{
+            k: min(_INTERMITTENT_CAPS.get(k, math.inf), human[k] * float(gi))
+            for k, gi in zip(_INTERMITTENT_KEYS, g, strict=True)})
 
     def to_dict(self) -> dict:
         """JSON-ready dict; :meth:`from_dict` restores it."""
@@ -241,6 +295,32 @@ _PRESETS: dict[Skill, PilotParams] = {
         height_error_m=0.05, wander_time_s=8.0, yaw_gain=2.0,
     ),
 }
+
+
+#: Pilot styles of :meth:`PilotParams.random`.
+PILOT_STYLES: tuple[str, ...] = ("steady", "intermittent")
+
+#: What an intermittent pilot of each skill changes from its preset. People track a moving
+#: target in discrete, delayed, often overshooting moves and judge distance poorly in a
+#: first-person view; the values are set so that a cohort flies one revolution round
+#: thesis-sized shapes in about the thesis's manual time and distance (``docs/study``).
+INTERMITTENT: dict[Skill, dict[str, float]] = {
+    Skill.NOVICE: dict(intermittent_s=1.0, correction_gain=1.0, perception_error_m=0.45,
+                       pause_rate_hz=0.05, pause_s=2.0, cruise_speed_mps=0.7,
+                       finish_margin_rad=0.6),
+    Skill.INTERMEDIATE: dict(intermittent_s=0.85, correction_gain=1.0, perception_error_m=0.38,
+                             pause_rate_hz=0.04, pause_s=1.6, cruise_speed_mps=0.72,
+                             finish_margin_rad=0.5),
+    Skill.SKILLED: dict(intermittent_s=0.65, correction_gain=0.9, perception_error_m=0.28,
+                        pause_rate_hz=0.025, pause_s=1.2, cruise_speed_mps=0.78,
+                        finish_margin_rad=0.35),
+    Skill.EXPERT: dict(intermittent_s=0.45, correction_gain=0.9, perception_error_m=0.18,
+                       pause_rate_hz=0.01, pause_s=1.0, cruise_speed_mps=0.85,
+                       finish_margin_rad=0.2),
+}
+_INTERMITTENT_KEYS = tuple(INTERMITTENT[Skill.NOVICE])
+_INTERMITTENT_CAPS = {"intermittent_s": 3.0, "perception_error_m": 3.0, "pause_rate_hz": 1.0,
+                      "finish_margin_rad": math.pi}
 
 
 # ----------------------------------------------------------------------- the joystick
@@ -335,7 +415,18 @@ class SimulatedPilot:
         self._wander = np.zeros(3)  # standoff error m, height error m, speed fraction
         self._stick = np.zeros(4)
         self._engaged = True
+        self._assisted = False  # whether an autopilot has flown part of this task
         self._done = False
+        # Intermittent corrections and pauses draw from their own stream, so that pilots
+        # without them fly exactly as before.
+        self._rng_human = np.random.default_rng(
+            None if self.seed is None else [int(self.seed), 0x1A7E])
+        self._correction: tuple[float, float, float] | None = None
+        self._t_correction = -math.inf
+        self._pause_until = -math.inf
+        margin = self.params.finish_margin_rad
+        self._finish_rad = self.task.total_angle_rad + (
+            float(self._rng_human.uniform(0.0, 2.0 * margin)) if margin > 0.0 else 0.0)
 
     # ------------------------------------------------------------------ state
     @property
@@ -362,6 +453,7 @@ class SimulatedPilot:
     def hand_over(self) -> None:
         """Give the vehicle to an autopilot: the pilot keeps watching but issues no command."""
         self._engaged = False
+        self._assisted = True
         self._stick = np.zeros(4)
 
     def take_back(self) -> None:
@@ -369,6 +461,7 @@ class SimulatedPilot:
         is moving."""
         self._engaged = True
         self._dir = None
+        self._correction = None
 
     # ------------------------------------------------------------------ stepping
     def _perceive(self, t: float, state: VehicleState) -> tuple[np.ndarray, np.ndarray, float]:
@@ -392,7 +485,10 @@ class SimulatedPilot:
         else:
             self._phi += task.direction * _wrap(theta - self._theta_last)
         self._theta_last = theta
-        if self._phi >= task.total_angle_rad:
+        # The margin is the pilot's doubt about its own flying: a revolution an autopilot
+        # completed and reported is not in doubt.
+        finish = task.total_angle_rad if self._assisted else self._finish_rad
+        if self._phi >= finish:
             self._done = True
 
     def _advance_noise(self, dt: float) -> None:
@@ -427,13 +523,23 @@ class SimulatedPilot:
         if self._done:
             self._stick = np.zeros(4)
             return Command.hover()
-        hand = self._hand(p, v, yaw, dt)
+        pp = self.params
+        if pp.pause_rate_hz > 0.0:
+            if t < self._pause_until:
+                self._stick = np.zeros(4)
+                return Command.hover()
+            if self._rng_human.uniform() < pp.pause_rate_hz * dt:
+                self._pause_until = t + float(self._rng_human.exponential(pp.pause_s))
+                self._stick = np.zeros(4)
+                return Command.hover()
+        hand = self._hand(t, p, v, yaw, dt)
         self._stick = np.array([_joystick_scalar(float(u), self._dz, self._levels)
                                 for u in hand])
         c = self._stick * self._scale
         return Command(vx=float(c[0]), vy=float(c[1]), vz=float(c[2]), yaw_rate=float(c[3]))
 
-    def _hand(self, p: np.ndarray, v: np.ndarray, yaw: float, dt: float) -> np.ndarray:
+    def _hand(self, t: float, p: np.ndarray, v: np.ndarray, yaw: float, dt: float
+              ) -> np.ndarray:
         """Hand deflections (4,) before the joystick: the guidance law plus tremor."""
         pp, task = self.params, self.task
         phi = float(self._phi)
@@ -458,9 +564,16 @@ class SimulatedPilot:
         k = cruise / max(chord, 1e-12)
         g = pp.correction_gain
         px, py, pz = float(p[0]), float(p[1]), float(p[2])
-        wx = k * (r00 * cx + r01 * cy + r02 * cz) + g * (tx - px)
-        wy = k * (r10 * cx + r11 * cy + r12 * cz) + g * (ty - py)
-        wz = k * (r20 * cx + r21 * cy + r22 * cz) + g * (tz - pz)
+        ex, ey, ez = tx - px, ty - py, tz - pz
+        if pp.intermittent_s > 0.0:
+            if self._correction is None or t - self._t_correction >= pp.intermittent_s:
+                n = self._rng_human.standard_normal(3) * pp.perception_error_m
+                self._correction = (ex + float(n[0]), ey + float(n[1]), ez + 0.5 * float(n[2]))
+                self._t_correction = t
+            ex, ey, ez = self._correction
+        wx = k * (r00 * cx + r01 * cy + r02 * cz) + g * ex
+        wy = k * (r10 * cx + r11 * cy + r12 * cz) + g * ey
+        wz = k * (r20 * cx + r21 * cy + r22 * cz) + g * ez
         speed = math.sqrt(wx * wx + wy * wy + wz * wz)
         if speed > 1.6 * cruise:
             f = 1.6 * cruise / speed

@@ -9,9 +9,10 @@ flown first equally often across the cohort (exactly when ``n_pilots * n_trials`
 
 Shapes are drawn per participant from shuffled rounds of (cylinder, cone, box), so every
 participant with three or more trials meets every kind. Sizes are thesis-comparable (the
-ranges of :class:`StudyConfig`: one revolution at the standoff is about 20-40 m, the thesis's
-manual flights were 27-31 m); shapes stand upright at the origin with a random yaw, as the
-Gazebo shapes did.
+ranges of :class:`StudyConfig`: tree- and tower-sized shapes, one revolution at the standoff
+about 14-26 m; the thesis's manual flights were 27-31 m, which the default intermittent pilots,
+weaving round the intended orbit, match); shapes stand upright at the origin with a random yaw,
+as the Gazebo shapes did.
 
 All randomness comes from ``numpy.random.SeedSequence([seed, ...])`` keyed by participant and
 trial, so a trial's shape, task and flight seeds do not depend on how many participants or
@@ -82,22 +83,27 @@ class StudyConfig:
     completion_speed_mps : a fixed completion speed for the autopilot, m/s; ``None``: the
         assistant's default (``AssistantConfig.speed_mode``).
     vehicle : vehicle preset name (``autocomplete3d.sim.vehicle.PRESETS``).
+    pilot_style : ``"intermittent"`` (default: pilots that correct in discrete, overshooting
+        moves and misjudge distances, calibrated to the thesis's manual figures) or
+        ``"steady"`` (continuous, near-ideal tracking); see
+        :meth:`~autocomplete3d.sim.pilots.PilotParams.random`.
     """
 
     n_pilots: int = 14
     n_trials: int = 5
     seed: int = 0
     skill_mix: tuple[float, float, float, float] = (0.45, 0.4, 0.15, 0.0)
-    radius_range_m: tuple[float, float] = (2.0, 3.5)
-    cone_radius_range_m: tuple[float, float] = (3.0, 5.0)
-    half_size_range_m: tuple[float, float] = (1.25, 2.75)
+    radius_range_m: tuple[float, float] = (0.6, 1.4)
+    cone_radius_range_m: tuple[float, float] = (1.8, 3.2)
+    half_size_range_m: tuple[float, float] = (0.6, 1.4)
     height_range_m: tuple[float, float] = (4.0, 8.0)
-    standoff_range_m: tuple[float, float] = (1.5, 2.5)
+    standoff_range_m: tuple[float, float] = (1.5, 2.2)
     max_attempts: int = 5
     max_time_s: float = 150.0
     answer_delay_s: float = 1.0
     completion_speed_mps: float | None = None
     vehicle: str = "tum_simulator"
+    pilot_style: str = "intermittent"
 
     def __post_init__(self) -> None:
         for name in ("n_pilots", "n_trials", "max_attempts"):
@@ -128,8 +134,12 @@ class StudyConfig:
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"completion_speed_mps must be > 0 or None, got {v!r}")
             object.__setattr__(self, "completion_speed_mps", v)
+        from autocomplete3d.sim.pilots import PILOT_STYLES
         from autocomplete3d.sim.vehicle import PRESETS
 
+        if self.pilot_style not in PILOT_STYLES:
+            raise ValueError(f"pilot_style must be one of {PILOT_STYLES}, got "
+                             f"{self.pilot_style!r}")
         if self.vehicle not in PRESETS:
             raise ValueError(f"vehicle must be one of {sorted(PRESETS)}, got {self.vehicle!r}")
 
@@ -146,6 +156,7 @@ class StudyConfig:
             "max_attempts": self.max_attempts, "max_time_s": self.max_time_s,
             "answer_delay_s": self.answer_delay_s,
             "completion_speed_mps": self.completion_speed_mps, "vehicle": self.vehicle,
+            "pilot_style": self.pilot_style,
         }
 
 
@@ -317,7 +328,8 @@ def make_plan(config: StudyConfig) -> StudyPlan:
     pilots = []
     for i, skill in enumerate(_skills(config)):
         pilots.append(PilotParams.random(
-            np.random.default_rng([config.seed, _TAG_COHORT, i]), skill))
+            np.random.default_rng([config.seed, _TAG_COHORT, i]), skill,
+            style=config.pilot_style))
     trials = [spec for i in range(config.n_pilots) for spec in participant_trials(config, i)]
     return StudyPlan(config, tuple(pilots), tuple(trials))
 
