@@ -393,6 +393,10 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model", default=None, help="classifier directory (default: shipped)")
     p.add_argument("--completion-speed-mps", type=float, default=None,
                    help="fixed autopilot completion speed (default: the assistant's own)")
+    p.add_argument("--pilot-style", choices=["intermittent", "steady"], default="intermittent",
+                   help="how the simulated pilots correct: in discrete, overshooting moves "
+                        "calibrated to the thesis's manual figures (default), or continuously "
+                        "and near-ideally")
     p.add_argument("--participant", default=None, help="participant id (plan)")
     p.add_argument("--index", type=int, default=None, help="participant's 0-based index (plan)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -434,7 +438,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
     from autocomplete3d.study.plan import StudyConfig
 
     config = StudyConfig(n_pilots=args.pilots, n_trials=args.trials, seed=args.seed,
-                         completion_speed_mps=args.completion_speed_mps)
+                         completion_speed_mps=args.completion_speed_mps,
+                         pilot_style=args.pilot_style)
     s = simulate_study(config, args.out, workers=args.workers, backend=args.backend,
                        model=args.model, progress=not args.no_progress,
                        ray_address=args.ray_address, command=command(
@@ -442,7 +447,9 @@ def _cmd_study(args: argparse.Namespace) -> int:
                            "--out", args.out, "--workers", args.workers, "--backend",
                            args.backend, *(["--model", args.model] if args.model else []),
                            *(["--completion-speed-mps", args.completion_speed_mps]
-                             if args.completion_speed_mps is not None else [])))
+                             if args.completion_speed_mps is not None else []),
+                           *(["--pilot-style", args.pilot_style]
+                             if args.pilot_style != "intermittent" else [])))
     for metric in ("time_s", "distance_m", "smoothness_rad"):
         m = s["metrics"][metric]
         red = m["reduction"]
