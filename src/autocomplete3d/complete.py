@@ -12,7 +12,9 @@ so neither the position nor the direction jumps). Positions are resampled at an 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -137,14 +139,17 @@ def complete_motion(
     method: str = "lm",
     loss: str = "soft_l1",
     cone_model: str = DEFAULT_CONE_MODEL,
+    fit_options: Mapping[str, Any] | None = None,
 ) -> Completion:
     """Fit the partial motion (``t`` (n,) s, ``positions`` (n, 3) m) to ``shape`` and complete it.
 
     ``current_position`` defaults to the last sample; ``speed_mps`` to the pilot's speed over
-    the last second (or the fitted orbit speed if the pilot is hovering).
+    the last second (or the fitted orbit speed if the pilot is hovering). ``fit_options`` are
+    further keyword arguments of :func:`~autocomplete3d.geometry.fit.fit_helix`.
     """
     t, x = check_motion(t, positions)
-    fit = fit_helix(t, x, shape, method=method, loss=loss, cone_model=cone_model)
+    fit = fit_helix(t, x, shape, method=method, loss=loss, cone_model=cone_model,
+                    **dict(fit_options or {}))
     if speed_mps is None:
         speed_mps = current_speed(t, x)
         if speed_mps < MIN_SPEED_MPS:
