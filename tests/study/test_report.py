@@ -101,3 +101,17 @@ def test_markdown_has_the_thesis_tables_side_by_side():
     assert "Table 4.2" in md and "Table 4.4" in md and "Calibration" in md
     assert "*39.12*" in md and "9.46e-06" in md  # thesis figures next to ours
     assert "![bars.png](bars.png)" in md
+
+
+def test_markdown_says_how_early_the_hand_over_must_come():
+    recs = [r.__class__(**{**r.__dict__, "intended_length_m": r.distance_m / 2.0})
+            if r.condition == "manual" else r for r in _records()]
+    s = analyse(recs)
+    w = s["ideal_orbit"]["distance_m"]["manual_over_orbit"]
+    assert w == pytest.approx(
+        np.mean([r.distance_m for r in recs if r.condition == "manual"])
+        / np.mean([r.intended_length_m for r in recs if r.condition == "manual"]))
+    need = (w * 0.7 - 1.0) / (w - 1.0)  # f w + (1 - f) = 0.7 w
+    md = render_markdown(s, [])
+    assert f"before {100 * need:.0f} % of the revolution" in md
+    assert f"{w:.2f} times their intended revolution" in md

@@ -204,7 +204,8 @@ def _ideal(pairs) -> dict[str, Any]:
     turning = float(np.mean([m.intended_turning_rad for m, _ in pairs]))
     dist = float(np.mean([m.distance_m for m, _ in pairs]))
     turn = float(np.mean([m.smoothness_rad for m, _ in pairs]))
-    return {"distance_m": {"orbit_mean": length, "reduction": 1.0 - length / dist},
+    return {"distance_m": {"orbit_mean": length, "reduction": 1.0 - length / dist,
+                           "manual_over_orbit": dist / length},
             "smoothness_rad": {"orbit_mean": turning, "reduction": 1.0 - turning / turn}}
 
 
@@ -254,10 +255,21 @@ def render_markdown(summary: Mapping[str, Any], figures: Sequence[str] = ()) -> 
     who = "human participants" if human else "SIMULATED pilots (not people)"
     L += [f"# 3D Autocomplete study: {who}", ""]
     if not human:
+        style = (meta.get("config") or {}).get("pilot_style")
+        how = {
+            "intermittent": "*intermittent* pilots: like people tracking a moving target, "
+                            "they re-aim their correction in discrete moves every 0.45-1 s, "
+                            "from a position judged with an error of 0.2-0.45 m (depth is "
+                            "hard to see in a first-person view), so their path weaves round "
+                            "the intended orbit; they pause now and then and fly a little "
+                            "past the end to be sure the shape is covered",
+            "steady": "*steady* pilots: continuous corrections, near-ideal paths",
+        }.get(style)
         L += ["Every figure below comes from simulated pilots (`autocomplete3d.sim.pilots`: "
-              "human-like joystick models with delay, tremor, dead-zone, wandering standoff) "
-              "flying a simulated quadrotor. They are set side by side with the thesis's "
-              "human results (Tables 4.2 and 4.4), which they do not replace.", ""]
+              "human-like joystick models with delay, tremor, dead-zone, wandering standoff"
+              + (f"; here {how}" if how else "") + ") flying a simulated quadrotor. They "
+              "are set side by side with the thesis's human results (Tables 4.2 and 4.4), "
+              "which they do not replace.", ""]
     if meta.get("command"):
         L += ["Made with:", "", "```", str(meta["command"]), "```", ""]
     facts = [f"{summary['pilots']} pilots", f"{summary['trials']} flights",
@@ -436,6 +448,17 @@ def _target_lines(s) -> list[str]:
               "the assistant does. (The thesis's 30 % shorter assisted paths for the same "
               "coverage imply manual paths 40 % longer than their orbit; its turning was "
               "summed at the sample rate, where noise dominates.)"]
+        w = d.get("manual_over_orbit")
+        if w is not None and w > 1.0:
+            need = (w * (1.0 - TARGETS["distance_m"]) - 1.0) / (w - 1.0)
+            L += ["", f"The manual paths are {w:.2f} times their intended revolution. If the "
+                  "hand-flown part is as long per revolution as a manual flight and the "
+                  "completion as long as the orbit, the assisted path is "
+                  "`f w + (1 - f)` revolutions for a hand fraction `f`, so a "
+                  f"{100 * TARGETS['distance_m']:.0f} % shorter path needs the hand-over "
+                  + (f"before {100 * need:.0f} % of the revolution" if need > 0 else
+                     "before the pilot starts: no assistant can do it with these pilots")
+                  + "."]
     return L + [""]
 
 
