@@ -138,19 +138,191 @@ def held_out(data_dir: Path, seed: int, prefixes, max_motions: int | None = None
     )
 
 
-def accuracy(model_dir: Path, data_dir: Path) -> None:
+def load_columns(model_dir: Path, cache: Path, candidates: Path | None, data_dir: Path):
+    """The probabilistic models compared: shipped, thesis configuration, candidates."""
     from autocomplete3d.classify.classifier import MotionClassifier
-    from autocomplete3d.training.prepare import PrefixConfig
+    from autocomplete3d.training.train import TrainConfig, train
 
-    clf = MotionClassifier.load(model_dir)
-    seed = int(clf.provenance_.get("settings", {}).get("seed", 0))
-    ds, splits, (_, _, ex) = held_out(data_dir, seed, PrefixConfig(n_random=0))
-    trained_on = clf.provenance_.get("data", {})
-    print(f"\n## Accuracy on held-out pilots of {data_dir} ({len(splits[2])} motions, "
-          f"{len({m.pilot_id for m in splits[2]})} pilots, seed {seed}; model trained on "
-          f"data seed {trained_on.get('seed')}, {trained_on.get('size')} motions)")  # fmt: skip
-    for k, v in accuracy_rows(clf, ex).items():
-        print(f"{k:<32}{v:>8.3f}")
+    cols = {"shipped": MotionClassifier.load(model_dir)}
+    thesis_dir = cache / "thesis"
+    if not (thesis_dir / "model.json").is_file():
+        print(f"training the thesis configuration into {thesis_dir} (cached for reruns)...",
+              flush=True)  # fmt: skip
+        train(data_dir, thesis_dir, TrainConfig.thesis(progress=False))
+    cols["thesis config"] = MotionClassifier.load(thesis_dir)
+    if candidates is not None:
+        for d in sorted(p for p in candidates.iterdir() if (p / "model.json").is_file()):
+            if d.resolve() != thesis_dir.resolve():
+                cols[d.name] = MotionClassifier.load(d)
+    return cols
+
+
+class MiniRocketBaseline:
+    """MiniRocket transform + ridge classifier CV (aeon) on the normalised, resampled
+    velocities; fitted on the training pilots' whole motions and change-point prefixes."""
+
+    def __init__(self, seed: int = 0, max_train: int = 4000) -> None:
+        from autocomplete3d.classify.features import FeatureConfig
+
+        self.config = FeatureConfig(channels="velocity")
+        self.seed = seed
+        self.max_train = max_train
+
+    def _x(self, seqs):
+        from autocomplete3d.classify.features import features
+
+        return np.ascontiguousarray(features(seqs, self.config).transpose(0, 2, 1), np.float64)
+
+    def fit(self, ex):
+        from aeon.classification.convolution_based import MiniRocketClassifier
+
+        rng = np.random.default_rng(self.seed)
+        idx = np.arange(len(ex))
+        if len(idx) > self.max_train:
+            idx = np.sort(rng.choice(idx, self.max_train, replace=False))
+        self.model_ = MiniRocketClassifier(random_state=self.seed, n_jobs=1)
+        self.model_.fit(self._x([ex.sequences[i] for i in idx]), ex.labels[idx])
+        self.n_train_ = len(idx)
+        return self
+
+    def predict_proba(self, seqs):
+        """One-hot of the ridge classifier's decision (it has no probabilities)."""
+        pred = np.concatenate(
+            [self.model_.predict(self._x(seqs[i : i + 512])) for i in range(0, len(seqs), 512)]
+        ).astype(int)
+        return np.eye(3)[pred]
+
+
+def minirocket(cache: Path, tr, seed: int):
+    """The fitted MiniRocket baseline, from ``cache`` or fitted and cached; None without aeon."""
+    import pickle
+
+    try:
+        import aeon  # noqa: F401
+    except ImportError:
+        print("MiniRocket baseline skipped: aeon is not installed (pip install -e '.[bench]')")
+        return None
+    path = cache / f"minirocket-seed{seed}-{len(tr)}examples.pkl"
+    if path.is_file():
+        return pickle.loads(path.read_bytes())
+    t0 = time.perf_counter()
+    print("fitting MiniRocket (numba compiles on first use)...", flush=True)
+    model = MiniRocketBaseline(seed).fit(tr)
+    print(f"  {model.n_train_} training examples, {time.perf_counter() - t0:.0f} s", flush=True)
+    cache.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(pickle.dumps(model))
+    return model
+
+
+def _latency_p50(clf, v, repeat: int) -> float:
+    return float(np.median(_time(lambda: clf.predict_proba([v]), repeat)) * 1e3)
+
+
+def _orbit_deg(m, index: int) -> float:
+    return float(np.degrees(abs(m.orbit_angle[min(index, len(m.orbit_angle) - 1)])))
+
+
+def stream_decisions(clf, motions, detector: str = "turn"):
+    """Every decision of a recogniser that never commits, streamed sample by sample."""
+    from autocomplete3d.recognise import Recogniser, RecogniserConfig, run
+
+    rec = Recogniser(clf, RecogniserConfig(detector=detector, threshold=1.0))
+    return [run(rec, m.t, m.velocity).recognitions for m in motions]
+
+
+def tradeoff(decisions, motions, thresholds) -> dict[float, tuple[float, float, float]]:
+    """Per threshold: accuracy of committed labels, share committed, median commit angle."""
+    from autocomplete3d.recognise import first_commit
+    from autocomplete3d.types import SHAPES, parse_shape
+
+    out = {}
+    for thr in thresholds:
+        right, angles = [], []
+        for recs, m in zip(decisions, motions, strict=True):
+            c = first_commit(recs, thr)
+            if c is not None:
+                right.append(int(np.argmax(c.probabilities)) == SHAPES.index(parse_shape(m.shape)))
+                angles.append(_orbit_deg(m, c.index))
+        n = len(right)
+        out[thr] = (
+            float(np.mean(right)) if n else float("nan"),
+            n / len(motions),
+            float(np.median(angles)) if n else float("nan"),
+        )
+    return out
+
+
+THRESHOLDS = (0.6, 0.7, 0.8, 0.9, 0.95, 0.98)
+
+
+def compare(model_dir: Path, data_dir: Path, cache: Path, candidates: Path | None,
+            repeat: int, use_minirocket: bool, max_motions: int | None = None) -> None:  # fmt: skip
+    """Side by side on the same held-out pilots: accuracy, F1, decision angle, latency."""
+    import torch
+
+    from autocomplete3d.training.prepare import PrefixConfig
+    from autocomplete3d.training.report import classification_metrics
+    from autocomplete3d.types import SHAPE_NAMES
+
+    torch.set_num_threads(1)
+    cols = load_columns(model_dir, cache, candidates, data_dir)
+    seed = int(cols["shipped"].provenance_.get("settings", {}).get("seed", 0))
+    ds, splits, (tr, _, ex) = held_out(data_dir, seed, PrefixConfig(n_random=0), max_motions)
+    if use_minirocket:
+        mr = minirocket(cache, tr, seed)
+        if mr is not None:
+            cols["MiniRocket"] = mr
+    test = splits[2]
+    kinds, det = np.asarray(ex.kinds), np.asarray(ex.detector)
+    groups = {"whole motion": kinds == "whole"}
+    for d in ("turn", "thesis"):
+        sel = (kinds == "changepoint") & (det == d) & (ex.changepoint_rank == 2)
+        ang = ex.orbit_rad[sel]
+        groups[f"2nd cp, {d} ({np.degrees(np.median(ang)):.0f} deg)"] = sel
+    table: dict[str, dict[str, float]] = {}
+    for name, clf in cols.items():
+        t0 = time.perf_counter()
+        proba = clf.predict_proba(list(ex.sequences))
+        row = {}
+        for g, sel in groups.items():
+            row[f"accuracy, {g}"] = float(np.mean(proba[sel].argmax(1) == ex.labels[sel]))
+        whole = classification_metrics(ex.labels[groups["whole motion"]],
+                                       proba[groups["whole motion"]])  # fmt: skip
+        for c in SHAPE_NAMES:
+            row[f"F1 {c}, whole motion"] = whole["per_class"][c]["f1"]
+        row["predict p50, batch 1, ms"] = _latency_p50(clf, np.asarray(test[0].velocity), repeat)
+        table[name] = row
+        print(f"  {name}: evaluated in {time.perf_counter() - t0:.0f} s", flush=True)
+    print(f"\n## Side by side on held-out pilots of {data_dir} ({len(test)} motions of "
+          f"{len({m.pilot_id for m in test})} simulated pilots, split seed {seed})")  # fmt: skip
+    names = list(table)
+    w = max(14, *(len(n) + 2 for n in names))
+    print(f"{'':<38}" + "".join(f"{n:>{w}}" for n in names))
+    for key in table[names[0]]:
+        print(f"{key:<38}" + "".join(f"{table[n][key]:>{w}.3f}" for n in names))
+    print("thesis config: Algorithm 1 prefixes + whole motions, raw velocities, PAA / zero "
+          "padding, no augmentation, same network and training code; MiniRocket: aeon, 9996 "
+          "features, ridge CV, normalised velocities, no probabilities (not streamed)")
+
+    # Streaming: every decision of a never-committing recogniser replays each threshold.
+    print(f"\n## Streaming, turn-angle detector: held-out flights through Recogniser.step "
+          f"({len(test)} motions); committed-label accuracy / share committed / median "
+          f"orbit angle at the commit (deg)")  # fmt: skip
+    print(f"{'threshold':<12}" + "".join(f"{n:>{w + 12}}" for n in cols if n != "MiniRocket"))
+    rows = {}
+    for name, clf in cols.items():
+        if name == "MiniRocket":
+            continue
+        t0 = time.perf_counter()
+        rows[name] = tradeoff(stream_decisions(clf, test), test, THRESHOLDS)
+        print(f"  {name}: streamed in {time.perf_counter() - t0:.0f} s", flush=True)
+    for thr in THRESHOLDS:
+        cells = "".join(
+            f"{'{:.3f} / {:.2f} / {:4.0f}'.format(*rows[n][thr]):>{w + 12}}" for n in rows
+        )
+        print(f"{thr:<12}" + cells)
+    print(json.dumps({"table": table, "streaming": {n: {str(k): v for k, v in r.items()}
+                                                    for n, r in rows.items()}}))  # fmt: skip
 
 
 def ablation(data_dir: Path, epochs: int, max_motions: int | None) -> None:
@@ -185,15 +357,23 @@ def main() -> int:
     p.add_argument("--repeat", type=int, default=300)
     p.add_argument("--ablation", action="store_true")
     p.add_argument("--epochs", type=int, default=12, help="ablation epochs")
-    p.add_argument("--max-motions", type=int, default=None, help="ablation data subset")
+    p.add_argument("--max-motions", type=int, default=None, help="data subset (smoke runs)")
+    p.add_argument("--cache", type=Path, default=Path("out/bench_classifier"),
+                   help="where the thesis-configuration model and MiniRocket are cached")
+    p.add_argument("--candidates", type=Path, default=None,
+                   help="directory of more models (one per subdirectory) to compare")
+    p.add_argument("--no-minirocket", action="store_true")
+    p.add_argument("--no-latency", action="store_true", help="skip the engine latency table")
     args = p.parse_args()
     from autocomplete3d.classify.classifier import DEFAULT_MODEL_DIR
     from autocomplete3d.dataset.io import load_dataset
 
     model = args.model or DEFAULT_MODEL_DIR
     motions = [np.asarray(m.velocity) for m in load_dataset(args.data).motions[:100]]
-    latency(model, motions, args.repeat)
-    accuracy(model, args.data)
+    if not args.no_latency:
+        latency(model, motions, args.repeat)
+    compare(model, args.data, args.cache, args.candidates, args.repeat, not args.no_minirocket,
+            args.max_motions)  # fmt: skip
     if args.ablation:
         ablation(args.data, args.epochs, args.max_motions)
     return 0

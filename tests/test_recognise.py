@@ -11,6 +11,7 @@ from autocomplete3d.recognise import (
     Recogniser,
     RecogniserConfig,
     classify_whole,
+    first_commit,
     label_from_positions,
     recognise,
     velocities_from_positions,
@@ -42,6 +43,25 @@ def test_streaming_equals_offline(flights, classifier):
         assert offline.change_points == tuple(cp.index for cp in rec.change_points)
         assert len(offline.change_points) >= 2  # one revolution gives decision points
         assert offline.recognitions, "a one-revolution flight must reach a decision"
+
+
+def test_one_never_committing_run_replays_every_threshold(flights, classifier):
+    """The threshold trade-off is measured from one stream at threshold 1: the commit it
+    replays for a lower threshold is the one a recogniser with that threshold makes."""
+    f = flights[0]
+    never = recognise(f.t, f.command_world, classifier, RecogniserConfig(threshold=1.0))
+    best = sorted(float(np.max(r.probabilities)) for r in never.recognitions)
+    assert len(best) >= 2
+    for thr in (best[0], best[len(best) // 2], 0.999):
+        real = recognise(f.t, f.command_world, classifier, RecogniserConfig(threshold=thr))
+        replay = first_commit(never.recognitions, thr)
+        if replay is None:
+            assert real.label is None
+        else:
+            assert real.decided_at == replay.index
+            assert real.label == SHAPES[int(np.argmax(replay.probabilities))]
+    with pytest.raises(ValueError, match="threshold"):
+        first_commit(never.recognitions, 0.2)
 
 
 def test_probabilities_reported_and_sum_to_one(flights, classifier):

@@ -258,6 +258,21 @@ def run(recogniser: Recogniser, t, v) -> RecognitionResult:
     )
 
 
+def first_commit(recognitions, threshold: float) -> Recognition | None:
+    """The decision at which a recogniser with ``threshold`` would have committed.
+
+    Until it commits, a recogniser decides at the same points whatever its threshold, so
+    the decisions of one run that never commits (threshold 1) replay every lower threshold:
+    the trade-off between confidence and decision time is measured from a single stream.
+    """
+    if not (1.0 / 3.0 < threshold <= 1.0):
+        raise ValueError(f"threshold must be in (1/3, 1]; got {threshold}")
+    for rec in recognitions:
+        if float(np.max(rec.probabilities)) >= threshold:
+            return rec
+    return None
+
+
 def classify_whole(v, classifier=None) -> np.ndarray:
     """Calibrated probabilities (3,) of an entire motion ``v (n, 3)`` classified at once."""
     clf = classifier if classifier is not None else default_classifier()

@@ -17,7 +17,9 @@ The climb (vz) keeps its sign: climbing round a cone is a cue. Axis tilt is not 
 
 Channels: ``"velocity"`` is the thesis's three (vx, vy, vz), ``"kinematic"`` adds the
 horizontal speed and the turning rate, two quantities that separate the shapes directly
-(a box turns in bursts, a cone's horizontal speed or turning rate drifts).
+(a box turns in bursts, a cone's horizontal speed or turning rate drifts); ``"geometric"``
+adds the relative curvature, ``"axis"`` the distance from a fitted axis and the height
+(:mod:`.axis`).
 
 Everything here is pure NumPy so that inference needs no torch import.
 """
@@ -29,10 +31,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from autocomplete3d.classify.axis import axis_channels
 from autocomplete3d.resample import DEFAULT_LENGTH, interpolate, resample
 
 RESAMPLINGS: tuple[str, ...] = ("interpolate", "paa")
-CHANNELS: dict[str, int] = {"velocity": 3, "kinematic": 5, "geometric": 6}
+CHANNELS: dict[str, int] = {"velocity": 3, "kinematic": 5, "geometric": 6, "axis": 8}
 
 #: Samples of the resampled motion averaged to find the initial heading.
 _HEADING_SAMPLES = 5
@@ -52,11 +55,13 @@ class FeatureConfig:
         Linear interpolation over normalised time (anti-aliased), or Algorithm 2 of the thesis.
     normalise : bool
         Divide by the mean speed, rotate the initial heading to +x, mirror to counter-clockwise.
-    channels : {"velocity", "kinematic", "geometric"}
-        Three velocity channels (thesis), five (plus horizontal speed and turning rate), or
+    channels : {"velocity", "kinematic", "geometric", "axis"}
+        Three velocity channels (thesis), five (plus horizontal speed and turning rate),
         six (plus the horizontal curvature relative to its mean over the motion: flat for a
         cylinder's orbit, trending as a cone's orbit shrinks or widens, peaked at a box's
-        corners; it does not change with the pilot's speed).
+        corners; it does not change with the pilot's speed), or eight (plus the distance
+        from an axis fitted to the integrated path and the height, both relative to the
+        mean distance: :mod:`.axis`).
     """
 
     length: int = DEFAULT_LENGTH
@@ -382,8 +387,10 @@ def features(
         rows = width == w
         turn[rows] = _smooth_rows(turn[rows], int(w), valid[rows])
     out = [x, hspeed[:, :, None], turn[:, :, None]]
-    if cfg.channels == "geometric":
+    if cfg.channels in ("geometric", "axis"):
         out.append(_relative_curvature(turn, hspeed, valid)[:, :, None])
+    if cfg.channels == "axis":
+        out.append(axis_channels(u, valid))
     return np.concatenate(out, axis=2).astype(np.float32)
 
 

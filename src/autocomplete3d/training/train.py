@@ -49,9 +49,10 @@ class TrainConfig:
         Speed / heading / turning-direction normalisation of the inputs.
     resampling : {"interpolate", "paa"}
         Input resampling (``"paa"`` is the thesis's Algorithm 2).
-    channels : {"velocity", "kinematic", "geometric"}
-        Thesis's 3 velocity channels, 5 with horizontal speed and turning rate, or 6 with
-        the relative horizontal curvature too (the default).
+    channels : {"velocity", "kinematic", "geometric", "axis"}
+        Thesis's 3 velocity channels, 5 with horizontal speed and turning rate, 6 with
+        the relative horizontal curvature too (the default), 8 with the relative distance
+        from a fitted axis and the relative height too.
     length : int
         Network input length.
     conv_channels, kernel_size, hidden_size, dropout
@@ -118,6 +119,22 @@ class TrainConfig:
         settings: dict[str, Any] = dict(
             epochs=4, patience=4, conv_channels=16, hidden_size=16, max_motions=240,
             prefixes=PrefixConfig(max_changepoints=2, n_random=1),
+        )  # fmt: skip
+        settings.update(overrides)
+        return cls(**settings)
+
+    @classmethod
+    def thesis(cls, **overrides: Any) -> TrainConfig:
+        """The thesis's configuration (§3.1, §4.1) on this project's training code.
+
+        Algorithm 1 change points (the prefixes it would classify, from the 2nd on) and the
+        whole motion; the three raw velocity channels, not normalised; Algorithm 2
+        resampling (PAA down, zero padding up); no augmentation. Network and optimiser as
+        the default run, so only the input pipeline differs.
+        """
+        settings: dict[str, Any] = dict(
+            augment=False, normalise=False, resampling="paa", channels="velocity",
+            prefixes=PrefixConfig(detectors=("thesis",), n_random=0),
         )  # fmt: skip
         settings.update(overrides)
         return cls(**settings)
