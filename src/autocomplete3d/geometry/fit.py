@@ -294,15 +294,15 @@ class _Model:
         w = np.zeros(3)
         w[: self.nrot] = x[: self.nrot]
         jr = _right_jacobian(w)
-        for j in range(self.nrot):  # d(R L)/dw_j = R ((J_r e_j) x L)
-            a = jr[:, j]
-            cr = np.empty_like(loc)
-            cr[:, 0] = a[1] * loc[:, 2] - a[2] * loc[:, 1]
-            cr[:, 1] = a[2] * loc[:, 0] - a[0] * loc[:, 2]
-            cr[:, 2] = a[0] * loc[:, 1] - a[1] * loc[:, 0]
-            jac[:, :, j] = cr @ rot.T
+        # d(R L)/dw_j = R ((J_r e_j) x L) = (R J_r e_j) x (R L), all j at once.
+        ra = rot @ jr[:, : self.nrot]  # (3, nrot)
+        rl = loc @ rot.T
+        jac[:, 0, : self.nrot] = ra[1] * rl[:, 2:3] - ra[2] * rl[:, 1:2]
+        jac[:, 1, : self.nrot] = ra[2] * rl[:, 0:1] - ra[0] * rl[:, 2:3]
+        jac[:, 2, : self.nrot] = ra[0] * rl[:, 1:2] - ra[1] * rl[:, 0:1]
         jac[:, :, self.nrot: k] = self.r0
-        jac[:, :, k:] = np.matmul(rot, dloc)
+        nl = dloc.shape[2]  # R @ dloc for every sample as one (3, 3) x (3, n * nl) product
+        jac[:, :, k:] = (rot @ dloc.transpose(1, 0, 2).reshape(3, n * nl)).reshape(3, n, nl).transpose(1, 0, 2)
         return jac.reshape(3 * n, len(x))
 
     def positions(self, x: np.ndarray) -> np.ndarray:
@@ -662,21 +662,25 @@ def fit_helix(
     tr_solver = "lsmr" if method != "lm" else None
     tol = 1e-8  # cm accuracy on orbits of metres: tighter only costs evaluations
 
-    starts: list[tuple[float, _Model, np.ndarray]] = []
-    for src, axis in axis_candidates(tau, xc):
-        try:
-            guesses = guess_for_axis(tau, xc, axis, sh, cone_model, src)
-        except ValueError:
-            continue
-        for g in guesses:
-            m = _Model(sh, cone_model, g, tau)
-            x0 = m.x0(g)
-            err = float(np.sqrt(np.mean(np.sum((m.positions(x0) - xc) ** 2, axis=1))))
-            if math.isfinite(err):
-                starts.append((err, m, x0))
+    def starts_for(axes: list[tuple[str, np.ndarray]], kind: Shape) -> list[tuple[float, _Model, np.ndarray]]:
+        """Starts (initial rms error, model, x0) of ``kind`` on these axes, best first."""
+        out = []
+        for src, axis in axes:
+            try:
+                guesses = guess_for_axis(tau, xc, axis, kind, cone_model, src)
+            except ValueError:
+                continue
+            for g in guesses:
+                m = _Model(kind, cone_model, g, tau)
+                x0 = m.x0(g)
+                err = float(np.sqrt(np.mean(np.sum((m.positions(x0) - xc) ** 2, axis=1))))
+                if math.isfinite(err):
+                    out.append((err, m, x0))
+        return sorted(out, key=lambda e: e[0])
+
+    starts = starts_for(axis_candidates(tau, xc), sh)
     if not starts:
         raise ValueError("no usable initial guess: the positions do not turn about any axis")
-    starts.sort(key=lambda e: e[0])
 
     best = None
     nfev = 0

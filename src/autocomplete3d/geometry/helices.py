@@ -229,26 +229,40 @@ def cone_local(r0: float, p: float, k: float, model: str, phase: float, d: float
     return np.stack([rad * np.cos(th), rad * np.sin(th), p * s], axis=-1)
 
 
-def rounded_rectangle(a: float, b: float, rc: float, u: np.ndarray) -> np.ndarray:
-    """Points (n, 2) on a rounded rectangle at angle parameters ``u`` (n,) rad.
+_QUADRANT_SX = np.array([1.0, -1.0, -1.0, 1.0])
+_QUADRANT_SY = np.array([1.0, 1.0, -1.0, -1.0])
 
-    ``u`` is 2 pi times the perimeter fraction, anticlockwise from the middle of the +x side.
+
+def _first_quadrant(a: float, b: float, rc: float, u: np.ndarray):
+    """Shared part of the rounded rectangle: quadrant index, mirrored fraction ``beta`` of
+    the quarter perimeter, corner angle ``phi`` and the first-quadrant point.
+
+    With ``phi`` clipped to ``[0, pi/2]`` the corner formulas hold along the whole quarter
+    (``phi = 0`` on the side, ``pi/2`` on the top), so no branch per segment is needed.
     """
     rc = min(max(rc, 0.0), a, b)
     l1, l2 = b - rc, 0.5 * math.pi * rc  # first quadrant: side, arc, then the top half
     quarter = a + b + (0.5 * math.pi - 2.0) * rc
     ell = np.mod(u, TWO_PI) * (4.0 / TWO_PI)  # quarters travelled, in [0, 4)
-    q = np.minimum(np.floor(ell), 3.0)
-    alpha = ell - q
-    odd = (q == 1) | (q == 3)
-    g = np.where(odd, 1.0 - alpha, alpha) * quarter  # distance from the +x side's middle
+    qi = np.minimum(ell.astype(np.int64), 3)
+    alpha = ell - qi
+    odd = (qi & 1).astype(bool)
+    beta = np.where(odd, 1.0 - alpha, alpha)
+    g = beta * quarter  # distance along the quarter from the +x side's middle
     phi = np.clip((g - l1) * (1.0 / max(rc, 1e-12)), 0.0, 0.5 * math.pi)
-    # Each coordinate is its side's value, then the arc's, then the top's, in order along g.
-    x = np.where(g < l1 + l2, a - rc + rc * np.cos(phi), a + l1 + l2 - rc - g)
-    y = np.where(g < l1, g, b - rc + rc * np.sin(phi))
-    sx = np.where((q == 1) | (q == 2), -1.0, 1.0)
-    sy = np.where(q >= 2, -1.0, 1.0)
-    return np.stack([sx * x, sy * y], axis=-1)
+    c, s = np.cos(phi), np.sin(phi)
+    px = (a - rc) + rc * c - np.maximum(g - l1 - l2, 0.0)
+    py = (b - rc) + rc * s + np.minimum(g - l1, 0.0)
+    return rc, quarter, qi, odd, beta, phi, c, s, px, py
+
+
+def rounded_rectangle(a: float, b: float, rc: float, u: np.ndarray) -> np.ndarray:
+    """Points (n, 2) on a rounded rectangle at angle parameters ``u`` (n,) rad.
+
+    ``u`` is 2 pi times the perimeter fraction, anticlockwise from the middle of the +x side.
+    """
+    *_, qi, _, _, _, _, _, px, py = _first_quadrant(a, b, rc, np.asarray(u, dtype=float))
+    return np.stack([_QUADRANT_SX[qi] * px, _QUADRANT_SY[qi] * py], axis=-1)
 
 
 def rounded_rectangle_jac(a: float, b: float, rc: float, u: np.ndarray
@@ -257,41 +271,29 @@ def rounded_rectangle_jac(a: float, b: float, rc: float, u: np.ndarray
     ``(u, a, b, rc)``, for the box fit's Jacobian.
 
     In a quadrant the point sits at the fixed fraction ``beta`` of the quarter perimeter
-    ``Q = a + b + (pi/2 - 2) rc``, so ``dP/dtheta = dP/dtheta|_g + T beta dQ/dtheta`` with ``T``
-    the unit tangent of the first-quadrant path. ``rc`` must lie in ``[0, min(a, b)]``.
+    ``Q = a + b + (pi/2 - 2) rc``, so ``dP/dtheta = dP/dtheta|_g + T beta dQ/dtheta`` with
+    ``T = (-sin phi, cos phi)`` the unit tangent of the first-quadrant path. ``rc`` must lie
+    in ``[0, min(a, b)]``.
     """
-    rc = min(max(rc, 0.0), a, b)
-    l1, l2 = b - rc, 0.5 * math.pi * rc
-    quarter = a + b + (0.5 * math.pi - 2.0) * rc
-    ell = np.mod(u, TWO_PI) * (4.0 / TWO_PI)  # quarters travelled, in [0, 4)
-    q = np.minimum(np.floor(ell), 3.0)
-    alpha = ell - q
-    odd = (q == 1) | (q == 3)
-    beta = np.where(odd, 1.0 - alpha, alpha)
-    g = beta * quarter
-    on_side = g < l1
-    on_arc = ~on_side & (g < l1 + l2)
-    on_top = ~on_side & ~on_arc
-    phi = np.clip((g - l1) / max(rc, 1e-12), 0.0, 0.5 * math.pi)
-    c, s = np.cos(phi), np.sin(phi)
-    n = len(g)
-    px = np.where(on_side, a, np.where(on_arc, a - rc + rc * c, a - rc - (g - l1 - l2)))
-    py = np.where(on_side, g, np.where(on_arc, b - rc + rc * s, b))
-    tx = np.where(on_side, 0.0, np.where(on_arc, -s, -1.0))  # dP/dg, unit speed
-    ty = np.where(on_side, 1.0, np.where(on_arc, c, 0.0))
-    d = np.zeros((n, 2, 4))
-    d[:, 0, 1] = 1.0  # dP/da at fixed g: x moves with a everywhere
-    d[:, 0, 2] = np.where(on_arc, s, np.where(on_top, 1.0, 0.0))
-    d[:, 1, 2] = np.where(on_arc, 1.0 - c, np.where(on_top, 1.0, 0.0))
-    d[:, 0, 3] = np.where(on_arc, c - 1.0 - (1.0 - phi) * s, np.where(on_top, 0.5 * math.pi - 2.0, 0.0))
-    d[:, 1, 3] = np.where(on_arc, s - 1.0 + (1.0 - phi) * c, 0.0)
-    dq = np.array([0.0, 1.0, 1.0, 0.5 * math.pi - 2.0])
-    d += (beta[:, None] * dq[None, :])[:, None, :] * np.stack([tx, ty], axis=-1)[:, :, None]
+    rc, quarter, qi, odd, beta, phi, c, s, px, py = _first_quadrant(a, b, rc, np.asarray(u, dtype=float))
+    n = len(px)
+    d = np.empty((n, 2, 4))
+    w = 1.0 - phi
+    # At fixed g (the corner formulas, valid on the side and top too through the clip):
+    # d/da = (1, 0), d/db = (s, 1 - c), d/drc = (c - 1 - (1 - phi) s, s - 1 + (1 - phi) c);
+    # plus the tangent times beta dQ/dtheta, dQ = (1, 1, pi/2 - 2) for (a, b, rc).
+    d[:, 0, 1] = 1.0 - s * beta
+    d[:, 1, 1] = c * beta
+    d[:, 0, 2] = s - s * beta
+    d[:, 1, 2] = 1.0 - c + c * beta
+    k = 0.5 * math.pi - 2.0
+    d[:, 0, 3] = c - 1.0 - w * s - s * beta * k
+    d[:, 1, 3] = s - 1.0 + w * c + c * beta * k
     # u moves g by +-4Q/2pi (down the quadrant's mirrored half when odd).
     gu = np.where(odd, -1.0, 1.0) * (4.0 * quarter / TWO_PI)
-    d[:, 0, 0], d[:, 1, 0] = tx * gu, ty * gu
-    sx = np.where((q == 1) | (q == 2), -1.0, 1.0)
-    sy = np.where(q >= 2, -1.0, 1.0)
+    d[:, 0, 0] = -s * gu
+    d[:, 1, 0] = c * gu
+    sx, sy = _QUADRANT_SX[qi], _QUADRANT_SY[qi]
     d[:, 0, :] *= sx[:, None]
     d[:, 1, :] *= sy[:, None]
     return np.stack([sx * px, sy * py], axis=-1), d

@@ -80,11 +80,23 @@ def axis_from_positions(positions: np.ndarray) -> np.ndarray:
 
 def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     """Slope and intercept (at x = 0) of a least-squares line."""
-    xm, ym = x.mean(), y.mean()
+    n = len(x)
+    xm, ym = float(x.sum()) / n, float(y.sum()) / n
     dx = x - xm
     den = float(dx @ dx)
     slope = float(dx @ (y - ym)) / den if den > 0 else 0.0
-    return slope, float(ym - slope * xm)
+    return slope, ym - slope * xm
+
+
+def _unwrap(a: np.ndarray) -> np.ndarray:
+    """``numpy.unwrap`` of angles (n,) rad, without its generality (and overhead)."""
+    d = np.diff(a)
+    d = np.mod(d + math.pi, TWO_PI) - math.pi
+    out = np.empty_like(a)
+    out[0] = a[0]
+    np.cumsum(d, out=out[1:])
+    out[1:] += a[0]
+    return out
 
 
 def _rot_z(angle: float) -> np.ndarray:
@@ -128,7 +140,7 @@ def guess_for_axis(t: np.ndarray, positions: np.ndarray, axis: np.ndarray, shape
     q = positions @ r0
     cx, cy, rad = circle_fit_hyper(q[:, :2])
     dx, dy = q[:, 0] - cx, q[:, 1] - cy
-    theta = np.unwrap(np.arctan2(dy, dx))
+    theta = _unwrap(np.arctan2(dy, dx))
     slope, _ = _line(t, theta)
     direction = 1 if slope >= 0 else -1
     omega = abs(slope)
@@ -173,8 +185,8 @@ def guess_for_axis(t: np.ndarray, positions: np.ndarray, axis: np.ndarray, shape
         a = max(float(np.max(np.abs(ex))), 1e-3)
         b = max(float(np.max(np.abs(ey))), 1e-3)
         rc = 0.25 * min(a, b)
-        ang = np.unwrap(np.arctan2(ey, ex))
-        u = np.unwrap(box_u_from_angle(a, b, rc, ang))
+        ang = _unwrap(np.arctan2(ey, ex))
+        u = _unwrap(box_u_from_angle(a, b, rc, ang))
         us, _ = _line(t, u)
         om = abs(us) if us != 0 else omega
         dirn = 1 if us >= 0 else -1
