@@ -34,6 +34,8 @@ AXIS_RIDGE = 0.03
 _HEIGHT_CLIP = 5.0
 #: Clip of the relative-distance channel.
 _DISTANCE_CLIP = 1.0
+#: Which fit coefficients the ridge penalises: the height-dependent ones.
+_PENALTY = np.array([0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0])
 
 
 def path_from_velocity(u: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -64,32 +66,39 @@ def axis_channels(u: np.ndarray, valid: np.ndarray, ridge: float = AXIS_RIDGE) -
     """
     b, n, _ = u.shape
     valid = np.asarray(valid, dtype=np.int64)
-    mask = np.arange(n)[None, :] < valid[:, None]
-    cnt = np.maximum(mask.sum(axis=1), 1).astype(float)
+    w = (np.arange(n)[None, :] < valid[:, None]).astype(float)
+    cnt = np.maximum(w.sum(axis=1), 1.0)
     p = path_from_velocity(u, valid)
-    centre = (p * mask[:, :, None]).sum(axis=1) / cnt[:, None]
-    q = (p - centre[:, None, :]) * mask[:, :, None]
-    s = np.sqrt((q[:, :, 0] ** 2 + q[:, :, 1] ** 2).sum(axis=1) / cnt)
+    q = p - ((p * w[:, :, None]).sum(axis=1) / cnt[:, None])[:, None, :]
+    q *= w[:, :, None]
+    r2 = q[:, :, 0] ** 2 + q[:, :, 1] ** 2
+    s = np.sqrt(r2.sum(axis=1) / cnt)
     flat = s < 1e-12
-    q = q / np.where(flat, 1.0, s)[:, None, None]
+    inv = 1.0 / np.where(flat, 1.0, s)
+    q *= inv[:, None, None]
+    r2 *= (inv * inv)[:, None]
     x, y, z = q[:, :, 0], q[:, :, 1], q[:, :, 2]
-    w = mask.astype(float)
-    cols = np.stack([x, y, w, x * z, y * z, z, z * z], axis=2) * w[:, :, None]
-    target = (x * x + y * y) * w
-    ata = np.einsum("bni,bnj->bij", cols, cols)
-    atb = np.einsum("bni,bn->bi", cols, target)
-    pen = np.zeros(7)
-    pen[3:] = ridge**2
-    ata = ata + pen[None, :, None] * np.eye(7)[None] * cnt[:, None, None]
-    ata = ata + 1e-9 * np.eye(7)[None]  # a motion with no real samples stays solvable
-    sol = np.linalg.solve(ata, atb[:, :, None])[:, :, 0]
-    cx = sol[:, 0:1] / 2.0 + sol[:, 3:4] / 2.0 * z
-    cy = sol[:, 1:2] / 2.0 + sol[:, 4:5] / 2.0 * z
-    d = np.hypot(x - cx, y - cy)
+    cols = np.empty((b, n, 7))
+    cols[:, :, 0] = x
+    cols[:, :, 1] = y
+    cols[:, :, 2] = w
+    cols[:, :, 3] = x * z
+    cols[:, :, 4] = y * z
+    cols[:, :, 5] = z
+    cols[:, :, 6] = z * z
+    ct = cols.transpose(0, 2, 1)
+    ata = ct @ cols
+    atb = ct @ r2[:, :, None]  # padding rows of cols are zero: they add nothing
+    diag = np.arange(7)
+    ata[:, diag, diag] += _PENALTY[None, :] * (ridge**2 * cnt[:, None]) + 1e-9
+    sol = np.linalg.solve(ata, atb)[:, :, 0]
+    d = np.hypot(x - 0.5 * (sol[:, 0:1] + sol[:, 3:4] * z), y - 0.5 * (sol[:, 1:2] + sol[:, 4:5] * z))
     mean_d = (d * w).sum(axis=1) / cnt
     ok = ~flat & (mean_d > 1e-9)
-    scale = np.where(ok, mean_d, 1.0)[:, None]
-    rel = np.clip(d / scale - 1.0, -_DISTANCE_CLIP, _DISTANCE_CLIP)
-    height = np.clip((z - z[:, :1]) / scale, -_HEIGHT_CLIP, _HEIGHT_CLIP)
-    out = np.stack([rel, height], axis=2) * (w * ok[:, None])[:, :, None]
+    scale = 1.0 / np.where(ok, mean_d, 1.0)[:, None]
+    keep = (w * ok[:, None])[:, :, None]
+    out = np.empty((b, n, 2))
+    out[:, :, 0] = np.clip(d * scale - 1.0, -_DISTANCE_CLIP, _DISTANCE_CLIP)
+    out[:, :, 1] = np.clip((z - z[:, :1]) * scale, -_HEIGHT_CLIP, _HEIGHT_CLIP)
+    out *= keep
     return out
