@@ -1,17 +1,35 @@
-"""Classifier benchmark: latency (PyTorch eager vs ONNX Runtime), accuracy on held-out
-pilots, and the "which invariance helps" ablation. Prints side-by-side tables.
+"""Classifier benchmark: latency (PyTorch eager vs ONNX Runtime), accuracy side by side on
+held-out pilots, the streaming threshold trade-off, and the "which invariance helps" ablation.
 
-    .venv/bin/python benchmarks/bench_classifier.py --data DIR [--model MODEL] [--ablation]
+    pip install -e '.[bench]'   # aeon for the MiniRocket column (optional)
+    python benchmarks/bench_classifier.py --data DIR [--model MODEL] [--cache DIR]
+        [--candidates DIR] [--no-minirocket] [--ablation]
+
+All figures are from simulated pilots (the dataset DIR, split by pilot with the shipped
+model's training seed, so its test pilots were seen by none of the models).
 
 * Latency: one prediction (batch 1, one CPU thread) of a whole motion, features included,
   p50 / p90 over repeated calls; the network alone; the extra cost per file of a 100-file
   batch; and the cold start of loading a model in a fresh process.
-* Accuracy: the model on the test pilots of DIR (the split of its own training seed):
-  whole motions, and the prefix at the 2nd change point of each detector.
+* Side by side, in one run, on the same held-out motions: the shipped model; the thesis
+  configuration (Algorithm 1 prefixes, raw velocity channels, PAA / zero padding, no
+  augmentation, same network and training code: ``TrainConfig.thesis()``, trained once and
+  cached in ``--cache``); a MiniRocket baseline (aeon: MiniRocket transform + ridge CV on
+  the normalised resampled velocities, fitted on the same training pilots, cached too); and
+  every model directory under ``--candidates`` (``python -m
+  autocomplete3d.training.candidates``). Rows: whole-motion accuracy, accuracy at the 2nd
+  change point of each detector (median orbit angle there in the label), per-class F1,
+  predict p50 at batch 1.
+* Streaming: the held-out flights fed sample by sample through ``Recogniser.step`` at
+  threshold 1 (it never commits, so every decision is recorded) and replayed for lower
+  thresholds (:func:`autocomplete3d.recognise.first_commit`): accuracy of the committed
+  labels, share of flights committed, median orbit angle at the commit.
 * Ablation (``--ablation``): none / normalise / augment / both, each trained with the same
   reduced settings on the same pilot split, evaluated on the held-out pilots as flown and
   on a seeded "shifted" copy of them (random yaw, speed x0.5-2, sample rate x0.5-2, 10 deg
   axis tilt) standing in for pilots and places unlike the training ones.
+
+Timings taken while the machine is busy are inflated: compare the columns of one run.
 """
 
 from __future__ import annotations
@@ -305,10 +323,6 @@ def compare(model_dir: Path, data_dir: Path, cache: Path, candidates: Path | Non
           "features, ridge CV, normalised velocities, no probabilities (not streamed)")
 
     # Streaming: every decision of a never-committing recogniser replays each threshold.
-    print(f"\n## Streaming, turn-angle detector: held-out flights through Recogniser.step "
-          f"({len(test)} motions); committed-label accuracy / share committed / median "
-          f"orbit angle at the commit (deg)")  # fmt: skip
-    print(f"{'threshold':<12}" + "".join(f"{n:>{w + 12}}" for n in cols if n != "MiniRocket"))
     rows = {}
     for name, clf in cols.items():
         if name == "MiniRocket":
@@ -316,6 +330,10 @@ def compare(model_dir: Path, data_dir: Path, cache: Path, candidates: Path | Non
         t0 = time.perf_counter()
         rows[name] = tradeoff(stream_decisions(clf, test), test, THRESHOLDS)
         print(f"  {name}: streamed in {time.perf_counter() - t0:.0f} s", flush=True)
+    print(f"\n## Streaming, turn-angle detector: held-out flights through Recogniser.step "
+          f"({len(test)} motions); committed-label accuracy / share committed / median "
+          f"orbit angle at the commit (deg)")  # fmt: skip
+    print(f"{'threshold':<12}" + "".join(f"{n:>{w + 12}}" for n in rows))
     for thr in THRESHOLDS:
         cells = "".join(
             f"{'{:.3f} / {:.2f} / {:4.0f}'.format(*rows[n][thr]):>{w + 12}}" for n in rows
