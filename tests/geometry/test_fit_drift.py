@@ -83,6 +83,22 @@ def test_a_clear_taper_is_kept():
     assert -0.9 < p.radius_slope < -0.3
 
 
+def test_a_cone_keeps_a_slow_climb_that_a_cylinder_holds_level():
+    """A cone's class says it climbs (a level orbit round a cone is a circle), so its pitch
+    is not put to the evidence test, which holds the same wandering slow climb level in some
+    cylinder fits; the cone's climb beats holding it level on average."""
+    cone_err, cone_held, cyl_held = [], 0, 0
+    for seed in range(8):
+        t, x = _pilot_like(0.8, 20 + seed, wander_m=0.15, radius_drift=-0.3)
+        sel = t >= -12.0
+        cone = fit_helix(t[sel], x[sel], "cone").params
+        cone_err.append(abs(cone.climb_per_rev_m - 0.8))
+        cone_held += cone.pitch_m_per_rad == 0.0
+        cyl_held += fit_helix(t[sel], x[sel], "cylinder").params.pitch_m_per_rad == 0.0
+    assert cyl_held >= 2 and cone_held == 0
+    assert np.mean(cone_err) < 0.8 * 0.8  # measured: 0.51; holding it level errs by 0.8
+
+
 def test_up_must_be_a_vector():
     t, x = _pilot_like(0.0, 0, n=100)
     with pytest.raises(ValueError, match="up"):

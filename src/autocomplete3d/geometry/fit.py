@@ -754,7 +754,10 @@ def fit_helix(
         # Posterior std: the Jacobian's rows include the tilt prior's, which tell a climb from
         # a tilted axis (alike over a partial turn: a level orbit would look like a climb).
         std = param_std_from_jacobian(r.jac, r.fun[:n3], names)
-        cand = ["pitch_m_per_rad"] + (["radius_slope"] if "radius_slope" in names else [])
+        # A cone's pitch is kept: a level orbit round a cone is a cylinder's motion (a circle),
+        # so the cone class itself says the pilot climbs or descends.
+        cand = ([] if sh is Shape.CONE else ["pitch_m_per_rad"]) + (
+            ["radius_slope"] if "radius_slope" in names else [])
         hold = {}
         for name in cand:
             j = names.index(name)
