@@ -42,6 +42,7 @@ DEFAULT_CONE_MODEL = "linear"
 OUTLIER_RATIO = 3.5
 #: One-sigma prior (rad) on the orbit axis's tilt from the world vertical.
 TILT_PRIOR_RAD = 0.15
+FIT_TOL = 1e-6
 #: Fewest samples accepted by the fitters.
 MIN_POINTS = 8
 #: Coordinates beyond this (m) are a unit or parsing mistake, not a flight.
@@ -572,6 +573,29 @@ def _penalised(fun, jac, rows: dict[int, float], nx: int):
     return f, j
 
 
+def _size_of(shape: Shape, x: np.ndarray, nrot: int) -> float:
+    """Orbit size (m) of a raw parameter vector: radius, or a box's mean half size."""
+    j = nrot + 5  # first shape parameter: radius, or box half size a (then b)
+    return float(abs(x[j]) if shape is not Shape.BOX else 0.5 * (abs(x[j]) + abs(x[j + 1])))
+
+
+def _same_basin(m: _Model, x0: np.ndarray, rot: np.ndarray, origin: np.ndarray, size: float) -> bool:
+    """Whether start ``x0`` of ``m`` is next to a fitted answer (frame ``rot``, helix origin
+    ``origin``, ``size``): axis within 5 deg, axis line within 10 % of the size and, for a
+    box, sides within 10 deg (modulo a quarter turn)."""
+    r0, t0 = m.frame(x0)
+    if abs(float(r0[:, 2] @ rot[:, 2])) < math.cos(math.radians(5.0)):
+        return False
+    d = t0 - origin
+    if np.linalg.norm(d - (d @ rot[:, 2]) * rot[:, 2]) > 0.1 * max(size, 1e-9):
+        return False
+    if m.shape is Shape.BOX:
+        yaw = math.atan2(float(r0[:, 0] @ rot[:, 1]), float(r0[:, 0] @ rot[:, 0]))
+        if abs(math.remainder(yaw, 0.5 * math.pi)) > math.radians(10.0):
+            return False
+    return True
+
+
 def _tilt_prior(m: _Model, fun, jac, up: np.ndarray, w: float):
     """``fun``/``jac`` with rows ``w (I - up up^T) axis`` appended: ``w sin(tilt)`` in norm."""
     proj = np.eye(3) - np.outer(up, up)
@@ -660,7 +684,7 @@ def fit_helix(
     # trf's exact solver takes an SVD of the (3n, m) Jacobian every step, which multi-threaded
     # BLAS makes slow on a busy machine; lsmr needs only products with it.
     tr_solver = "lsmr" if method != "lm" else None
-    tol = 1e-8  # cm accuracy on orbits of metres: tighter only costs evaluations
+    tol = FIT_TOL  # cm accuracy on orbits of metres: tighter only costs evaluations
 
     def starts_for(axes: list[tuple[str, np.ndarray]], kind: Shape) -> list[tuple[float, _Model, np.ndarray]]:
         """Starts (initial rms error, model, x0) of ``kind`` on these axes, best first."""
@@ -718,16 +742,28 @@ def fit_helix(
             ne += r.nfev
         return r, ne
 
-    for _, m, x0 in starts[: int(n_starts)]:
+    solved: list[tuple[np.ndarray, np.ndarray, float]] = []  # frame, origin, size of each fit
+    tried = 0
+    for _, m, x0 in starts:
+        if tried >= int(n_starts):
+            break
+        if any(_same_basin(m, x0, *sol) for sol in solved):
+            continue  # a start next to a solved fit's answer would only find it again
+        tried += 1
         r, ne = solve(m, x0)
         nfev += ne
         cost = float(r.fun @ r.fun)
         if best is None or cost < best[0]:
             best = (cost, m, r)
-        e = best[1].positions(best[2].x) - xc
-        j = best[1].nrot + 5  # first shape parameter: radius, or box half size a (then b)
-        bx = best[2].x
-        size = float(abs(bx[j]) if sh is not Shape.BOX else 0.5 * (abs(bx[j]) + abs(bx[j + 1])))
+        rot, tr = m.frame(r.x)
+        solved.append((rot, tr, _size_of(sh, r.x, m.nrot)))
+        # Good enough to stop: across the path (re-timing removes the along-track part).
+        pts = best[1].positions(best[2].x)
+        e = pts - xc
+        tan = np.gradient(pts, axis=0)
+        tan /= np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-12)
+        e -= np.sum(e * tan, axis=1, keepdims=True) * tan
+        size = _size_of(sh, best[2].x, best[1].nrot)
         if math.sqrt(float(np.sum(e * e)) / len(t)) < 0.05 * max(size, 1e-9) and best[2].success:
             break
     _, m, r = best
