@@ -6,7 +6,9 @@ symmetric mean nearest distance between the completion (one revolution) and the 
 intended orbit over the next revolution from the cut, divided by that orbit's mean radius.
 The thesis baseline's completion is its fitted curve continued for one revolution (eq.
 parameters ``t`` from the end of the data, no blending). Times are fit + completion on one
-core (BLAS pinned to one thread), p50 over flights.
+core (BLAS pinned to one thread), p50 over flights, as the thread's CPU time
+(``time.thread_time``): on a shared machine wall time also counts the time other processes
+hold the core, CPU time does not (it still suffers their cache and memory traffic).
 
     .venv/bin/python benchmarks/bench_fit.py [--n 12] [--seed 0 | --seeds 0,1,2] [--ablation]
 
@@ -122,19 +124,19 @@ def make_cases(n_per_class: int, seed: int):
 def run_ours(case, box_jac: str = "analytic", **kw):
     shape, t, x, intended, radius, _ = case
     _set_box_jacobian(box_jac)
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     c = complete_motion(t, x, shape, **kw)
-    dt = time.perf_counter() - t0
+    dt = time.thread_time() - t0
     _set_box_jacobian("analytic")
     return completion_error(c.positions, intended, radius), dt, c.fit.reliable
 
 
 def run_thesis(case):
     shape, t, x, intended, radius, _ = case
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     fit = fit_helix_thesis(t, x, shape)
     comp = sample_by_arc_length(fit.params, 0.0, 2 * math.pi, 0.1)
-    dt = time.perf_counter() - t0
+    dt = time.thread_time() - t0
     return completion_error(comp, intended, radius), dt, fit.reliable
 
 
@@ -193,14 +195,14 @@ def timing_synthetic(seed: int, repeats: int = 15) -> None:
                 x = p.positions_at(t) + rng.normal(scale=0.05, size=(n, 3))
                 for kind, acc in (("analytic", ours), ("fd", old)):
                     _set_box_jacobian(kind)
-                    t0 = time.perf_counter()
+                    t0 = time.thread_time()
                     complete_motion(t, x, shape)
-                    acc.append(time.perf_counter() - t0)
+                    acc.append(time.thread_time() - t0)
                 _set_box_jacobian("analytic")
-                t0 = time.perf_counter()
+                t0 = time.thread_time()
                 fit = fit_helix_thesis(t, x, shape)
                 sample_by_arc_length(fit.params, 0.0, 2 * math.pi, 0.1)
-                thesis.append(time.perf_counter() - t0)
+                thesis.append(time.thread_time() - t0)
             o, d, th = (np.array(v) for v in (ours, old, thesis))
             print(f"{n:>6} {shape.value:<9}{1e3 * np.median(o):>8.1f}{1e3 * np.median(d):>13.1f}"
                   f"{1e3 * np.median(th):>9.1f}{np.median(o / d):>10.2f}{np.median(o / th):>13.2f}")

@@ -259,15 +259,16 @@ class _Model:
             return self.tau
         rot, tr = self.frame(x)
         q = (xc - tr) @ rot
-        loc = _local(self.shape, self.cone_model, self.d, x[k + 2:], x[k], omega * self.tau)
         ang_d = np.arctan2(q[:, 1], q[:, 0])
-        ang_m = np.arctan2(loc[:, 1], loc[:, 0])
-        if self.shape is Shape.BOX:
+        if self.shape is Shape.BOX:  # in perimeter parameter; the model's is known exactly
             sx = x[k + 2:]
             a, b = abs(sx[0]) + 1e-9, abs(sx[1]) + 1e-9
             rc = min(max(sx[2], 0.0), 1.0) * min(a, b)
             ang_d = box_u_from_angle(a, b, rc, ang_d)
-            ang_m = box_u_from_angle(a, b, rc, ang_m)
+            ang_m = x[k] + self.d * omega * self.tau
+        else:
+            loc = _local(self.shape, self.cone_model, self.d, x[k + 2:], x[k], omega * self.tau)
+            ang_m = np.arctan2(loc[:, 1], loc[:, 0])
         delta = np.mod(ang_d - ang_m + math.pi, TWO_PI) - math.pi
         return self.tau + self.d * delta / omega
 
