@@ -59,6 +59,8 @@ def main() -> None:
         ax.set_zlim(mid[2] - half, mid[2] + half)
         if k == 0:
             ax.legend(fontsize=7, loc="upper left")
+    fig.suptitle(f"Simulated pilots (seed {args.seed}): partial motion, completion and intended orbit",
+                 fontsize=11)
     fig.tight_layout()
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -11,6 +11,13 @@ discounts stretches where a pilot wandered off the orbit. The loss is applied by
 residual vector (see :func:`_robust_problem`), so it works with ``lm`` too and the fit stays
 rotation-equivariant. ``method="trf"`` (trust-region reflective, lsmr steps) is available.
 
+Over a partial turn a tilted axis and a climb look alike, so the axis gets a Gaussian prior
+on its tilt from ``up`` (``tilt_prior_rad``), weighted against the pilot's wander; a climb
+(and a cone's taper) is kept only if it stands out of the posterior uncertainty, except a
+cone's climb, which its class implies. ``reliable`` asks for enough arc, a residual small
+against the size and a completion that the parameter covariance pins down
+(:func:`completion_spread`), with thresholds calibrated on simulated flights.
+
 The parameter vector ``x`` is, in a frame ``R0`` fixed by the start: a rotation vector
 perturbing ``R0`` (2 components; 3 for a box, whose yaw about the axis matters), the helix
 origin in ``R0`` coordinates, phase, angular rate, then the shape parameters.
