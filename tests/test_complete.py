@@ -106,6 +106,16 @@ def test_completion_rejects_bad_arguments():
         complete_motion(t, x, "cylinder", speed_mps=float("nan"))
     with pytest.raises(ValueError, match="current_position"):
         complete_motion(t, x, "cylinder", current_position=[0.0, 1.0])
+    with pytest.raises(ValueError, match="tilt_prior_rad"):
+        complete_motion(t, x, "cylinder", fit_options={"tilt_prior_rad": 0.0})
+
+
+def test_fit_options_reach_the_fitter():
+    _, t, x = _orbit(climb=0.6, noise=0.3, seed=3)
+    held = complete_motion(t, x, "cylinder", fit_options={"evidence": 1e6})
+    assert held.fit.params.pitch_m_per_rad == 0.0  # an impossible bar: the climb is held
+    free = complete_motion(t, x, "cylinder", fit_options={"evidence": 0.0})
+    assert free.fit.params.pitch_m_per_rad != 0.0
 
 
 # ------------------------------------------------------------------ CLI

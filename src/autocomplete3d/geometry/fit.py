@@ -84,9 +84,11 @@ class ReliabilityConfig:
     ``max_completion_std_rel`` (spread of the completion from the parameter covariance, see
     :func:`completion_spread`) and ``max_rmse_ratio`` (rms residual over the size: the
     pilot's wander, which the fit cannot tell from the orbit) were calibrated together on 90
-    simulated flights (``benchmarks/bench_fit.py --seed 0``, cut after 200-300 deg): the pair
-    keeping most flights with completion error <= 0.25 reliable (86 %) while at most 3 % of
-    the reliable ones exceed it. Held-out seeds are reported by the benchmark.
+    simulated flights (``benchmarks/bench_fit.py --n 30 --seed 0``, cut after 200-300 deg):
+    of the pairs on a grid whose reliable flights exceed a completion error of 0.25 at most
+    2 % of the time (a margin for other pilots), the one keeping most good fits reliable
+    (there 1 of 69 reliable flights is bad, 68 of 81 good fits are reliable). Held-out
+    seeds 1 and 2: 5 of 64 and 0 of 59 reliable flights bad.
     """
 
     min_arc_rad: float = math.radians(120.0)
