@@ -96,8 +96,9 @@ _ANALYTIC_JAC = _fit_mod._local_jac
 _ANALYTIC_U = _fit_mod.box_u_from_angle
 
 
-def make_cases(n_per_class: int, seed: int):
-    """Cut flights: (shape, t, positions, intended (m, 3), radius_m, skill)."""
+def make_cases(n_per_class: int, seed: int, style: str = "steady"):
+    """Cut flights: (shape, t, positions, intended (m, 3), radius_m, skill); pilots of
+    ``style`` (``PilotParams.random``)."""
     rng = np.random.default_rng(seed)
     cases = []
     for shape in SHAPES:
@@ -105,7 +106,7 @@ def make_cases(n_per_class: int, seed: int):
         while made < n_per_class:
             prim = random_primitive(rng, shape, [0.0, 0.0, 0.0], max_tilt_rad=0.2)
             task = random_task(rng, prim, revolutions=2.0)
-            pilot = PilotParams.random(rng)
+            pilot = PilotParams.random(rng, style=style)
             f = fly(task, pilot, seed=int(rng.integers(2**31)))
             cut = math.radians(rng.uniform(200.0, 300.0))
             i = int(np.searchsorted(f.orbit_angle, cut))
@@ -215,14 +216,17 @@ def main() -> None:
     ap.add_argument("--seeds", default=None,
                     help="comma-separated seeds (e.g. 0,1,2): the flight tables for each, "
                          "then a summary; overrides --seed")
+    ap.add_argument("--pilot-style", default="steady",
+                    help="simulated pilots' style: steady or intermittent (held out from the "
+                         "calibration of reliable, which used steady pilots)")
     ap.add_argument("--ablation", action="store_true", help="also run without each new step")
     args = ap.parse_args()
     seeds = [int(v) for v in args.seeds.split(",")] if args.seeds else [args.seed]
     summary = {}
     for seed in seeds:
         t0 = time.perf_counter()
-        cases = make_cases(args.n, seed)
-        print(f"{len(cases)} simulated flights (seed {seed}), cut after 200-300 deg; "
+        cases = make_cases(args.n, seed, args.pilot_style)
+        print(f"{len(cases)} simulated flights ({args.pilot_style} pilots, seed {seed}), cut after 200-300 deg; "
               f"flown in {time.perf_counter() - t0:.0f} s\n")
         print("Completion error (fraction of the orbit radius) and fit+completion time")
         rows: dict[str, list] = {}
