@@ -50,6 +50,8 @@ OUTLIER_RATIO = 3.5
 #: One-sigma prior (rad) on the orbit axis's tilt from the world vertical.
 TILT_PRIOR_RAD = 0.15
 FIT_TOL = 1e-6
+#: Evaluations allowed to each start after the first (a probe for a better basin).
+PROBE_NFEV = 8
 #: Fewest samples accepted by the fitters.
 MIN_POINTS = 8
 #: Coordinates beyond this (m) are a unit or parsing mistake, not a flight.
@@ -732,11 +734,12 @@ def fit_helix(
             fun, jac = _tilt_prior(m, fun, jac, up, tilt_w)
         return fun, jac
 
-    def solve(m: _Model, x0: np.ndarray, hold: dict[int, float] | None = None):
+    def solve(m: _Model, x0: np.ndarray, hold: dict[int, float] | None = None,
+              max_nfev: int | None = None):
         nonlocal f_scale, robust
         fun, jac = (lambda p: (m.positions(p) - xc).ravel()), m.jac
         fun, jac = extras(m, fun, jac, hold, len(x0))
-        r = least_squares(fun, x0, jac=jac, **kw)
+        r = least_squares(fun, x0, jac=jac, max_nfev=max_nfev, **kw)
         ne = r.nfev
         if robust is None and loss != "linear":
             # The robust pass only pays when some samples lie far out of the rest's spread.
@@ -748,7 +751,7 @@ def fit_helix(
                 f_scale = max(float(np.median(d)), 1e-6 * (1.0 + float(np.ptp(xc))))
             fun, jac = _robust_problem(m, xc, loss, f_scale)
             fun, jac = extras(m, fun, jac, hold, len(x0))
-            r = least_squares(fun, r.x, jac=jac, **kw)
+            r = least_squares(fun, r.x, jac=jac, max_nfev=max_nfev, **kw)
             ne += r.nfev
         return r, ne
 
@@ -759,8 +762,10 @@ def fit_helix(
             break
         if any(_same_basin(m, x0, *sol) for sol in solved):
             continue  # a start next to a solved fit's answer would only find it again
+        # Later starts are probes with a budget: they only have to show a better basin (the
+        # best is refined to convergence by the re-timed solve).
+        r, ne = solve(m, x0, max_nfev=None if tried == 0 else PROBE_NFEV)
         tried += 1
-        r, ne = solve(m, x0)
         nfev += ne
         cost = float(r.fun @ r.fun)
         if best is None or cost < best[0]:
@@ -784,9 +789,9 @@ def fit_helix(
         res = r.fun[:n3].reshape(-1, 3)
         sigma2 = float(np.sum(res * res)) / max(n3 - len(r.x), 1)
         tilt_w = math.sqrt(sigma2 * correlation_length(res)) / float(tilt_prior_rad)
-        if retime < 1:
-            r, ne = solve(m, r.x)
-            nfev += ne
+    if int(retime) < 1 and (tilt_w > 0 or not r.success):  # the prior, or a probe's budget
+        r, ne = solve(m, r.x)
+        nfev += ne
     for _ in range(int(retime)):  # sample parameters from the geometry, not the clock
         m = m.with_tau(m.retimed(r.x, xc))
         r, ne = solve(m, r.x)
