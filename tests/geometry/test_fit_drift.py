@@ -99,6 +99,17 @@ def test_a_cone_keeps_a_slow_climb_that_a_cylinder_holds_level():
     assert np.mean(cone_err) < 0.8 * 0.8  # measured: 0.51; holding it level errs by 0.8
 
 
+def test_a_level_cone_fit_does_not_take_an_absurd_slope():
+    """A cone's pitch is free, so on a level motion it can go to ~0 while the slope k of
+    r + k p s grows without bound (k p stays finite): slopes past MAX_CONE_SLOPE are held."""
+    import autocomplete3d.geometry.fit as fit_mod
+
+    slopes = [fit_helix(*_pilot_like(0.0, 40 + seed, wander_m=0.15), "cone").params.radius_slope
+              for seed in range(3)]
+    assert all(abs(k) <= fit_mod.MAX_CONE_SLOPE for k in slopes)
+    assert slopes[0] == 0.0  # measured: -6.0 without the bound
+
+
 def test_up_must_be_a_vector():
     t, x = _pilot_like(0.0, 0, n=100)
     with pytest.raises(ValueError, match="up"):

@@ -50,6 +50,8 @@ OUTLIER_RATIO = 3.5
 #: One-sigma prior (rad) on the orbit axis's tilt from the world vertical.
 TILT_PRIOR_RAD = 0.15
 FIT_TOL = 1e-6
+#: Steepest cone radius slope |dr/dz| kept (about a 63 deg half-angle).
+MAX_CONE_SLOPE = 2.0
 #: Evaluations allowed to each start after the first (a probe for a better basin).
 PROBE_NFEV = 8
 #: Fewest samples accepted by the fitters.
@@ -818,7 +820,10 @@ def fit_helix(
                 rot, _ = m.frame(r.x)
                 k = m.nrot + 5
                 widening_up = r.x[j] * np.sign(r.x[k]) * float(rot[:, 2] @ up) > 0
-            if widening_up or not abs(r.x[j]) > evidence * se:
+            # A slope beyond MAX_CONE_SLOPE is a near-zero pitch's radius drift (r + k p s
+            # with p -> 0 sends k to infinity), not a cone anyone flies round.
+            steep = name == "radius_slope" and abs(r.x[j]) > MAX_CONE_SLOPE
+            if widening_up or steep or not abs(r.x[j]) > evidence * se:
                 hold[j] = 1e3 * math.sqrt(max(float(r.fun @ r.fun), 1e-12) / max(abs(r.x[j]), 1e-6) ** 2
                                           + 1.0)
                 held += (name,)
