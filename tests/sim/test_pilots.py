@@ -307,11 +307,13 @@ def test_intermittent_fields_reject_bad_values(field, value):
 
 
 def test_intermittent_pilots_weave_and_fly_further_than_steady_ones():
-    task = _upright_cylinder_task()
+    task = OrbitTask(Cylinder(0.8, 5.0, Pose.identity()), 1, 1, 2.4, 0.0, 1.0, 1.5, 1.0)
     ratios = {}
     for style in ("steady", "intermittent"):
         r = []
-        for seed in range(5):
+        for seed in range(8):
+            if len(r) == 4:
+                break
             pilot = PilotParams.random(np.random.default_rng(seed), "intermediate", style=style)
             f = fly(task, pilot, seed=seed)
             if f.collided:  # weaving close to the surface sometimes touches it, as people do

@@ -305,18 +305,18 @@ PILOT_STYLES: tuple[str, ...] = ("steady", "intermittent")
 #: first-person view; the values are set so that a cohort flies one revolution round
 #: thesis-sized shapes in about the thesis's manual time and distance (``docs/study``).
 INTERMITTENT: dict[Skill, dict[str, float]] = {
-    Skill.NOVICE: dict(intermittent_s=1.0, correction_gain=1.0, perception_error_m=0.45,
-                       pause_rate_hz=0.05, pause_s=2.0, cruise_speed_mps=0.7,
-                       finish_margin_rad=0.6),
-    Skill.INTERMEDIATE: dict(intermittent_s=0.85, correction_gain=1.0, perception_error_m=0.38,
-                             pause_rate_hz=0.04, pause_s=1.6, cruise_speed_mps=0.72,
-                             finish_margin_rad=0.5),
-    Skill.SKILLED: dict(intermittent_s=0.65, correction_gain=0.9, perception_error_m=0.28,
-                        pause_rate_hz=0.025, pause_s=1.2, cruise_speed_mps=0.78,
-                        finish_margin_rad=0.35),
-    Skill.EXPERT: dict(intermittent_s=0.45, correction_gain=0.9, perception_error_m=0.18,
-                       pause_rate_hz=0.01, pause_s=1.0, cruise_speed_mps=0.85,
-                       finish_margin_rad=0.2),
+    Skill.NOVICE: dict(intermittent_s=1.0, correction_gain=1.15, perception_error_m=0.63,
+                       pause_rate_hz=0.035, pause_s=2.0, cruise_speed_mps=0.8,
+                       finish_margin_rad=0.72),
+    Skill.INTERMEDIATE: dict(intermittent_s=0.85, correction_gain=1.15, perception_error_m=0.53,
+                             pause_rate_hz=0.028, pause_s=1.6, cruise_speed_mps=0.83,
+                             finish_margin_rad=0.6),
+    Skill.SKILLED: dict(intermittent_s=0.65, correction_gain=1.05, perception_error_m=0.39,
+                        pause_rate_hz=0.018, pause_s=1.2, cruise_speed_mps=0.9,
+                        finish_margin_rad=0.42),
+    Skill.EXPERT: dict(intermittent_s=0.45, correction_gain=1.05, perception_error_m=0.25,
+                       pause_rate_hz=0.007, pause_s=1.0, cruise_speed_mps=0.98,
+                       finish_margin_rad=0.24),
 }
 _INTERMITTENT_KEYS = tuple(INTERMITTENT[Skill.NOVICE])
 _INTERMITTENT_CAPS = {"intermittent_s": 3.0, "perception_error_m": 3.0, "pause_rate_hz": 1.0,

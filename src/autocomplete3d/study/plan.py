@@ -10,7 +10,7 @@ flown first equally often across the cohort (exactly when ``n_pilots * n_trials`
 Shapes are drawn per participant from shuffled rounds of (cylinder, cone, box), so every
 participant with three or more trials meets every kind. Sizes are thesis-comparable (the
 ranges of :class:`StudyConfig`: tree- and tower-sized shapes, one revolution at the standoff
-about 14-26 m; the thesis's manual flights were 27-31 m, which the default intermittent pilots,
+about 14-24 m; the thesis's manual flights were 27-31 m, which the default intermittent pilots,
 weaving round the intended orbit, match); shapes stand upright at the origin with a random yaw,
 as the Gazebo shapes did.
 
@@ -93,11 +93,11 @@ class StudyConfig:
     n_trials: int = 5
     seed: int = 0
     skill_mix: tuple[float, float, float, float] = (0.45, 0.4, 0.15, 0.0)
-    radius_range_m: tuple[float, float] = (0.6, 1.4)
-    cone_radius_range_m: tuple[float, float] = (1.8, 3.2)
-    half_size_range_m: tuple[float, float] = (0.6, 1.4)
+    radius_range_m: tuple[float, float] = (0.4, 0.9)
+    cone_radius_range_m: tuple[float, float] = (1.3, 2.3)
+    half_size_range_m: tuple[float, float] = (0.4, 0.9)
     height_range_m: tuple[float, float] = (4.0, 8.0)
-    standoff_range_m: tuple[float, float] = (1.5, 2.2)
+    standoff_range_m: tuple[float, float] = (1.8, 2.5)
     max_attempts: int = 5
     max_time_s: float = 150.0
     answer_delay_s: float = 1.0

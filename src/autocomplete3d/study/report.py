@@ -259,7 +259,7 @@ def render_markdown(summary: Mapping[str, Any], figures: Sequence[str] = ()) -> 
         how = {
             "intermittent": "*intermittent* pilots: like people tracking a moving target, "
                             "they re-aim their correction in discrete moves every 0.45-1 s, "
-                            "from a position judged with an error of 0.2-0.45 m (depth is "
+                            "from a position judged with an error of 0.25-0.6 m (depth is "
                             "hard to see in a first-person view), so their path weaves round "
                             "the intended orbit; they pause now and then and fly a little "
                             "past the end to be sure the shape is covered",
