@@ -91,7 +91,7 @@ class ReliabilityConfig:
     simulated flights (``benchmarks/bench_fit.py --n 30 --seed 0``, cut after 200-300 deg):
     of the pairs on a grid whose reliable flights exceed a completion error of 0.25 at most
     2 % of the time (a margin for other pilots), the one keeping most good fits reliable
-    (there 1 of 69 reliable flights is bad, 68 of 81 good fits are reliable). Held-out
+    (there 1 of 68 reliable flights is bad, 67 of 81 good fits are reliable). Held-out
     seeds 1 and 2: 5 of 64 and 0 of 59 reliable flights bad.
     """
 
