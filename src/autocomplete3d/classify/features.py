@@ -287,9 +287,7 @@ def normalise_batch(x: np.ndarray, valid: np.ndarray) -> np.ndarray:
     # Initial heading: the first samples whose horizontal speed is a fair part of the typical
     # one (a pilot may climb or hover before orbiting, where the heading means nothing).
     h = np.linalg.norm(u[:, :, :2], axis=2)
-    h_masked = np.where(mask, h, np.nan)
-    with np.errstate(all="ignore"):
-        typical = np.nanmedian(np.where(mask.any(axis=1)[:, None], h_masked, 0.0), axis=1)
+    typical = _prefix_median(h, valid)
     moving = mask & (h >= 0.3 * typical[:, None]) & (h > 1e-9)
     rank = np.cumsum(moving, axis=1)
     first = moving & (rank <= _HEADING_SAMPLES)
@@ -303,6 +301,19 @@ def normalise_batch(x: np.ndarray, valid: np.ndarray) -> np.ndarray:
     turning = _turn(out).sum(axis=1)
     out[:, :, 1] *= np.where(turning < 0.0, -1.0, 1.0)[:, None]
     return out
+
+
+def _prefix_median(a: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Median of each row's first ``valid[i]`` entries, 0 for an empty row: ``(b,)``.
+
+    The same values as ``np.nanmedian`` over the masked rows, without its masked-array
+    path (a third of the feature time of one motion)."""
+    b, n = a.shape
+    k = np.clip(np.asarray(valid, dtype=np.int64), 0, n)
+    s = np.sort(np.where(np.arange(n)[None, :] < k[:, None], a, np.inf), axis=1)
+    rows = np.arange(b)
+    lo, hi = np.maximum((k - 1) // 2, 0), np.minimum(k // 2, n - 1)
+    return np.where(k > 0, 0.5 * (s[rows, lo] + s[rows, hi]), 0.0)
 
 
 def _turn(u: np.ndarray) -> np.ndarray:
