@@ -232,8 +232,17 @@ def minirocket(cache: Path, tr, seed: int):
     return model
 
 
-def _latency_p50(clf, v, repeat: int) -> float:
-    return float(np.median(_time(lambda: clf.predict_proba([v]), repeat)) * 1e3)
+def latency_p50(models: dict, v: np.ndarray, repeat: int) -> dict[str, float]:
+    """Median ms of one prediction (batch 1) per model, timed round robin (one call of each
+    model in turn) so that a change in the machine's load hits every column alike."""
+    times: dict[str, list[float]] = {name: [] for name in models}
+    for k in range(repeat + 10):
+        for name, clf in models.items():
+            t0 = time.perf_counter()
+            clf.predict_proba([v])
+            if k >= 10:  # warm-up calls
+                times[name].append(time.perf_counter() - t0)
+    return {name: float(np.median(t) * 1e3) for name, t in times.items()}
 
 
 def _orbit_deg(m, index: int) -> float:
@@ -308,9 +317,10 @@ def compare(model_dir: Path, data_dir: Path, cache: Path, candidates: Path | Non
                                        proba[groups["whole motion"]])  # fmt: skip
         for c in SHAPE_NAMES:
             row[f"F1 {c}, whole motion"] = whole["per_class"][c]["f1"]
-        row["predict p50, batch 1, ms"] = _latency_p50(clf, np.asarray(test[0].velocity), repeat)
         table[name] = row
         print(f"  {name}: evaluated in {time.perf_counter() - t0:.0f} s", flush=True)
+    for name, ms in latency_p50(cols, np.asarray(test[0].velocity), repeat).items():
+        table[name]["predict p50, batch 1, ms"] = ms
     print(f"\n## Side by side on held-out pilots of {data_dir} ({len(test)} motions of "
           f"{len({m.pilot_id for m in test})} simulated pilots, split seed {seed})")  # fmt: skip
     names = list(table)
