@@ -167,7 +167,12 @@ def load_columns(model_dir: Path, cache: Path, candidates: Path | None, data_dir
         print(f"training the thesis configuration into {thesis_dir} (cached for reruns)...",
               flush=True)  # fmt: skip
         train(data_dir, thesis_dir, TrainConfig.thesis(progress=False))
-    cols["thesis config"] = MotionClassifier.load(thesis_dir)
+    thesis = MotionClassifier.load(thesis_dir)
+    trained_on = thesis.provenance_.get("data", {}).get("dir")
+    if trained_on is not None and Path(trained_on).resolve() != data_dir.resolve():
+        raise SystemExit(f"error: {thesis_dir} holds a thesis-configuration model trained on "
+                         f"{trained_on}, not {data_dir}: give another --cache")  # fmt: skip
+    cols["thesis config"] = thesis
     if candidates is not None:
         for d in sorted(p for p in candidates.iterdir() if (p / "model.json").is_file()):
             if d.resolve() != thesis_dir.resolve():
@@ -211,7 +216,7 @@ class MiniRocketBaseline:
         return np.eye(3)[pred]
 
 
-def minirocket(cache: Path, tr, seed: int):
+def minirocket(cache: Path, tr, seed: int, data_dir: Path):
     """The fitted MiniRocket baseline, from ``cache`` or fitted and cached; None without aeon."""
     import pickle
 
@@ -220,7 +225,10 @@ def minirocket(cache: Path, tr, seed: int):
     except ImportError:
         print("MiniRocket baseline skipped: aeon is not installed (pip install -e '.[bench]')")
         return None
-    path = cache / f"minirocket-seed{seed}-{len(tr)}examples.pkl"
+    import hashlib
+
+    key = hashlib.sha256(" ".join([str(data_dir.resolve()), *tr.motion_ids]).encode()).hexdigest()
+    path = cache / f"minirocket-seed{seed}-{key[:12]}.pkl"
     if path.is_file():
         return pickle.loads(path.read_bytes())
     t0 = time.perf_counter()
@@ -296,7 +304,7 @@ def compare(model_dir: Path, data_dir: Path, cache: Path, candidates: Path | Non
     seed = int(cols["shipped"].provenance_.get("settings", {}).get("seed", 0))
     ds, splits, (tr, _, ex) = held_out(data_dir, seed, PrefixConfig(n_random=0), max_motions)
     if use_minirocket:
-        mr = minirocket(cache, tr, seed)
+        mr = minirocket(cache, tr, seed, data_dir)
         if mr is not None:
             cols["MiniRocket"] = mr
     test = splits[2]
