@@ -397,6 +397,8 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
                    help="how the simulated pilots correct: in discrete, overshooting moves "
                         "calibrated to the thesis's manual figures (default), or continuously "
                         "and near-ideally")
+    p.add_argument("--threshold", type=float, default=0.9,
+                   help="confidence at which a suggestion is offered (default 0.9)")
     p.add_argument("--participant", default=None, help="participant id (plan)")
     p.add_argument("--index", type=int, default=None, help="participant's 0-based index (plan)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -439,7 +441,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
 
     config = StudyConfig(n_pilots=args.pilots, n_trials=args.trials, seed=args.seed,
                          completion_speed_mps=args.completion_speed_mps,
-                         pilot_style=args.pilot_style)
+                         pilot_style=args.pilot_style, threshold=args.threshold)
     s = simulate_study(config, args.out, workers=args.workers, backend=args.backend,
                        model=args.model, progress=not args.no_progress,
                        ray_address=args.ray_address, command=command(
@@ -449,7 +451,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
                            *(["--completion-speed-mps", args.completion_speed_mps]
                              if args.completion_speed_mps is not None else []),
                            *(["--pilot-style", args.pilot_style]
-                             if args.pilot_style != "intermittent" else [])))
+                             if args.pilot_style != "intermittent" else []),
+                           *(["--threshold", args.threshold] if args.threshold != 0.9 else [])))
     for metric in ("time_s", "distance_m", "smoothness_rad"):
         m = s["metrics"][metric]
         red = m["reduction"]

@@ -75,7 +75,18 @@ def test_spec_round_trip_and_attempt_seeds():
 
 @pytest.mark.parametrize("bad", [dict(n_pilots=0), dict(seed=-1), dict(skill_mix=(0, 0, 0, 0)),
                                  dict(radius_range_m=(3.0, 1.0)), dict(vehicle="x"),
-                                 dict(completion_speed_mps=0.0)])
+                                 dict(completion_speed_mps=0.0), dict(threshold=0.2),
+                                 dict(threshold=float("nan")), dict(pilot_style="wobbly")])
 def test_bad_config_refused(bad):
     with pytest.raises(ValueError):
         StudyConfig(**bad)
+
+
+def test_cohort_style_follows_the_config():
+    steady = make_plan(StudyConfig(n_pilots=4, n_trials=1, pilot_style="steady"))
+    inter = make_plan(StudyConfig(n_pilots=4, n_trials=1))
+    assert all(p.intermittent_s == 0.0 for p in steady.pilots)
+    assert all(p.intermittent_s > 0.0 and p.perception_error_m > 0.0 for p in inter.pilots)
+    # the same people otherwise: style changes only how they correct
+    assert [p.skill for p in steady.pilots] == [p.skill for p in inter.pilots]
+    assert StudyConfig(threshold=0.8).to_dict()["threshold"] == 0.8

@@ -83,6 +83,8 @@ class StudyConfig:
     completion_speed_mps : a fixed completion speed for the autopilot, m/s; ``None``: the
         assistant's default (``AssistantConfig.speed_mode``).
     vehicle : vehicle preset name (``autocomplete3d.sim.vehicle.PRESETS``).
+    threshold : confidence at which the assistant's recogniser commits to a label and the
+        suggestion is offered (``RecogniserConfig.threshold``); the pilot still judges it.
     pilot_style : ``"intermittent"`` (default: pilots that correct in discrete, overshooting
         moves and misjudge distances, calibrated to the thesis's manual figures) or
         ``"steady"`` (continuous, near-ideal tracking); see
@@ -104,6 +106,7 @@ class StudyConfig:
     completion_speed_mps: float | None = None
     vehicle: str = "tum_simulator"
     pilot_style: str = "intermittent"
+    threshold: float = 0.9
 
     def __post_init__(self) -> None:
         for name in ("n_pilots", "n_trials", "max_attempts"):
@@ -134,6 +137,10 @@ class StudyConfig:
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"completion_speed_mps must be > 0 or None, got {v!r}")
             object.__setattr__(self, "completion_speed_mps", v)
+        v = float(self.threshold)
+        if not (math.isfinite(v) and 1.0 / 3.0 < v <= 1.0):
+            raise ValueError(f"threshold must be in (1/3, 1], got {self.threshold!r}")
+        object.__setattr__(self, "threshold", v)
         from autocomplete3d.sim.pilots import PILOT_STYLES
         from autocomplete3d.sim.vehicle import PRESETS
 
@@ -156,7 +163,7 @@ class StudyConfig:
             "max_attempts": self.max_attempts, "max_time_s": self.max_time_s,
             "answer_delay_s": self.answer_delay_s,
             "completion_speed_mps": self.completion_speed_mps, "vehicle": self.vehicle,
-            "pilot_style": self.pilot_style,
+            "pilot_style": self.pilot_style, "threshold": self.threshold,
         }
 
 

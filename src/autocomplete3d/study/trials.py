@@ -234,7 +234,7 @@ def _scene(spec: TrialSpec):
 def _fly_assisted(spec: TrialSpec, pilot, config: StudyConfig, vehicle,
                   classifier: Any) -> tuple[dict, FlightPath]:
     from autocomplete3d.assistant import AssistantConfig, AssistantState, EventKind
-    from autocomplete3d.recognise import Recogniser
+    from autocomplete3d.recognise import Recogniser, RecogniserConfig
     from autocomplete3d.sim.assisted import STATE_CODES, PilotBehaviour, fly_assisted
 
     acfg = AssistantConfig(completion_speed_mps=config.completion_speed_mps)
@@ -243,7 +243,9 @@ def _fly_assisted(spec: TrialSpec, pilot, config: StudyConfig, vehicle,
     for attempt in range(config.max_attempts):
         seed = attempt_seed(spec.seeds["assisted"], attempt)
         a = fly_assisted(spec.task, pilot, vehicle_params=vehicle, seed=seed, config=acfg,
-                         recogniser=Recogniser(classifier), behaviour=beh,
+                         recogniser=Recogniser(
+                             classifier, RecogniserConfig(threshold=config.threshold)),
+                         behaviour=beh,
                          max_time_s=config.max_time_s, hover_after_s=0.0)
         if not a.collided:
             break
