@@ -135,6 +135,9 @@ def test_stretch_time_keeps_endpoints():
         ({"length": 4}, "length"),
         ({"resampling": "cubic"}, "resampling"),
         ({"channels": "rgb"}, "channels"),
+        ({"smoothing": -1}, "smoothing"),
+        ({"smoothing": 51}, "smoothing"),
+        ({"smoothing": 2.5}, "smoothing"),
     ],
 )
 def test_feature_config_rejects_bad_values(kwargs, word):
@@ -161,3 +164,23 @@ def test_bad_motions_are_rejected():
         features([])
     with pytest.raises(ValueError, match="rng"):
         features(helix(), augmentation=AugmentConfig())
+
+
+def test_smoothing_removes_a_weave_and_keeps_the_orbit():
+    clean = helix(turns=0.6)
+    t = np.arange(len(clean)) / 20.0
+    weave = clean.copy()
+    # a pilot's correction swinging +-0.6 m/s across the path every 1.25 s (25 of the 200
+    # resampled samples of this 10 s motion)
+    normal = np.column_stack([clean[:, 1], -clean[:, 0], np.zeros(len(t))]) / 1.5
+    weave += 0.6 * np.sign(np.sin(2 * np.pi * t / 1.25))[:, None] * normal
+    for channels in ("geometric", "axis"):
+        raw = FeatureConfig(channels=channels)
+        smooth = FeatureConfig(channels=channels, smoothing=25)
+        err_raw = np.abs(features(weave, raw) - features(clean, raw)).mean()
+        err_smooth = np.abs(features(weave, smooth) - features(clean, smooth)).mean()
+        assert err_smooth < 0.5 * err_raw
+    # width 0 and 1 change nothing
+    for w in (0, 1):
+        np.testing.assert_array_equal(features(weave, FeatureConfig(channels="axis", smoothing=w)),
+                                      features(weave, FeatureConfig(channels="axis")))

@@ -62,12 +62,20 @@ class FeatureConfig:
         corners; it does not change with the pilot's speed), or eight (plus the distance
         from an axis fitted to the integrated path and the height, both relative to the
         mean distance: :mod:`.axis`).
+    smoothing : int
+        Width (samples of ``length``) of a centred moving average applied to the resampled
+        velocities before any channel is made; 0 = none. A pilot who corrects in discrete,
+        overshooting moves weaves round the orbit every second or two: that weave swamps
+        the orbit-scale shape (a circle's constant turn, a cone's drift, a box's corners)
+        in every velocity-derived channel, and a window of a few percent of the motion
+        removes it while keeping the corners.
     """
 
     length: int = DEFAULT_LENGTH
     resampling: str = "interpolate"
     normalise: bool = True
     channels: str = "kinematic"
+    smoothing: int = 0
 
     def __post_init__(self) -> None:
         if isinstance(self.length, bool) or not isinstance(self.length, (int, np.integer)):
@@ -84,6 +92,11 @@ class FeatureConfig:
             )
         object.__setattr__(self, "length", int(self.length))
         object.__setattr__(self, "normalise", bool(self.normalise))
+        sm = self.smoothing
+        if isinstance(sm, bool) or not isinstance(sm, (int, np.integer)) or not (
+                0 <= sm <= self.length // 4):
+            raise ValueError(f"smoothing must be an integer in [0, length/4], got {sm!r}")
+        object.__setattr__(self, "smoothing", int(sm))
 
     @property
     def n_channels(self) -> int:
@@ -376,6 +389,9 @@ def features(
         raw_len[i] = v.shape[0]
     if cfg.normalise:
         x = normalise_batch(x, valid)
+    if cfg.smoothing > 1:
+        for c in range(3):
+            x[:, :, c] = _smooth_rows(x[:, :, c], cfg.smoothing, valid)
     if cfg.channels == "velocity":
         return x.astype(np.float32)
     if cfg.normalise:

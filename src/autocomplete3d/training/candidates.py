@@ -28,6 +28,7 @@ CANDIDATES: dict[str, Callable[[], TrainConfig]] = {
     "thesis": TrainConfig.thesis,
     "axis": lambda: TrainConfig(channels="axis"),
     "axis-early": lambda: TrainConfig(channels="axis", prefixes=EARLY_PREFIXES),
+    "axis-smooth": lambda: TrainConfig(channels="axis", smoothing=25),
 }
 
 

@@ -55,6 +55,8 @@ class TrainConfig:
         from a fitted axis and the relative height too.
     length : int
         Network input length.
+    smoothing : int
+        Moving-average width over the resampled velocities (``FeatureConfig.smoothing``).
     conv_channels, kernel_size, hidden_size, dropout
         Network sizes.
     split : (float, float, float)
@@ -81,6 +83,7 @@ class TrainConfig:
     normalise: bool = True
     resampling: str = "interpolate"
     channels: str = "geometric"
+    smoothing: int = 0
     length: int = 200
     conv_channels: int = 32
     kernel_size: int = 5
@@ -148,6 +151,7 @@ class TrainConfig:
             resampling=self.resampling,
             normalise=self.normalise,
             channels=self.channels,
+            smoothing=self.smoothing,
         )
 
     def to_dict(self) -> dict:
