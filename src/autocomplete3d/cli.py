@@ -393,12 +393,14 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model", default=None, help="classifier directory (default: shipped)")
     p.add_argument("--completion-speed-mps", type=float, default=None,
                    help="fixed autopilot completion speed (default: the assistant's own)")
-    p.add_argument("--pilot-style", choices=["intermittent", "steady"], default="intermittent",
-                   help="how the simulated pilots correct: in discrete, overshooting moves "
-                        "calibrated to the thesis's manual figures (default), or continuously "
-                        "and near-ideally")
-    p.add_argument("--threshold", type=float, default=0.9,
-                   help="confidence at which a suggestion is offered (default 0.9)")
+    p.add_argument("--pilot-style", choices=["steady", "intermittent"], default="steady",
+                   help="how the simulated pilots correct: continuously, near-ideal paths "
+                        "(default), or in discrete, overshooting moves with misjudged "
+                        "distances (paths 1.7x their orbit); shape sizes follow, so both "
+                        "cohorts fly thesis-like manual distances")
+    p.add_argument("--threshold", type=float, default=0.8,
+                   help="confidence at which a suggestion is offered (default 0.8; the "
+                        "simulated pilot rejects a wrong one)")
     p.add_argument("--participant", default=None, help="participant id (plan)")
     p.add_argument("--index", type=int, default=None, help="participant's 0-based index (plan)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -451,8 +453,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
                            *(["--completion-speed-mps", args.completion_speed_mps]
                              if args.completion_speed_mps is not None else []),
                            *(["--pilot-style", args.pilot_style]
-                             if args.pilot_style != "intermittent" else []),
-                           *(["--threshold", args.threshold] if args.threshold != 0.9 else [])))
+                             if args.pilot_style != "steady" else []),
+                           *(["--threshold", args.threshold] if args.threshold != 0.8 else [])))
     for metric in ("time_s", "distance_m", "smoothness_rad"):
         m = s["metrics"][metric]
         red = m["reduction"]

@@ -83,10 +83,13 @@ def test_bad_config_refused(bad):
 
 
 def test_cohort_style_follows_the_config():
-    steady = make_plan(StudyConfig(n_pilots=4, n_trials=1, pilot_style="steady"))
-    inter = make_plan(StudyConfig(n_pilots=4, n_trials=1))
+    steady = make_plan(StudyConfig(n_pilots=4, n_trials=1))
+    inter = make_plan(StudyConfig(n_pilots=4, n_trials=1, pilot_style="intermittent"))
     assert all(p.intermittent_s == 0.0 for p in steady.pilots)
     assert all(p.intermittent_s > 0.0 and p.perception_error_m > 0.0 for p in inter.pilots)
     # the same people otherwise: style changes only how they correct
     assert [p.skill for p in steady.pilots] == [p.skill for p in inter.pilots]
-    assert StudyConfig(threshold=0.8).to_dict()["threshold"] == 0.8
+    assert StudyConfig(threshold=0.85).to_dict()["threshold"] == 0.85
+    # shapes sized by style: a weaving pilot's shapes are smaller
+    assert (StudyConfig(pilot_style="intermittent").radius_range_m[1]
+            < StudyConfig().radius_range_m[0])

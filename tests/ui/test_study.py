@@ -364,7 +364,8 @@ def test_an_assisted_flight_accepted_and_completed_by_the_autopilot(tmp_path):
                     pilot.take_back()
         n += 1
     assert s.phase == "tlx"
-    assert kinds[:3] == ["suggested", "accepted", "completed"]
+    # (a "not_offered" event comes first while the fit is not reliable yet)
+    assert [k for k in kinds if k != "not_offered"][:3] == ["suggested", "accepted", "completed"]
     pdir = tmp_path / "study" / "participants" / "P01"
     out = json.loads((pdir / "t1-assisted.json").read_text())
     assert out["suggested"] == "box" and out["accepted_at_s"] > out["suggested_at_s"] - 0.01

@@ -8,11 +8,9 @@ the participants (a seeded random half) start with the manual condition, so each
 flown first equally often across the cohort (exactly when ``n_pilots * n_trials`` is even).
 
 Shapes are drawn per participant from shuffled rounds of (cylinder, cone, box), so every
-participant with three or more trials meets every kind. Sizes are thesis-comparable (the
-ranges of :class:`StudyConfig`: tree- and tower-sized shapes, one revolution at the standoff
-about 14-24 m; the thesis's manual flights were 27-31 m, which the default intermittent pilots,
-weaving round the intended orbit, match); shapes stand upright at the origin with a random yaw,
-as the Gazebo shapes did.
+participant with three or more trials meets every kind. Sizes are thesis-comparable
+(:data:`SHAPE_SIZES`, by pilot style: the manual flights come out near the thesis's 27-31 m);
+shapes stand upright at the origin with a random yaw, as the Gazebo shapes did.
 
 All randomness comes from ``numpy.random.SeedSequence([seed, ...])`` keyed by participant and
 trial, so a trial's shape, task and flight seeds do not depend on how many participants or
@@ -33,6 +31,7 @@ from autocomplete3d.types import SHAPES, Shape
 
 __all__ = [
     "CONDITIONS",
+    "SHAPE_SIZES",
     "StudyConfig",
     "TrialSpec",
     "StudyPlan",
@@ -48,6 +47,18 @@ CONDITIONS: tuple[str, str] = ("manual", "assisted")
 
 # Entropy tags keeping the seed streams apart.
 _TAG_COHORT, _TAG_ORDER, _TAG_SHAPES, _TAG_TRIAL, _TAG_ATTEMPT = 11, 12, 13, 14, 15
+
+
+#: Shape sizes (m) per pilot style: steady pilots fly about their orbit's length, so their
+#: shapes are larger (one revolution 20-40 m); intermittent pilots weave 1.7x their orbit's
+#: length, so theirs are tree-sized (14-24 m); either way the manual flights come out near
+#: the thesis's 27-31 m.
+SHAPE_SIZES: dict[str, dict[str, tuple[float, float]]] = {
+    "steady": dict(radius_range_m=(2.0, 3.5), cone_radius_range_m=(3.0, 5.0),
+                   half_size_range_m=(1.25, 2.75), standoff_range_m=(1.5, 2.5)),
+    "intermittent": dict(radius_range_m=(0.4, 0.9), cone_radius_range_m=(1.3, 2.3),
+                         half_size_range_m=(0.4, 0.9), standoff_range_m=(1.8, 2.5)),
+}
 
 
 def _range(value, name: str) -> tuple[float, float]:
@@ -71,7 +82,10 @@ class StudyConfig:
     skill_mix : fraction of the cohort of each skill (novice, intermediate, skilled, expert);
         the thesis's participants were "familiar with driving flying robots, but with limited
         levels of experience".
-    radius_range_m : cylinder radius, m.
+    radius_range_m : cylinder radius, m. This and the other size ranges left ``None`` take
+        the :data:`SHAPE_SIZES` of the pilot style: shapes sized so that the cohort's manual
+        flights are thesis-comparable (a weaving pilot flies a longer path round a smaller
+        shape).
     cone_radius_range_m : cone base radius, m (wider than a cylinder: the orbit is flown
         round the narrower middle).
     half_size_range_m : half side of a box, m.
@@ -84,10 +98,14 @@ class StudyConfig:
         assistant's default (``AssistantConfig.speed_mode``).
     vehicle : vehicle preset name (``autocomplete3d.sim.vehicle.PRESETS``).
     threshold : confidence at which the assistant's recogniser commits to a label and the
-        suggestion is offered (``RecogniserConfig.threshold``); the pilot still judges it.
-    pilot_style : ``"intermittent"`` (default: pilots that correct in discrete, overshooting
-        moves and misjudge distances, calibrated to the thesis's manual figures) or
-        ``"steady"`` (continuous, near-ideal tracking); see
+        suggestion is offered (``RecogniserConfig.threshold``). Lower than the recogniser's
+        own 0.9 because the pilot judges every suggestion: a wrong one is rejected at the
+        cost of a glance, and 0.8 offers in more flights, earlier (with steady pilots: 45
+        against 34 of 70, first suggestion right in 91 % against 97 %).
+    pilot_style : ``"steady"`` (default: continuous corrections, near-ideal paths, the pilots
+        the recogniser handles) or ``"intermittent"`` (discrete, overshooting corrections and
+        misjudged distances: paths 1.7x their orbit, as long as the thesis's savings imply,
+        and much harder to recognise); see
         :meth:`~autocomplete3d.sim.pilots.PilotParams.random`.
     """
 
@@ -95,18 +113,18 @@ class StudyConfig:
     n_trials: int = 5
     seed: int = 0
     skill_mix: tuple[float, float, float, float] = (0.45, 0.4, 0.15, 0.0)
-    radius_range_m: tuple[float, float] = (0.4, 0.9)
-    cone_radius_range_m: tuple[float, float] = (1.3, 2.3)
-    half_size_range_m: tuple[float, float] = (0.4, 0.9)
+    radius_range_m: tuple[float, float] | None = None
+    cone_radius_range_m: tuple[float, float] | None = None
+    half_size_range_m: tuple[float, float] | None = None
     height_range_m: tuple[float, float] = (4.0, 8.0)
-    standoff_range_m: tuple[float, float] = (1.8, 2.5)
+    standoff_range_m: tuple[float, float] | None = None
     max_attempts: int = 5
     max_time_s: float = 150.0
     answer_delay_s: float = 1.0
     completion_speed_mps: float | None = None
     vehicle: str = "tum_simulator"
-    pilot_style: str = "intermittent"
-    threshold: float = 0.9
+    pilot_style: str = "steady"
+    threshold: float = 0.8
 
     def __post_init__(self) -> None:
         for name in ("n_pilots", "n_trials", "max_attempts"):
@@ -124,6 +142,10 @@ class StudyConfig:
             raise ValueError(f"skill_mix must be {len(SKILLS)} non-negative fractions with a "
                              f"positive sum, got {self.skill_mix!r}")
         object.__setattr__(self, "skill_mix", tuple(v / sum(mix) for v in mix))
+        style_sizes = SHAPE_SIZES.get(self.pilot_style, SHAPE_SIZES["steady"])
+        for name, default in style_sizes.items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, default)
         for name in ("radius_range_m", "cone_radius_range_m", "half_size_range_m",
                      "height_range_m", "standoff_range_m"):
             object.__setattr__(self, name, _range(getattr(self, name), name))
