@@ -295,8 +295,9 @@ def run_demo(
     ----------
     seed : seeds the primitive, the task, the pilot and the vehicle.
     shape : ``"cylinder"``, ``"cone"`` or ``"box"`` (default: the box, which the shipped
-        classifier recognises surely; on the seed-0 cylinder and cone demos it stays below
-        the recogniser's threshold 0.9, so no suggestion is offered and they are flown by hand).
+        classifier recognises surely; on the seed-0 cylinder demo it stays below the
+        recogniser's threshold 0.9, and the seed-0 cone's fit is not reliable before the end,
+        so neither is offered a suggestion and both are flown by hand).
     out : output directory (created).
     vehicle : a :class:`VehicleParams` or a preset name.
     skill : the simulated pilot's skill.
