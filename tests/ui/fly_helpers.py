@@ -103,7 +103,26 @@ class DemoServer(FlyServer):
 
 
 
-class ScriptedPilot:
+class _SocketThread:
+    """A client running ``_run`` on its own daemon thread until :meth:`stop`."""
+
+    _stop = False
+    _thread = None
+
+    def start(self):
+        import threading
+
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop = True
+        if self._thread is not None:
+            self._thread.join(timeout=10)
+
+
+class ScriptedPilot(_SocketThread):
     """A simulated pilot flying the server's drone through its own WebSocket (a thread).
 
     On every ``state`` it sends an ``input``: the :class:`SimulatedPilot`'s stick while
@@ -119,18 +138,6 @@ class ScriptedPilot:
         self.error: BaseException | None = None
         self._stop = False
         self._thread = None
-
-    def start(self) -> ScriptedPilot:
-        import threading
-
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-        return self
-
-    def stop(self) -> None:
-        self._stop = True
-        if self._thread is not None:
-            self._thread.join(timeout=10)
 
     def _plan(self, hello: dict):
         from dataclasses import replace
@@ -211,7 +218,7 @@ class StudyServer(FlyServer):
         return self.get("/api/study")
 
 
-class StudyPilot:
+class StudyPilot(_SocketThread):
     """A simulated participant flying the study's flights through its own WebSocket (a
     thread): whenever the study is ``flying``, the :class:`SimulatedPilot` of the trial's task
     (from the participant's ``plan.json``) flies it, a new one for every attempt. With
@@ -224,18 +231,6 @@ class StudyPilot:
         self.error: BaseException | None = None
         self._stop = False
         self._thread = None
-
-    def start(self) -> StudyPilot:
-        import threading
-
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-        return self
-
-    def stop(self) -> None:
-        self._stop = True
-        if self._thread is not None:
-            self._thread.join(timeout=10)
 
     def _pilot(self, d: dict):
         from dataclasses import replace
