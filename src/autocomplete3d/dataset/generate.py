@@ -62,6 +62,14 @@ def class_counts(n: int, balance: str = "balanced") -> dict[Shape, int]:
     return {s: int(c) for s, c in zip(SHAPES, counts, strict=True)}
 
 
+def _check_styles(styles, name: str) -> tuple[str, ...]:
+    """``styles`` as a tuple, if it is a non-empty selection of ``PILOT_STYLES``."""
+    out = tuple(styles)
+    if not out or any(st not in PILOT_STYLES for st in out):
+        raise ValueError(f"{name} must be a non-empty selection of {PILOT_STYLES}, got {styles!r}")
+    return out
+
+
 @dataclass(frozen=True)
 class GenerationConfig:
     """Everything that fixes a generated dataset besides ``n`` and ``seed``.
@@ -89,11 +97,7 @@ class GenerationConfig:
     pilot_styles: tuple[str, ...] = PILOT_STYLES
 
     def __post_init__(self) -> None:
-        styles = tuple(self.pilot_styles)
-        if not styles or any(st not in PILOT_STYLES for st in styles):
-            raise ValueError(f"pilot_styles must be a non-empty selection of {PILOT_STYLES}, "
-                             f"got {self.pilot_styles!r}")
-        object.__setattr__(self, "pilot_styles", styles)
+        object.__setattr__(self, "pilot_styles", _check_styles(self.pilot_styles, "pilot_styles"))
         if self.balance not in BALANCES:
             raise ValueError(f"balance must be one of {BALANCES}, got {self.balance!r}")
         if self.vehicle not in PRESETS:
@@ -121,9 +125,7 @@ def make_cohort(n_pilots: int, seed: int, styles: tuple[str, ...] = PILOT_STYLES
     takes the next of ``styles`` in turn."""
     if isinstance(n_pilots, bool) or not isinstance(n_pilots, (int, np.integer)) or n_pilots < 1:
         raise ValueError(f"n_pilots must be a positive integer, got {n_pilots!r}")
-    styles = tuple(styles)
-    if not styles or any(st not in PILOT_STYLES for st in styles):
-        raise ValueError(f"styles must be a non-empty selection of {PILOT_STYLES}, got {styles!r}")
+    styles = _check_styles(styles, "styles")
     seqs = np.random.SeedSequence([int(seed), 1_000_003]).spawn(int(n_pilots))
     return tuple(
         PilotParams.random(np.random.default_rng(s), SKILLS[j % len(SKILLS)],
