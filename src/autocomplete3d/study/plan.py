@@ -142,8 +142,12 @@ class StudyConfig:
             raise ValueError(f"skill_mix must be {len(SKILLS)} non-negative fractions with a "
                              f"positive sum, got {self.skill_mix!r}")
         object.__setattr__(self, "skill_mix", tuple(v / sum(mix) for v in mix))
-        style_sizes = SHAPE_SIZES.get(self.pilot_style, SHAPE_SIZES["steady"])
-        for name, default in style_sizes.items():
+        from autocomplete3d.sim.pilots import PILOT_STYLES
+
+        if self.pilot_style not in PILOT_STYLES:
+            raise ValueError(f"pilot_style must be one of {PILOT_STYLES}, got "
+                             f"{self.pilot_style!r}")
+        for name, default in SHAPE_SIZES[self.pilot_style].items():
             if getattr(self, name) is None:
                 object.__setattr__(self, name, default)
         for name in ("radius_range_m", "cone_radius_range_m", "half_size_range_m",
@@ -163,12 +167,8 @@ class StudyConfig:
         if not (math.isfinite(v) and 1.0 / 3.0 < v <= 1.0):
             raise ValueError(f"threshold must be in (1/3, 1], got {self.threshold!r}")
         object.__setattr__(self, "threshold", v)
-        from autocomplete3d.sim.pilots import PILOT_STYLES
         from autocomplete3d.sim.vehicle import PRESETS
 
-        if self.pilot_style not in PILOT_STYLES:
-            raise ValueError(f"pilot_style must be one of {PILOT_STYLES}, got "
-                             f"{self.pilot_style!r}")
         if self.vehicle not in PRESETS:
             raise ValueError(f"vehicle must be one of {sorted(PRESETS)}, got {self.vehicle!r}")
 
