@@ -190,10 +190,6 @@ def test_advanced_helix_is_the_same_curve_further_on(kind):
                                    params.positions_at(np.array([9.0])), atol=1e-9)
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "known bug: a box fit can end in one of two nearby optima depending on the memory "
-    "alignment of its inputs (a flat direction of the box model), so two replays in one "
-    "process sometimes differ; see the session-2 closing note"))
 def test_synchronous_mode_is_identical_run_to_run(make_recogniser, box_flight):
     """The default (synchronous) mode: two replays give the same commands and events."""
     runs = []
@@ -271,10 +267,6 @@ def test_cruise_completion_is_faster_than_the_pilot_within_limits(make_recognise
     assert cruise.duration_s < 0.85 * pilot.duration_s
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "known regression: since reliable became strict (55a8de0) the first box fit here is "
-    "refused and the later one, flagged reliable, has its axis 1.1 m off; its completion "
-    "passes 0.2 m from the unseen side of the unknown box (it passed 1.5 m clear before)"))
 def test_unknown_box_is_estimated_with_its_rounded_corners(make_recogniser, box_flight):
     """No scene (obstacle unknown): the box is estimated from the fit. The estimate keeps
     the fitted path's rounded corners in mind (a sharp box 1 m inside the sides came within

@@ -282,3 +282,31 @@ def test_far_from_the_origin_still_fits():
     t, x = _good()
     fit = fit_helix(t, x + [4.5e5, 5.2e6, 100.0], "cylinder")
     assert fit.rmse < 1e-4 and abs(fit.params.radius_m - 2.0) < 1e-4
+
+
+# ------------------------------------------------------------------ reproducibility
+def _at_byte_offset(a: np.ndarray, offset: int) -> tuple[np.ndarray, bytearray]:
+    """A copy of ``a`` starting ``offset`` bytes past a 64-byte boundary (and its buffer)."""
+    buf = bytearray(a.nbytes + 128)
+    base = (-np.frombuffer(buf, dtype=np.uint8).ctypes.data) % 64
+    out = np.frombuffer(buf, dtype=a.dtype, count=a.size, offset=base + offset).reshape(a.shape)
+    out[:] = a
+    return out, buf
+
+
+def test_box_fit_does_not_depend_on_memory_layout():
+    """Golden case: a study flight's partial box motion (S08 trial 5 of the default plan,
+    before its fourth side was flown). The unflown side used to be a flat direction the
+    solver settled in by rounding, so copies of the same data at other byte offsets (NumPy's
+    SIMD sums differ in the last bits with alignment) fitted to rmse 0.0754 or 0.0758 m."""
+    case = np.load(__file__.replace("test_fit.py", "golden/box_flat_side.npz"))
+    fits = []
+    for offset in range(0, 64, 4):
+        t, _bt = _at_byte_offset(case["t"], offset)
+        p, _bp = _at_byte_offset(case["p"], offset)
+        fits.append(fit_helix(t, p, "box"))
+    for f in fits[1:]:
+        np.testing.assert_array_equal(f.x, fits[0].x)
+        assert f.reliable == fits[0].reliable
+    # The unflown side is not pinned by the data: the completion is not trusted.
+    assert not fits[0].reliable

@@ -67,9 +67,11 @@ def _check_completed(f):
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("shape", "seed"), [("cylinder", 0), ("cylinder", 4), ("cone", 8),
-                                             ("box", 0), ("box", 1)])
+                                             ("box", 1), ("box", 2)])
 def test_right_suggestion_accepted_and_completed(shape, seed, make_recogniser):
-    """(With the shipped model these seeds are offered the right shape first.)"""
+    """(With the shipped model these seeds are offered the right shape first. Box seed 0 is
+    not here: its box is offered only 0.2 rev before the end, once the fourth side is flown,
+    so it saves no time.)"""
     f = _fly(shape, seed, make_recogniser)
     _check_completed(f)
     # The completion is flown at the cruise speed: faster than by hand, much the same path

@@ -12,7 +12,8 @@ residual vector (see :func:`_robust_problem`), so it works with ``lm`` too and t
 rotation-equivariant. ``method="trf"`` (trust-region reflective, lsmr steps) is available.
 
 Over a partial turn a tilted axis and a climb look alike, so the axis gets a Gaussian prior
-on its tilt from ``up`` (``tilt_prior_rad``), weighted against the pilot's wander; a climb
+on its tilt from ``up`` (``tilt_prior_rad``), weighted against the pilot's wander (and a box's
+aspect a weak one, so a side not yet flown does not slide freely); a climb
 (and a cone's taper) is kept only if it stands out of the posterior uncertainty, except a
 cone's climb, which its class implies. ``reliable`` asks for enough arc, a residual small
 against the size and a completion that the parameter covariance pins down
@@ -49,6 +50,11 @@ DEFAULT_CONE_MODEL = "linear"
 OUTLIER_RATIO = 3.5
 #: One-sigma prior (rad) on the orbit axis's tilt from the world vertical.
 TILT_PRIOR_RAD = 0.15
+#: One-sigma prior on a box orbit's aspect, ``(a - b)`` over the mean half size: a side the
+#: partial motion has not flown is otherwise free to slide (with the centre), a flat
+#: direction the solver settles in by rounding (fits then depended on memory alignment), and
+#: whose spread the completion's uncertainty must include.
+ASPECT_PRIOR_REL = 0.5
 FIT_TOL = 1e-6
 #: Steepest cone radius slope |dr/dz| kept (about a 63 deg half-angle).
 MAX_CONE_SLOPE = 2.0
@@ -633,6 +639,22 @@ def _tilt_prior(m: _Model, fun, jac, up: np.ndarray, w: float):
     return f, j
 
 
+def _aspect_prior(m: _Model, fun, jac, w: float):
+    """``fun``/``jac`` with the row ``w (|a| - |b|)`` appended (a box's two half sizes)."""
+    ja = m.nrot + 5
+
+    def f(p):
+        return np.concatenate([fun(p), [w * (abs(p[ja]) - abs(p[ja + 1]))]])
+
+    def j(p):
+        row = np.zeros((1, len(p)))
+        row[0, ja] = w * (1.0 if p[ja] >= 0 else -1.0)
+        row[0, ja + 1] = -w * (1.0 if p[ja + 1] >= 0 else -1.0)
+        return np.vstack([jac(p), row])
+
+    return f, j
+
+
 # -- the fitter ---------------------------------------------------------------------------------
 def fit_helix(
     t: np.ndarray,
@@ -728,10 +750,19 @@ def fit_helix(
     robust: bool | None = None  # decided once, on the first plain pass
 
     tilt_w = 0.0  # weight of the tilt prior rows, set after the first fit
+    # The aspect prior's weight, sigma / (prior sigma ASPECT_PRIOR_REL * size): in the first
+    # solves a hundredth of the best start's error for sigma, enough to pin a flat direction
+    # without pulling the answer (the start's error is far above the fit's); then the fit's.
+    aspect_w = 0.0
+    if sh is Shape.BOX:
+        err0, m0, x00 = starts[0]
+        aspect_w = 0.01 * err0 / (ASPECT_PRIOR_REL * max(_size_of(sh, x00, m0.nrot), 1e-6))
 
     def extras(m: _Model, fun, jac, hold, nx):
         if hold:
             fun, jac = _penalised(fun, jac, hold, nx)
+        if aspect_w > 0:
+            fun, jac = _aspect_prior(m, fun, jac, aspect_w)
         if tilt_w > 0:
             fun, jac = _tilt_prior(m, fun, jac, up, tilt_w)
         return fun, jac
@@ -785,12 +816,14 @@ def fit_helix(
             break
     _, m, r = best
     n3 = 3 * len(xc)
+    # Posterior weights of the priors: the data's cost counts each correlated stretch of the
+    # pilot's wander once, so a prior row is sigma * sqrt(correlation length) / prior sigma.
+    res = r.fun[:n3].reshape(-1, 3)
+    wander = math.sqrt(float(np.sum(res * res)) / max(n3 - len(r.x), 1) * correlation_length(res))
     if tilt_prior_rad is not None and up is not None:
-        # Posterior weight: the data's cost counts each correlated stretch of the pilot's
-        # wander once, so the prior row is sigma * sqrt(correlation length) / prior sigma.
-        res = r.fun[:n3].reshape(-1, 3)
-        sigma2 = float(np.sum(res * res)) / max(n3 - len(r.x), 1)
-        tilt_w = math.sqrt(sigma2 * correlation_length(res)) / float(tilt_prior_rad)
+        tilt_w = wander / float(tilt_prior_rad)
+    if aspect_w > 0:
+        aspect_w = wander / (ASPECT_PRIOR_REL * max(_size_of(sh, r.x, m.nrot), 1e-6))
     if int(retime) < 1 and (tilt_w > 0 or not r.success):  # the prior, or a probe's budget
         r, ne = solve(m, r.x)
         nfev += ne
@@ -839,8 +872,10 @@ def fit_helix(
     if int(retime) > 0:
         m_all = m_all.with_tau(m_all.retimed(r.x, xc_all))
     resid = (m_all.positions(r.x) - xc_all).ravel()
-    # Data rows and the tilt prior's (the last 3, if any); held parameters are fixed.
-    jac_post = np.vstack([r.jac[:n3], r.jac[len(r.fun) - 3:]]) if tilt_w > 0 else r.jac[:n3]
+    # Data rows and the priors' (the aspect's, then the tilt's last 3); held parameters are
+    # fixed (their penalty rows come first after the data's).
+    n_prior = (3 if tilt_w > 0 else 0) + (1 if aspect_w > 0 else 0)
+    jac_post = np.vstack([r.jac[:n3], r.jac[len(r.fun) - n_prior:]]) if n_prior else r.jac[:n3]
     spread = completion_spread(m, r.x, jac_post, r.fun[:n3],
                                correlation_length(r.fun[:n3].reshape(-1, 3)), params.size_m,
                                fixed=tuple(names.index(h) for h in held))
