@@ -157,7 +157,9 @@ def _add_predict(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("files", nargs="+", metavar="FILE")
     p.add_argument("--json", action="store_true", help="one JSON object per file, per line")
-    p.add_argument("--whole", action="store_true", help="classify each entire motion at once")
+    p.add_argument("--whole", action="store_true", help=(
+        "classify each entire motion at once (with the model's geometric evidence, if it has "
+        "any: three helix fits per file)"))
     p.add_argument("--model", default=None, help="model directory (default: the shipped model)")
     p.add_argument(
         "--detector", default="turn", choices=["turn", "thesis"], help="change-point detector"
@@ -190,7 +192,7 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         log = read_velocity_log(path)
         result = recognise(log.t, log.values, classifier, config)
         if args.whole:
-            probs = classify_whole(log.values, classifier)
+            probs = classify_whole(log.values, classifier, t=log.t)
             best = int(probs.argmax())
             return {
                 "label": SHAPES[best].value,

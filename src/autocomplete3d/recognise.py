@@ -273,15 +273,31 @@ def first_commit(recognitions, threshold: float) -> Recognition | None:
     return None
 
 
-def classify_whole(v, classifier=None) -> np.ndarray:
-    """Calibrated probabilities (3,) of an entire motion ``v (n, 3)`` classified at once."""
+def classify_whole(v, classifier=None, t=None) -> np.ndarray:
+    """Calibrated probabilities (3,) of an entire motion ``v (n, 3)`` classified at once.
+
+    With the sample times ``t`` (n,) s and a classifier that has a geometric-evidence
+    combiner (:mod:`autocomplete3d.classify.evidence`), the network's probabilities are
+    combined with how well each helix fits the integrated path (three fits: tens of ms).
+    A path no helix can be fitted to (a straight line) keeps the network's answer.
+    """
     clf = classifier if classifier is not None else default_classifier()
     v = np.asarray(v, dtype=float)
     if v.ndim != 2 or v.shape[1] != 3 or len(v) < 2:
         raise ValueError(f"motion must be (n >= 2, 3); got {v.shape}")
     if not np.all(np.isfinite(v)):
         raise ValueError("motion contains NaN or inf")
-    return np.asarray(clf.predict_proba([v]), dtype=float).reshape(-1)
+    probs = np.asarray(clf.predict_proba([v]), dtype=float).reshape(-1)
+    combiner = getattr(clf, "evidence_", None)
+    if t is None or combiner is None:
+        return probs
+    from autocomplete3d.classify.evidence import geometric_features
+
+    try:
+        feats = geometric_features(t, v)
+    except ValueError:
+        return probs
+    return combiner.probabilities(probs, feats).reshape(-1)
 
 
 def velocities_from_positions(t, positions) -> np.ndarray:

@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from autocomplete3d import __version__
+from autocomplete3d.classify.evidence import EvidenceCombiner
 from autocomplete3d.classify.features import (
     AugmentConfig,
     FeatureConfig,
@@ -579,6 +580,8 @@ class MotionClassifier:
             "provenance": getattr(self, "provenance_", {}),
         }
         (out / "model.json").write_text(json.dumps(meta, indent=2, default=_json_default) + "\n")
+        if getattr(self, "evidence_", None) is not None:
+            self.evidence_.save(out)
         return out
 
     @classmethod
@@ -620,6 +623,8 @@ class MotionClassifier:
         clf.n_parameters_ = int(meta.get("n_parameters", -1))
         clf.provenance_ = dict(meta.get("provenance", {}))
         clf._source_dir = src
+        # Whole-motion geometric evidence (:mod:`.evidence`), if it was trained for this model.
+        clf.evidence_ = EvidenceCombiner.load(src)
         onnx_path = src / "model.onnx"
         if backend in ("auto", "onnx") and onnx_path.is_file() and _have_onnxruntime():
             clf._session = _ort_session(str(onnx_path), clf.inference_threads)

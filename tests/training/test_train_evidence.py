@@ -1,0 +1,59 @@
+"""Training the geometric-evidence combiner beside a model, on its held-out pilots."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from synthetic_orbits import write_dataset
+
+from autocomplete3d.classify.classifier import MotionClassifier
+from autocomplete3d.dataset.io import load_dataset, split_by_pilot
+from autocomplete3d.recognise import classify_whole
+from autocomplete3d.training.evidence import main, train_evidence
+from autocomplete3d.training.prepare import PrefixConfig
+from autocomplete3d.training.train import TrainConfig, train
+
+TINY = dict(
+    epochs=2, patience=2, length=64, conv_channels=8, hidden_size=8, batch_size=32, lr=1e-2,
+    prefixes=PrefixConfig(detectors=("thesis",), max_changepoints=2, n_random=1),
+    workers=1, progress=False, seed=3,
+)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    data = write_dataset(tmp_path_factory.mktemp("ds") / "data", n_pilots=8, per_pilot=6)
+    model = tmp_path_factory.mktemp("out") / "model"
+    train(data, model, TrainConfig(**TINY))
+    return data, model
+
+
+def test_writes_the_combiner_with_held_out_metrics(trained):
+    data, model = trained
+    metrics = train_evidence(data, model, seed=3, progress=False)
+    saved = json.loads((model / "evidence.json").read_text())
+    assert saved["provenance"]["metrics"] == metrics
+    assert "validation pilots" in saved["provenance"]["fitted_on"]
+    assert saved["provenance"]["data"]["source"] == "simulated pilots"
+    test = split_by_pilot(load_dataset(data).motions, seed=3)[2]
+    assert metrics["all"]["n"] == len(test)
+    for key in ("network_accuracy", "combined_accuracy"):
+        assert 0.0 <= metrics["all"][key] <= 1.0
+    # The reloaded model carries it, and whole-motion classification with times uses it.
+    clf = MotionClassifier.load(model)
+    assert clf.evidence_ is not None
+    m = test[0]
+    net = classify_whole(m.velocity, clf)
+    both = classify_whole(m.velocity, clf, t=m.t)
+    assert both.shape == (3,) and abs(both.sum() - 1.0) < 1e-9
+    assert not np.allclose(net, both)
+
+
+def test_refuses_a_split_that_is_not_the_models(trained, capsys):
+    data, model = trained
+    with pytest.raises(ValueError, match="test pilots are not the model's"):
+        train_evidence(data, model, seed=4, progress=False)
+    assert main(["--data", str(data), "--model", str(model), "--seed", "4"]) == 1
+    assert "error:" in capsys.readouterr().err
