@@ -91,8 +91,8 @@ def test_a_completion_that_would_clip_an_obstacle_is_not_flown_as_is(make_recogn
     """Replay a manual box orbit; the assistant's scene has a pole standing on the rest of
     the orbit. Every suggestion it offers keeps clear of the pole (pushed out), or it is
     not offered, and the reason says so."""
-    task = demo_task(0, "box")
-    flight = fly(task, PilotParams.preset(Skill.INTERMEDIATE), seed=0)
+    task = demo_task(1, "box")
+    flight = fly(task, PilotParams.preset(Skill.INTERMEDIATE), seed=1)
     on_path = task.intended_point(0.85 * 2 * math.pi)
     pole = Cylinder(0.3, 12.0, Pose([on_path[0], on_path[1], 0.0], np.eye(3)))
     scene = Scene((task.primitive, pole))

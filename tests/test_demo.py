@@ -23,7 +23,7 @@ def test_metrics_table_has_both_columns():
 @pytest.mark.slow
 def test_demo_runs_headless_and_writes_outputs(tmp_path, capsys):
     out = tmp_path / "demo"
-    code = main(["demo", "--out", str(out)])  # the README's first command (box, seed 0)
+    code = main(["demo", "--out", str(out)])  # the README's first command (box, DEMO_SEED)
     text = capsys.readouterr().out
     assert code == 0, text
     for word in ("Timeline", "change point 1", "suggestion: box", "accepted", "completed",

@@ -168,7 +168,9 @@ class AssistantConfig:
     Parameters
     ----------
     revolutions : revolutions of one motion round its object; the completion flies the rest.
-    min_completion_rev : least the completion flies, revolutions.
+    min_completion_rev : least the completion flies, revolutions; a motion with less than
+        this to go is not offered (the pilot is nearly done: a hand-over would only add the
+        difference).
     suggestion_timeout_s : an unanswered suggestion is withdrawn after this, s.
     refresh_interval_s : the preview is refitted this often while on offer, s.
     refit_interval_s : a recognised motion with no safe reliable fit is refitted this often, s.
@@ -559,7 +561,8 @@ class Assistant:
             return est
         return estimated_obstacle(params, s_range, d + min(need, _MAX_DEMONSTRATED_SHRINK_M))
 
-    def _plan_from(self, fitted: _Fitted, t: float, state: VehicleState) -> _Plan:
+    def _plan_from(self, fitted: _Fitted, t: float, state: VehicleState,
+                   offer: bool = False) -> _Plan:
         """Complete and check a fit from where the vehicle is now (cheap: no fitting)."""
         from autocomplete3d.complete import completion_from_fit, current_speed
 
@@ -588,6 +591,11 @@ class Assistant:
         if covered >= cfg.revolutions:
             return _Plan(shape, None, None, fit.reliable, "the pilot has flown the whole motion",
                          None, angle, axis, done=True, fitted=fitted)
+        if offer and cfg.revolutions - covered < cfg.min_completion_rev:
+            # Nearly flown by hand: a hand-over now would cost the pilot a glance and the
+            # completion's minimum, more than the few metres left.
+            return refuse(f"only {cfg.revolutions - covered:.2f} rev to go, less than "
+                          f"{cfg.min_completion_rev:.2f}: not worth handing over", fit.reliable)
         revs = max(cfg.revolutions - covered, cfg.min_completion_rev)
         pilot_speed = current_speed(tt, pp) if len(tt) >= 3 else 0.0
         fit_now = fit if ds == 0.0 else replace(fit, params=params)
@@ -757,7 +765,7 @@ class Assistant:
         fitted = self._due_fit(t, shape, self.config.refit_interval_s)
         if fitted is None:
             return
-        plan = self._plan_from(fitted, t, state)
+        plan = self._plan_from(fitted, t, state, offer=True)
         probs = self._probs() or {}
         p = probs.get(shape.value, float("nan"))
         if plan.done:

@@ -331,7 +331,9 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 def _add_demo(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="a headless assisted flight: suggest, accept, complete, hover")
-    p.add_argument("--seed", type=int, default=0, help="seed of the shape, pilot and vehicle")
+    p.add_argument("--seed", type=int, default=None,
+                   help="seed of the shape, pilot and vehicle (default: demo.DEMO_SEED, a "
+                        "typical flight)")
     p.add_argument("--shape", choices=["cylinder", "cone", "box"], default="box")
     p.add_argument("--out", default="out/demo", help="where the PNG and the logs go")
     p.add_argument("--vehicle", choices=["tum_simulator", "ardrone2"], default="tum_simulator")
@@ -347,8 +349,9 @@ def _add_demo(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from autocomplete3d.demo import run_demo
+    from autocomplete3d.demo import DEMO_SEED, run_demo
 
+    seed = DEMO_SEED if args.seed is None else args.seed
     recogniser = None
     if args.model is not None:
         from autocomplete3d.classify.classifier import MotionClassifier
@@ -358,11 +361,11 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     if args.ui:
         from autocomplete3d.demo import serve_demo
 
-        serve_demo(seed=args.seed, shape=args.shape, out=args.out, vehicle=args.vehicle,
+        serve_demo(seed=seed, shape=args.shape, out=args.out, vehicle=args.vehicle,
                    recogniser=recogniser, compare_manual=not args.no_manual, port=args.port,
                    open_browser=not args.no_browser)
         return 0
-    res = run_demo(seed=args.seed, shape=args.shape, out=args.out, vehicle=args.vehicle,
+    res = run_demo(seed=seed, shape=args.shape, out=args.out, vehicle=args.vehicle,
                    recogniser=recogniser, compare_manual=not args.no_manual)
     print(res.report())
     return 0 if res.completed else 1
@@ -403,6 +406,9 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--threshold", type=float, default=0.8,
                    help="confidence at which a suggestion is offered (default 0.8; the "
                         "simulated pilot rejects a wrong one)")
+    p.add_argument("--independent-noise", action="store_true",
+                   help="give each condition of a trial its own flight seed (default: the "
+                        "same seed, so the conditions differ only by the assistant)")
     p.add_argument("--participant", default=None, help="participant id (plan)")
     p.add_argument("--index", type=int, default=None, help="participant's 0-based index (plan)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -445,7 +451,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
 
     config = StudyConfig(n_pilots=args.pilots, n_trials=args.trials, seed=args.seed,
                          completion_speed_mps=args.completion_speed_mps,
-                         pilot_style=args.pilot_style, threshold=args.threshold)
+                         pilot_style=args.pilot_style, threshold=args.threshold,
+                         common_noise=not args.independent_noise)
     s = simulate_study(config, args.out, workers=args.workers, backend=args.backend,
                        model=args.model, progress=not args.no_progress,
                        ray_address=args.ray_address, command=command(
@@ -456,7 +463,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
                              if args.completion_speed_mps is not None else []),
                            *(["--pilot-style", args.pilot_style]
                              if args.pilot_style != "steady" else []),
-                           *(["--threshold", args.threshold] if args.threshold != 0.8 else [])))
+                           *(["--threshold", args.threshold] if args.threshold != 0.8 else []),
+                           *(["--independent-noise"] if args.independent_noise else [])))
     for metric in ("time_s", "distance_m", "smoothness_rad"):
         m = s["metrics"][metric]
         red = m["reduction"]

@@ -276,8 +276,15 @@ def write_flight_log(flight: AssistedFlight, path: str | Path, mcap_path: str | 
 
 
 # ----------------------------------------------------------------------------- demo
+#: The demo's default seed: a typical box flight. Over box seeds 1-8 the assisted flight took
+#: 0.79-0.99 of the manual time (median 0.91; seed 1: 0.91). Seed 0's box is offered only
+#: 0.2 rev before the end, once its fourth side is flown (too late to be worth it), so that
+#: flight is all by hand.
+DEMO_SEED = 1
+
+
 def run_demo(
-    seed: int = 0,
+    seed: int = DEMO_SEED,
     shape: str = "box",
     out: str | Path | None = DEFAULT_OUT,
     *,
@@ -295,9 +302,8 @@ def run_demo(
     ----------
     seed : seeds the primitive, the task, the pilot and the vehicle.
     shape : ``"cylinder"``, ``"cone"`` or ``"box"`` (default: the box, which the shipped
-        classifier recognises surely; on the seed-0 cylinder demo it stays below the
-        recogniser's threshold 0.9, and the seed-0 cone's fit is not reliable before the end,
-        so neither is offered a suggestion and both are flown by hand).
+        classifier recognises surely; cylinders and cones often stay below the recogniser's
+        threshold 0.9, or their fit is not reliable before the end, and are flown by hand).
     out : output directory (created).
     vehicle : a :class:`VehicleParams` or a preset name.
     skill : the simulated pilot's skill.
@@ -354,7 +360,7 @@ def _result(flight: AssistedFlight, manual: FlightMetrics | None, out: str | Pat
 
 
 def serve_demo(
-    seed: int = 0,
+    seed: int = DEMO_SEED,
     shape: str = "box",
     out: str | Path | None = DEFAULT_OUT,
     *,

@@ -84,7 +84,7 @@ def test_right_suggestion_accepted_and_completed(shape, seed, make_recogniser):
 
 
 def test_rejected_suggestion_pilot_carries_on_without_nagging(make_recogniser):
-    f = _fly("box", 0, make_recogniser, behaviour=PilotBehaviour(answer="reject"))
+    f = _fly("box", 1, make_recogniser, behaviour=PilotBehaviour(answer="reject"))
     kinds = f.event_kinds()
     assert EventKind.REJECTED in kinds
     assert EventKind.ACCEPTED not in kinds and not f.in_state(AssistantState.AUTOPILOT).any()

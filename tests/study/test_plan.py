@@ -48,7 +48,9 @@ def test_every_pilot_meets_every_shape_and_sizes_in_range():
             for side in (p.size_x, p.size_y):
                 assert 2 * cfg.half_size_range_m[0] <= side <= 2 * cfg.half_size_range_m[1]
         assert cfg.standoff_range_m[0] <= t.task.standoff_m <= cfg.standoff_range_m[1]
-        assert t.seeds["manual"] != t.seeds["assisted"]
+        assert t.seeds["manual"] == t.seeds["assisted"]  # common random numbers
+    apart = make_plan(StudyConfig(n_pilots=2, common_noise=False))
+    assert all(t.seeds["manual"] != t.seeds["assisted"] for t in apart.trials)
 
 
 def test_skill_mix_quota():

@@ -84,3 +84,15 @@ def test_collision_is_counted_and_the_flight_restarted(small_plan, tiny_classifi
     assert seeds == [spec.seeds["manual"], attempt_seed(spec.seeds["manual"], 1)]
     assert man.collisions == 1 and man.completed and man.seed == seeds[1]
     assert res.record("assisted").collisions == 0
+
+
+def test_common_noise_conditions_are_identical_until_the_assistant_steps_in(tiny_classifier):
+    """With the same flight seed (the default), a trial the assistant never takes over is
+    flown the same way in both conditions: the comparison measures the assistant alone."""
+    plan = make_plan(StudyConfig(n_pilots=1, n_trials=1, seed=4, threshold=1.0, **SMALL))
+    spec = plan.trials[0]
+    res = run_trial(spec, plan.pilot(spec), plan.config, tiny_classifier)
+    man, ass = res.record("manual"), res.record("assisted")
+    assert not ass.accepted
+    for key in ("time_s", "distance_m", "smoothness_rad", "collisions"):
+        assert getattr(man, key) == getattr(ass, key), key

@@ -396,7 +396,9 @@ def test_demo_ui_shows_the_suggestion_and_the_autopilot_in_the_hud(tmp_path, ope
     demo pilot's suggestion, then the autopilot flying its completion."""
     from fly_helpers import DemoServer, free_port
 
-    srv = DemoServer(free_port(), 0, tmp_path / "demo", "--no-manual").start()
+    from autocomplete3d.demo import DEMO_SEED
+
+    srv = DemoServer(free_port(), DEMO_SEED, tmp_path / "demo", "--no-manual").start()
     try:
         pg = open_page(srv.url)
         assert pg.js("window.__ac3d.hello.scene.primitives.map((p) => p.kind)") == ["box"]

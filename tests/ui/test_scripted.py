@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from autocomplete3d.assistant import Assistant
-from autocomplete3d.demo import demo_task
+from autocomplete3d.demo import DEMO_SEED, demo_task
 from autocomplete3d.sim.assisted import fly_assisted
 from autocomplete3d.sim.pilots import PilotParams
 from autocomplete3d.sim.vehicle import TUM_SIMULATOR
@@ -15,15 +15,15 @@ from autocomplete3d.ui.session import FlySession, SessionConfig
 
 
 def test_session_with_the_scripted_pilot_is_the_headless_flight(tmp_path):
-    task = demo_task(0, "box")
+    task = demo_task(DEMO_SEED, "box")
     pilot = PilotParams.preset("intermediate")
     scene = Scene((task.primitive,))
-    ref = fly_assisted(task, pilot, scene=scene, vehicle_params=TUM_SIMULATOR, seed=0)
+    ref = fly_assisted(task, pilot, scene=scene, vehicle_params=TUM_SIMULATOR, seed=DEMO_SEED)
     done = []
-    sp = ScriptedPilot(task, pilot, scene=scene, seed=0, on_finish=done.append)
-    cfg = SessionConfig(seed=0, scene=scene, sim_rate_hz=100.0, state_rate_hz=25.0,
+    sp = ScriptedPilot(task, pilot, scene=scene, seed=DEMO_SEED, on_finish=done.append)
+    cfg = SessionConfig(seed=DEMO_SEED, scene=scene, sim_rate_hz=100.0, state_rate_hz=25.0,
                         record_dir=str(tmp_path))
-    session = FlySession(cfg, pipeline=Assistant(TUM_SIMULATOR, scene=scene, seed=0),
+    session = FlySession(cfg, pipeline=Assistant(TUM_SIMULATOR, scene=scene, seed=DEMO_SEED),
                          scripted=sp)
     assert json_kinds(session) == ["box"]
     for _ in range(20_000):

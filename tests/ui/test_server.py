@@ -177,14 +177,14 @@ def test_demo_ui_flies_itself_to_the_autopilot_and_hovers(tmp_path):
     accepts, the autopilot completes, the drone hovers; the report is the headless one's."""
     from fly_helpers import DemoServer, free_port
 
-    from autocomplete3d.demo import run_demo
+    from autocomplete3d.demo import DEMO_SEED, run_demo
 
-    srv = DemoServer(free_port(), 0, tmp_path / "demo", "--no-manual").start()
+    srv = DemoServer(free_port(), DEMO_SEED, tmp_path / "demo", "--no-manual").start()
     try:
         with _ws(srv) as ws:
             hello = m.parse_server(ws.recv(timeout=10))
         assert [p["kind"] for p in hello.scene["primitives"]] == ["box"]  # the demo's, alone
-        assert hello.seed == 0 and "simulated pilot" in hello.assistant
+        assert hello.seed == DEMO_SEED and "simulated pilot" in hello.assistant
         seen: list[str] = []
 
         def hovering_after_autopilot():
@@ -208,7 +208,7 @@ def test_demo_ui_flies_itself_to_the_autopilot_and_hovers(tmp_path):
     finally:
         srv.stop()
     text = srv.output()
-    headless = run_demo(seed=0, out=None, compare_manual=False)
+    headless = run_demo(seed=DEMO_SEED, out=None, compare_manual=False)
     for line in headless.timeline:  # the same run: the headless demo's timeline, line for line
         assert line in text, line
     assert (tmp_path / "demo" / "flight.png").is_file()

@@ -107,6 +107,12 @@ class StudyConfig:
         misjudged distances: paths 1.7x their orbit, as long as the thesis's savings imply,
         and much harder to recognise); see
         :meth:`~autocomplete3d.sim.pilots.PilotParams.random`.
+    common_noise : both conditions of a trial fly with the same flight seed (common random
+        numbers): the pilot's tremor, misjudgements and wind are the same in both, so until
+        the assistant steps in the two flights are identical and any difference is the
+        assistant's. ``False`` gives each condition its own seed (then collisions, say,
+        differ by chance: 23 against 38 in 70 flights of intermittent pilots whom the
+        assistant never helped).
     """
 
     n_pilots: int = 14
@@ -125,6 +131,7 @@ class StudyConfig:
     vehicle: str = "tum_simulator"
     pilot_style: str = "steady"
     threshold: float = 0.8
+    common_noise: bool = True
 
     def __post_init__(self) -> None:
         for name in ("n_pilots", "n_trials", "max_attempts"):
@@ -167,6 +174,9 @@ class StudyConfig:
         if not (math.isfinite(v) and 1.0 / 3.0 < v <= 1.0):
             raise ValueError(f"threshold must be in (1/3, 1], got {self.threshold!r}")
         object.__setattr__(self, "threshold", v)
+        if not isinstance(self.common_noise, bool | np.bool_):
+            raise ValueError(f"common_noise must be True or False, got {self.common_noise!r}")
+        object.__setattr__(self, "common_noise", bool(self.common_noise))
         from autocomplete3d.sim.vehicle import PRESETS
 
         if self.vehicle not in PRESETS:
@@ -186,6 +196,7 @@ class StudyConfig:
             "answer_delay_s": self.answer_delay_s,
             "completion_speed_mps": self.completion_speed_mps, "vehicle": self.vehicle,
             "pilot_style": self.pilot_style, "threshold": self.threshold,
+            "common_noise": self.common_noise,
         }
 
 
@@ -337,6 +348,8 @@ def participant_trials(
         order = CONDITIONS if first_manual else CONDITIONS[::-1]
         seeds = {"manual": int(manual_ss.generate_state(1)[0]),
                  "assisted": int(assisted_ss.generate_state(1)[0])}
+        if config.common_noise:
+            seeds["assisted"] = seeds["manual"]
         specs.append(TrialSpec(pilot_index, pid, k + 1, task, order, seeds))
     return tuple(specs)
 

@@ -279,6 +279,14 @@ def render_markdown(summary: Mapping[str, Any], figures: Sequence[str] = ()) -> 
             facts.append(f"{k} {meta[k]}")
     L += ["; ".join(facts) + ".", ""]
     L += _method_lines()
+    noise = (meta.get("config") or {}).get("common_noise")
+    if not human and noise is not None:
+        L[-1:] = ["- Both conditions of a trial fly with the same flight seed (common random "
+                  "numbers): the pilot's tremor, misjudgements and gusts are the same, so the "
+                  "flights are identical until the assistant steps in and the difference is "
+                  "the assistant's." if noise else "- Each condition of a trial flies with "
+                  "its own flight seed (`--independent-noise`): differences include chance.",
+                  ""]
     L += _table42(summary) + _table44(summary) + _stats_tables(summary)
     L += _other_lines(summary)
     if not human:
