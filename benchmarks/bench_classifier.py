@@ -290,6 +290,24 @@ def tradeoff(decisions, motions, thresholds) -> dict[float, tuple[float, float, 
 THRESHOLDS = (0.6, 0.7, 0.8, 0.9, 0.95, 0.98)
 
 
+def evidence_rows(cols: dict, test, table: dict) -> None:
+    """Whole-motion accuracy with geometric evidence (``predict --whole``) and its CPU time
+    per motion, for the columns whose model has a combiner (``nan`` for the others)."""
+    from autocomplete3d.recognise import classify_whole
+    from autocomplete3d.types import SHAPES
+
+    for name, clf in cols.items():
+        acc = ms = float("nan")
+        if getattr(clf, "evidence_", None) is not None:
+            t0 = time.thread_time()
+            hits = [int(classify_whole(m.velocity, clf, t=m.t).argmax()) == SHAPES.index(m.shape)
+                    for m in test]
+            ms = 1e3 * (time.thread_time() - t0) / len(test)
+            acc = float(np.mean(hits))
+        table[name]["accuracy, whole + geometric evidence"] = acc
+        table[name]["whole + evidence, CPU ms per motion"] = ms
+
+
 def compare(model_dir: Path, data_dir: Path, cache: Path, candidates: Path | None,
             repeat: int, use_minirocket: bool, max_motions: int | None = None) -> None:  # fmt: skip
     """Side by side on the same held-out pilots: accuracy, F1, decision angle, latency."""
@@ -329,6 +347,7 @@ def compare(model_dir: Path, data_dir: Path, cache: Path, candidates: Path | Non
         print(f"  {name}: evaluated in {time.perf_counter() - t0:.0f} s", flush=True)
     for name, ms in latency_p50(cols, np.asarray(test[0].velocity), repeat).items():
         table[name]["predict p50, batch 1, ms"] = ms
+    evidence_rows(cols, test, table)
     print(f"\n## Side by side on held-out pilots of {data_dir} ({len(test)} motions of "
           f"{len({m.pilot_id for m in test})} simulated pilots, split seed {seed})")  # fmt: skip
     names = list(table)
