@@ -291,6 +291,11 @@ def classify_whole(v, classifier=None, t=None) -> np.ndarray:
     combiner = getattr(clf, "evidence_", None)
     if t is None or combiner is None:
         return probs
+    t = np.asarray(t, dtype=float)
+    if t.shape != (len(v),):
+        raise ValueError(f"t must have shape ({len(v)},) to match the motion, got {t.shape}")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise ValueError("t must be finite and strictly increasing")
     from autocomplete3d.classify.evidence import geometric_features
 
     try:

@@ -73,3 +73,19 @@ def test_combiner_rejects_bad_input(tmp_path):
     (tmp_path / "evidence.json").write_text('{"format": "other"}')
     with pytest.raises(ValueError, match="not an evidence combiner"):
         EvidenceCombiner.load(tmp_path)
+
+
+def test_classify_whole_checks_the_times_and_keeps_the_network_for_a_line():
+    from autocomplete3d.recognise import classify_whole, default_classifier
+
+    clf = default_classifier()
+    assert clf.evidence_ is not None  # the shipped model has its combiner
+    t, v = _motion(Shape.BOX, 3)
+    with pytest.raises(ValueError, match="strictly increasing"):
+        classify_whole(v, clf, t=t[::-1])
+    with pytest.raises(ValueError, match="shape"):
+        classify_whole(v, clf, t=t[:-1])
+    line_t = np.linspace(0.0, 5.0, 60)
+    line_v = np.tile([1.0, 0.5, 0.0], (60, 1))
+    np.testing.assert_array_equal(classify_whole(line_v, clf, t=line_t),
+                                  classify_whole(line_v, clf))
