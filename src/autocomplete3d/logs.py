@@ -70,27 +70,9 @@ def read_log(path: str | Path, columns: tuple[str, ...] = VELOCITY_COLUMNS) -> L
     if len(data) < 2:
         raise LogError(f"{path}: only {len(data)} data row; need at least 2")
     idx = [header.index(c) for c in columns]
-    out = np.empty((len(data), len(columns)), dtype=float)
-    for i, row in enumerate(data):
-        line = i + 2
-        for j, (col, k) in enumerate(zip(columns, idx, strict=True)):
-            if k >= len(row):
-                raise LogError(f"{path}: line {line}: missing value for column {col}")
-            cell = row[k].strip()
-            try:
-                value = float(cell)
-            except ValueError:
-                raise LogError(
-                    f"{path}: line {line}: non-numeric value {cell!r} in column {col}"
-                ) from None
-            if not math.isfinite(value):
-                raise LogError(f"{path}: line {line}: {cell} in column {col} is not finite")
-            if abs(value) > MAX_ABS_VALUE.get(col, 1e7):
-                raise LogError(
-                    f"{path}: line {line}: {col}={value:g} is implausibly large "
-                    f"(|{col}| > {MAX_ABS_VALUE.get(col, 1e7):g})"
-                )
-            out[i, j] = value
+    out = _parse_fast(data, idx, columns)
+    if out is None:  # something is wrong: the cell-by-cell pass names the first bad cell
+        out = _parse_cells(path, data, idx, columns)
     t = out[:, 0]
     dt = np.diff(t)
     if np.any(dt <= 0):
@@ -119,3 +101,42 @@ def write_log(path: str | Path, t: np.ndarray, values: np.ndarray, columns: tupl
         f.write(",".join(columns) + "\n")
         for ti, row in zip(t, values, strict=True):
             f.write(f"{ti:.6f}," + ",".join(f"{v:.6f}" for v in row) + "\n")
+
+
+def _parse_fast(data: list[list[str]], idx: list[int], columns: tuple[str, ...]) -> np.ndarray | None:
+    """All cells in one pass (``float``, as the cell pass), or ``None`` if a row is short, a
+    cell is not a number, or a value is not finite or implausibly large."""
+    try:
+        out = np.array([float(row[k]) for row in data for k in idx]).reshape(len(data), len(idx))
+    except (IndexError, ValueError):
+        return None
+    limits = np.array([MAX_ABS_VALUE.get(c, 1e7) for c in columns])
+    if not np.all(np.isfinite(out)) or np.any(np.abs(out) > limits):
+        return None
+    return out
+
+
+def _parse_cells(path, data: list[list[str]], idx: list[int], columns: tuple[str, ...]) -> np.ndarray:
+    """Cell by cell; raises :class:`LogError` naming the line and column of the first bad one."""
+    out = np.empty((len(data), len(columns)), dtype=float)
+    for i, row in enumerate(data):
+        line = i + 2
+        for j, (col, k) in enumerate(zip(columns, idx, strict=True)):
+            if k >= len(row):
+                raise LogError(f"{path}: line {line}: missing value for column {col}")
+            cell = row[k].strip()
+            try:
+                value = float(cell)
+            except ValueError:
+                raise LogError(
+                    f"{path}: line {line}: non-numeric value {cell!r} in column {col}"
+                ) from None
+            if not math.isfinite(value):
+                raise LogError(f"{path}: line {line}: {cell} in column {col} is not finite")
+            if abs(value) > MAX_ABS_VALUE.get(col, 1e7):
+                raise LogError(
+                    f"{path}: line {line}: {col}={value:g} is implausibly large "
+                    f"(|{col}| > {MAX_ABS_VALUE.get(col, 1e7):g})"
+                )
+            out[i, j] = value
+    return out
