@@ -267,6 +267,27 @@ def test_cruise_completion_is_faster_than_the_pilot_within_limits(make_recognise
     assert cruise.duration_s < 0.85 * pilot.duration_s
 
 
+def test_completion_keeps_the_pilots_standoff_round_a_known_box(make_recogniser, box_flight):
+    """With the box in the scene, the side the pilot has not flown is kept at 0.7 of the
+    pilot's median clearance (not just the 0.5 m minimum); with the option off it comes
+    closer."""
+    box = box_flight.task.primitive
+    gap = TUM_SIMULATOR.radius_m
+    flown = float(np.median(box.signed_distance(box_flight.position))) - gap
+    gaps = {}
+    for keep in (0.7, 0.0):
+        a = Assistant(TUM_SIMULATOR, scene=Scene((box,)),
+                      config=AssistantConfig(keep_standoff_fraction=keep),
+                      recogniser=make_recogniser())
+        traj = _first_plan(a, box_flight)
+        gaps[keep] = float(np.min(box.signed_distance(traj.positions))) - gap
+    assert gaps[0.7] >= 0.7 * flown - 0.05
+    assert gaps[0.0] < gaps[0.7] - 0.3
+    assert gaps[0.0] >= AssistantConfig().safety.min_clearance_m - 1e-3
+    with pytest.raises(ValueError, match="keep_standoff_fraction"):
+        AssistantConfig(keep_standoff_fraction=1.5)
+
+
 def test_unknown_box_is_estimated_with_its_rounded_corners(make_recogniser, box_flight):
     """No scene (obstacle unknown): the box is estimated from the fit. The estimate keeps
     the fitted path's rounded corners in mind (a sharp box 1 m inside the sides came within

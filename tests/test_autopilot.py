@@ -178,6 +178,21 @@ def test_trajectory_retimed_keeps_speed_profile():
     assert np.linalg.norm(v) == pytest.approx(0.8, rel=1e-3)
 
 
+def test_trajectory_retimed_slows_where_the_new_path_bends_more():
+    path = helix()
+    tr = Trajectory.from_path(path, 2.0, t0=0.0)
+    bent = path * [0.5, 0.5, 1.0]  # half the radius: twice the curvature
+    rt = tr.retimed(bent, max_lateral_accel_mps2=0.8)
+    v = np.linalg.norm(rt.velocities, axis=1)
+    from autocomplete3d.autopilot import path_curvature
+
+    kappa = path_curvature(rt.positions)
+    assert np.all(v**2 * kappa <= 0.8 * 1.001)
+    assert v.max() < 2.0  # capped, where the plain retime keeps 2 m/s
+    np.testing.assert_allclose(np.linalg.norm(tr.retimed(bent).velocities, axis=1), 2.0,
+                               rtol=1e-6)
+
+
 def test_validation_names_the_bad_value():
     with pytest.raises(ValueError, match="kp_per_s"):
         AutopilotConfig(kp_per_s=-1.0)

@@ -201,6 +201,13 @@ class AssistantConfig:
     refit_on_accept : on *accept*, fit again on everything flown so far (the step blocks on
         the fit in synchronous mode). Default: the fit behind the preview the pilot saw is
         used, advanced along the helix to where the vehicle is now.
+    keep_standoff_fraction : with the circled obstacle in the scene and a reliable fit, the
+        completion keeps at least this fraction of the pilot's median clearance on the
+        partial motion (the standoff the pilot chose), not only ``safety.min_clearance_m``: a
+        side the pilot has not flown is placed from the fit and its prior, and may come
+        closer than the pilot would. When that would push the completion further than
+        ``safety.max_adjust_m``, the plain minimum applies; an unreliable fit's completion
+        (offered only with ``offer_unreliable``) is a guess and is not pushed. 0 turns it off.
     autopilot, safety : settings of those stages.
     """
 
@@ -224,6 +231,7 @@ class AssistantConfig:
     synchronous: bool = True
     fit_max_points: int | None = 150
     refit_on_accept: bool = False
+    keep_standoff_fraction: float = 0.7
     autopilot: AutopilotConfig = field(default_factory=AutopilotConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
 
@@ -235,6 +243,11 @@ class AssistantConfig:
             object.__setattr__(self, name, _check(name, getattr(self, name)))
         for name in ("reject_memory_s", "takeover_blend_s"):
             object.__setattr__(self, name, _check(name, getattr(self, name), allow_zero=True))
+        keep = float(self.keep_standoff_fraction)
+        if not (math.isfinite(keep) and 0.0 <= keep <= 1.0):
+            raise ValueError(f"keep_standoff_fraction must be in [0, 1], got "
+                             f"{self.keep_standoff_fraction!r}")
+        object.__setattr__(self, "keep_standoff_fraction", keep)
         thr = float(self.takeover_threshold)
         if not 0.0 < thr < 1.0:
             raise ValueError(f"takeover_threshold must be in (0, 1), got {self.takeover_threshold!r}")
@@ -610,7 +623,16 @@ class Assistant:
         if target is None:
             flown = np.vstack([subsample_by_arc(tt, pp, 200)[1], pos[None, :]])
             estimate = self._estimate(params, (min(s0, 0.0), 2 * math.pi * revs), flown)
-        report = self.safety.check(comp.positions, estimate=estimate, target=target)
+        report = None
+        if target is not None and cfg.keep_standoff_fraction > 0 and fit.reliable and len(pp) >= 2:
+            # The standoff the pilot demonstrated round the known obstacle, kept in part.
+            keep = cfg.keep_standoff_fraction * float(np.median(self.safety.clearance(pp)))
+            if keep > cfg.safety.min_clearance_m:
+                report = self.safety.check(comp.positions, target=target, min_gap_m=keep)
+                if not report.ok:
+                    report = None  # too far to push: the plain minimum decides
+        if report is None:
+            report = self.safety.check(comp.positions, estimate=estimate, target=target)
         fit_note = "reliable fit" if fit.reliable else f"unreliable fit ({fit.reason})"
         if not report.ok:
             return _Plan(shape, None, report, fit.reliable, report.reason, estimate, angle, axis,
@@ -618,8 +640,9 @@ class Assistant:
         speeds, how = self._speeds(comp.positions, pilot_speed, state)
         traj = Trajectory.from_speeds(comp.positions, speeds, t0=t,
                                       axis_point=params.translation, axis=params.axis)
-        if report.adjusted:
-            traj = traj.retimed(report.positions)
+        if report.adjusted:  # the same profile, slower where the pushed path bends more
+            traj = traj.retimed(report.positions,
+                                max_lateral_accel_mps2=cfg.max_lateral_accel_mps2)
         reason = (f"{shape.value}, {fit_note}, {revs:.2f} rev to go {how}; {report.reason}")
         return _Plan(shape, traj, report, fit.reliable, reason, estimate, angle, axis,
                      fitted=fitted)

@@ -185,9 +185,11 @@ class Trajectory:
         return Trajectory(t=completion.t, positions=completion.positions,
                           velocities=completion.velocities, axis_point=axis_point, axis=axis)
 
-    def retimed(self, positions: Any) -> Trajectory:
+    def retimed(self, positions: Any, max_lateral_accel_mps2: float | None = None) -> Trajectory:
         """The same speed profile (by fraction of the length) along new ``positions`` (m, 3),
-        e.g. after a safety adjustment; starts at the same time, keeps the axis."""
+        e.g. after a safety adjustment; starts at the same time, keeps the axis. With
+        ``max_lateral_accel_mps2`` the speed is also capped where the new path bends more
+        (``v^2 kappa <= a``)."""
         p = _frozen(positions, (3,), "positions")
         seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
         p = p[np.concatenate([[True], seg > 1e-9])]
@@ -197,6 +199,10 @@ class Trajectory:
         old_speed = np.linalg.norm(self.velocities, axis=1)
         frac_old = self.arc_length / max(self.length_m, 1e-12)
         speed = np.maximum(np.interp(cum / cum[-1], frac_old, old_speed), 0.05)
+        if max_lateral_accel_mps2 is not None:
+            kappa = path_curvature(p)
+            cap = np.sqrt(float(max_lateral_accel_mps2) / np.maximum(kappa, 1e-9))
+            speed = np.maximum(np.minimum(speed, cap), 0.05)
         dt = np.diff(cum) / (0.5 * (speed[:-1] + speed[1:]))
         tangent = np.gradient(p, cum, axis=0)
         tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)

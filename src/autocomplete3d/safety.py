@@ -45,6 +45,14 @@ __all__ = [
 ]
 
 
+#: Rounds of pushing a completion out to ``min_clearance_m`` (each pushes by what is still
+#: lacking); a completion that needs more is refused.
+_ADJUST_ROUNDS = 6
+#: Rounds when a larger gap (the pilot's standoff, ``min_gap_m``) is asked for: the push is
+#: longer and converges more slowly.
+_KEEP_ROUNDS = 30
+
+
 def _pos(name: str, value: Any, allow_zero: bool = False) -> float:
     v = float(value)
     if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
@@ -306,11 +314,12 @@ class SafetyChecker:
         return (w @ push) / w.sum(axis=1)
 
     def check(self, positions: Any, estimate: Primitive | None = None,
-              target: int | None = None) -> SafetyReport:
+              target: int | None = None, min_gap_m: float | None = None) -> SafetyReport:
         """Check (and if needed adjust) a completion ``positions`` (m, 3) m.
 
         ``estimate`` is the estimated obstacle being circled (when the scene does not know
-        it); ``target`` the index in the scene of the one being circled, for the wording.
+        it); ``target`` the index in the scene of the one being circled, for the wording;
+        ``min_gap_m`` a larger gap to keep than ``min_clearance_m`` (the pilot's standoff).
         """
         cfg = self.config
         p0 = _points(positions)
@@ -318,6 +327,8 @@ class SafetyChecker:
             raise ValueError(f"a completion needs at least 2 points, got {len(p0)}")
         obstacles = self._obstacles(estimate, target)
         need_gap = cfg.min_clearance_m
+        if min_gap_m is not None:
+            need_gap = max(need_gap, _pos("min_gap_m", min_gap_m))
         floor = self.ground_z + cfg.altitude_floor_m
         gaps0, k0 = self._gaps(p0, obstacles)
         before = float(gaps0.min())
@@ -336,7 +347,7 @@ class SafetyChecker:
                 f"{SafetyStatus.BELOW_FLOOR.value}: it would go down to {p0[:, 2].min():.2f} m, "
                 f"{dip:.2f} m under the floor {floor:.2f} m; not offered")
         p = p0.copy()
-        for _ in range(6):
+        for _ in range(_ADJUST_ROUNDS if min_gap_m is None else _KEEP_ROUNDS):
             gaps, k = self._gaps(p, obstacles)
             low = floor - p[:, 2]
             if gaps.min() >= need_gap - 1e-6 and low.max() <= 1e-6:
