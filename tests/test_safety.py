@@ -71,6 +71,16 @@ def test_a_completion_through_the_obstacle_is_not_offered(scene):
     np.testing.assert_array_equal(rep.positions, path)
 
 
+def test_a_completion_entering_the_solid_is_refused_not_pushed_out(scene):
+    """1.5 m off-centre a ring dips 0.5 m into the cylinder: a push of about 1.3 m would fit
+    within max_adjust_m, but a path through the obstacle means the fit is wrong there."""
+    path = ring(4.0, centre=(2.5, 0.0))
+    rep = SafetyChecker(R_VEH, scene).check(path, target=0)
+    assert rep.status is SafetyStatus.TOO_CLOSE and not rep.ok
+    assert "0.50 m into the cylinder" in rep.reason and "fit is wrong" in rep.reason
+    np.testing.assert_array_equal(rep.positions, path)
+
+
 def test_other_known_obstacles_count_too(scene):
     path = ring(4.0, centre=(10.0, 0.0))  # passes through the box at x = 14..16
     rep = SafetyChecker(R_VEH, scene).check(path, target=0)

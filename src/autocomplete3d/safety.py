@@ -12,7 +12,8 @@ shape (§4.4, §5.2). A completion here must keep
 * inside the optional :class:`Geofence`.
 
 A completion that breaks the clearance or the floor by at most ``max_adjust_m`` is
-**adjusted**: each point is pushed out along the outward normal of the nearest obstacle (or
+**adjusted** (unless the path enters the solid: then the fit is wrong, and it is refused):
+each point is pushed out along the outward normal of the nearest obstacle (or
 up, for the floor) by what it lacks, and the push is spread along the path as a tent of slope
 ``adjust_slope`` (metres of push per metre of path) so the path bends smoothly instead of
 kinking. What still fails after adjusting, needs more than ``max_adjust_m``, or leaves the
@@ -332,6 +333,15 @@ class SafetyChecker:
         floor = self.ground_z + cfg.altitude_floor_m
         gaps0, k0 = self._gaps(p0, obstacles)
         before = float(gaps0.min())
+        depth = -(before + self.vehicle_radius_m)
+        if depth > 0.0:
+            # The path itself enters the solid: no pilot flies there, so the fit is wrong
+            # there, and pushing the path out would only hide it.
+            name0 = obstacles[int(k0[int(np.argmin(gaps0))])][0]
+            return SafetyReport(
+                SafetyStatus.TOO_CLOSE, p0, before, before, 0.0, name0,
+                f"{SafetyStatus.TOO_CLOSE.value}: it would go {depth:.2f} m into {name0}, so "
+                f"the fit is wrong there (not pushed out); not offered")
         if cfg.geofence is not None:
             m = cfg.geofence.margin(p0)
             if m.min() < 0.0:
