@@ -12,8 +12,8 @@ the table and writes ``MODEL/evidence.json`` with those metrics and its provenan
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -48,8 +48,7 @@ def train_evidence(data_dir: str | Path, model_dir: str | Path, seed: int = 0,
     clf = MotionClassifier.load(model_dir)
     ds = load_dataset(data_dir)
     _, val, test = split_by_pilot(ds.motions, fractions=fractions, seed=seed)
-    meta = json.loads((Path(model_dir) / "model.json").read_text()).get("provenance", {})
-    known = meta.get("data", {}).get("test_pilots")
+    known = clf.provenance_.get("data", {}).get("test_pilots")
     got = sorted({m.pilot_id for m in test})
     if known is not None and sorted(known) != got:
         raise ValueError("this split's test pilots are not the model's: pass the dataset and "
@@ -57,7 +56,8 @@ def train_evidence(data_dir: str | Path, model_dir: str | Path, seed: int = 0,
                          "training pilots would trust it too much)")
     pv, fv, yv, _ = _table(val, clf, "validation pilots", progress)
     pt, ft, yt, st = _table(test, clf, "test pilots", progress)
-    pc = fit_combiner(pv, fv, yv).probabilities(pt, ft)
+    comb = fit_combiner(pv, fv, yv)
+    pc = comb.probabilities(pt, ft)
     metrics: dict = {"evaluated_on": f"whole motions of {len(got)} held-out test pilots "
                                      f"({len(test)} motions of simulated pilots)"}
     for style in ["all", *sorted(set(st))]:
@@ -72,8 +72,7 @@ def train_evidence(data_dir: str | Path, model_dir: str | Path, seed: int = 0,
                   "fitted_on": f"whole motions of the {len({m.pilot_id for m in val})} "
                                f"validation pilots ({len(val)} motions)",
                   "metrics": metrics}
-    comb = fit_combiner(pv, fv, yv, provenance=provenance)
-    comb.save(model_dir)
+    replace(comb, provenance=provenance).save(model_dir)
     return metrics
 
 
