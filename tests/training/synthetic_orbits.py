@@ -12,7 +12,15 @@ from pathlib import Path
 import numpy as np
 
 from autocomplete3d.dataset.io import MotionWriter, init_dataset
+from autocomplete3d.training.prepare import PrefixConfig
 from autocomplete3d.types import SHAPES
+
+#: ``TrainConfig`` settings of a seconds-long training run on these datasets.
+TINY_TRAIN = dict(
+    epochs=3, patience=3, length=64, conv_channels=8, hidden_size=8, batch_size=32, lr=1e-2,
+    prefixes=PrefixConfig(detectors=("thesis",), max_changepoints=2, n_random=1),
+    workers=1, progress=False, seed=3,
+)  # fmt: skip
 
 
 def orbit_flight(kind: int, rng: np.random.Generator, rate_hz: float, speed: float):

@@ -7,20 +7,16 @@ import json
 
 import numpy as np
 import pytest
-from synthetic_orbits import write_dataset
+from synthetic_orbits import TINY_TRAIN, write_dataset
 
 from autocomplete3d.classify.classifier import MotionClassifier
 from autocomplete3d.cli import main
 from autocomplete3d.dataset.io import load_dataset, split_by_pilot
-from autocomplete3d.training.prepare import PrefixConfig, examples_from_motions
+from autocomplete3d.training.prepare import examples_from_motions
 from autocomplete3d.training.report import classification_metrics, expected_calibration_error
 from autocomplete3d.training.train import TrainConfig, ablation_configs, train
 
-TINY = dict(
-    epochs=3, patience=3, length=64, conv_channels=8, hidden_size=8, batch_size=32, lr=1e-2,
-    prefixes=PrefixConfig(detectors=("thesis",), max_changepoints=2, n_random=1),
-    workers=1, progress=False, seed=3,
-)  # fmt: skip
+TINY = TINY_TRAIN
 
 
 @pytest.fixture(scope="module")

@@ -6,20 +6,15 @@ import json
 
 import numpy as np
 import pytest
-from synthetic_orbits import write_dataset
+from synthetic_orbits import TINY_TRAIN, write_dataset
 
 from autocomplete3d.classify.classifier import MotionClassifier
 from autocomplete3d.dataset.io import load_dataset, split_by_pilot
 from autocomplete3d.recognise import classify_whole
 from autocomplete3d.training.evidence import main, train_evidence
-from autocomplete3d.training.prepare import PrefixConfig
 from autocomplete3d.training.train import TrainConfig, train
 
-TINY = dict(
-    epochs=2, patience=2, length=64, conv_channels=8, hidden_size=8, batch_size=32, lr=1e-2,
-    prefixes=PrefixConfig(detectors=("thesis",), max_changepoints=2, n_random=1),
-    workers=1, progress=False, seed=3,
-)  # fmt: skip
+TINY = dict(TINY_TRAIN, epochs=2, patience=2)
 
 
 @pytest.fixture(scope="module")
