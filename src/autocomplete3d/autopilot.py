@@ -200,9 +200,8 @@ class Trajectory:
         frac_old = self.arc_length / max(self.length_m, 1e-12)
         speed = np.maximum(np.interp(cum / cum[-1], frac_old, old_speed), 0.05)
         if max_lateral_accel_mps2 is not None:
-            kappa = path_curvature(p)
-            cap = np.sqrt(float(max_lateral_accel_mps2) / np.maximum(kappa, 1e-9))
-            speed = np.maximum(np.minimum(speed, cap), 0.05)
+            speed = np.maximum(np.minimum(speed, curve_speed_limit(p, max_lateral_accel_mps2)),
+                               0.05)
         dt = np.diff(cum) / (0.5 * (speed[:-1] + speed[1:]))
         tangent = np.gradient(p, cum, axis=0)
         tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
@@ -243,6 +242,12 @@ def path_curvature(positions: Any, smooth_m: float = 0.5) -> np.ndarray:
     return kappa
 
 
+def curve_speed_limit(positions: Any, max_lateral_accel_mps2: float) -> np.ndarray:
+    """(m,) highest speed (m/s) at each point of a path (m, 3) m with ``v^2 kappa <= a``."""
+    kappa = path_curvature(positions)
+    return np.sqrt(float(max_lateral_accel_mps2) / np.maximum(kappa, 1e-9))
+
+
 def cruise_speeds(positions: Any, cruise_mps: float, max_lateral_accel_mps2: float,
                   max_accel_mps2: float, v_start_mps: float, *,
                   max_vertical_speed_mps: float = math.inf, min_speed_mps: float = 0.3
@@ -262,9 +267,7 @@ def cruise_speeds(positions: Any, cruise_mps: float, max_lateral_accel_mps2: flo
         if not (float(v) > 0.0):
             raise ValueError(f"{name} must be > 0, got {v!r}")
     v_lim = np.full(len(p), float(cruise_mps))
-    kappa = path_curvature(p)
-    with np.errstate(divide="ignore"):
-        v_lim = np.minimum(v_lim, np.sqrt(float(max_lateral_accel_mps2) / np.maximum(kappa, 1e-9)))
+    v_lim = np.minimum(v_lim, curve_speed_limit(p, max_lateral_accel_mps2))
     if math.isfinite(max_vertical_speed_mps) and len(p) >= 2:
         seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
         cum = np.concatenate([[0.0], np.cumsum(seg)])
