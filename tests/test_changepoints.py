@@ -12,7 +12,10 @@ from autocomplete3d.changepoints import (
     ChangePoint,
     DotProductDetector,
     TurnAngleDetector,
+    accept_sample,
+    accepted_mask,
     detect,
+    detect_turns,
 )
 
 DT = 0.05  # s, 20 Hz
@@ -323,3 +326,60 @@ def test_detect_validates_shapes():
         detect(DotProductDetector(), times(4), np.zeros((4, 2)))
     with pytest.raises(ValueError, match="samples"):
         detect(DotProductDetector(), times(3), np.zeros((4, 3)))
+
+
+# ---------------------------------------------------------------- array forms
+
+
+def _bad_stream(seed: int):
+    """A noisy climbing circle with NaN, huge, repeated-time and backwards-time samples."""
+    rng = np.random.default_rng(seed)
+    v, _ = circle(n=500, climb=0.3 * seed)
+    v = v + rng.normal(0.0, 0.2, v.shape)
+    t = times(len(v)) + rng.uniform(0.0, 0.02, len(v))  # jittered sample times
+    v[rng.integers(0, len(v), 8)] = np.nan
+    v[rng.integers(0, len(v), 3)] = [500.0, 0.0, 0.0]
+    k = rng.integers(1, len(v), 6)
+    t[k] = t[k - 1]  # repeated time
+    t[k[:2] + 1] = t[k[:2] + 1] - 1.0  # backwards in time
+    t[rng.integers(0, len(v), 2)] = np.nan
+    return t, v
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_accepted_mask_is_the_streaming_rule(seed):
+    t, v = _bad_stream(seed)
+    last, kept = -math.inf, []
+    for ti, vi in zip(t, v, strict=True):
+        sample = accept_sample(ti, vi, last, 100.0)
+        kept.append(sample is not None)
+        if sample is not None:
+            last = sample[0]
+    mask = accepted_mask(t, v, 100.0)
+    assert mask.tolist() == kept
+    assert 0 < (~mask).sum() < len(t)  # some dropped, not all
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize(
+    "settings",
+    [{}, {"smoothing_s": 0.0}, {"median_samples": 1}, {"median_samples": 7, "warmup_s": 0.0},
+     {"axis": (0.3, 0.0, 1.0), "min_interval_s": 2.0}],
+)
+def test_detect_turns_equals_streaming(seed, settings):
+    t, v = _bad_stream(seed)
+    keep = accepted_mask(t, v)
+    ta, va = t[keep], v[keep]
+    streamed = detect(TurnAngleDetector(**settings), ta, va)
+    assert len(streamed) >= 3  # the comparison is not vacuous
+    assert detect_turns(TurnAngleDetector(**settings), ta, va) == streamed
+
+
+def test_detect_turns_on_golden_shapes_and_short_input():
+    d = TurnAngleDetector()
+    v = square()
+    assert indices(detect_turns(d, times(len(v)), v)) == indices(detect(d, times(len(v)), v))
+    assert detect_turns(d, np.empty(0), np.empty((0, 3))) == []
+    assert detect_turns(d, times(3), v[:3]) == []
+    with pytest.raises(ValueError, match="n, 3"):
+        detect_turns(d, times(3), v[:2])

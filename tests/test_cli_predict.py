@@ -102,3 +102,51 @@ def test_table_output(good_logs, tiny_model_dir):
     header, row = res.stdout.strip().splitlines()
     assert header.split()[:2] == ["file", "label"]
     assert row.startswith(good_logs[0])
+
+
+def test_results_are_the_streaming_recognisers(good_logs, tiny_model_dir):
+    """The command batches its work across files; each line is still what streaming the
+    file through a :class:`Recogniser` gives."""
+    from autocomplete3d.classify.classifier import MotionClassifier
+    from autocomplete3d.logs import read_velocity_log
+    from autocomplete3d.recognise import RecogniserConfig, recognise
+
+    files = [*good_logs, good_logs[0]]
+    res = run_cli("predict", "--json", "--model", str(tiny_model_dir), *files)
+    assert res.returncode == 0, res.stderr
+    clf = MotionClassifier.load(tiny_model_dir)
+    for path, line in zip(files, res.stdout.strip().splitlines(), strict=True):
+        obj = json.loads(line)
+        log = read_velocity_log(path)
+        ref = recognise(log.t, log.values, clf, RecogniserConfig())
+        assert obj["change_points"] == list(ref.change_points)
+        assert obj["decided_at"] == ref.decided_at
+        assert obj["label"] == (None if ref.label is None else ref.label.value)
+        if ref.probabilities is not None:
+            got = [obj["probabilities"][k] for k in ("cylinder", "cone", "box")]
+            assert got == pytest.approx(ref.probabilities.tolist(), abs=2e-6)
+
+
+def test_chunks_keep_input_order_and_errors(monkeypatch):
+    import autocomplete3d.cli as cli
+
+    def load(path: str) -> str:
+        if path.startswith("bad"):
+            raise ValueError(f"{path}: unusable")
+        return path
+
+    def handle_many(items: list[str]) -> list[dict]:
+        if "boom" in items and len(items) > 1:
+            raise ValueError("one of them")  # found again one by one
+        if items == ["boom"]:
+            raise ValueError("boom: cannot be classified")
+        return [{"value": s.upper()} for s in items]
+
+    shown: list[dict] = []
+    monkeypatch.setattr(cli, "_print_result", lambda result, as_json, row: shown.append(result))
+    files = ["a", "bad1", "b", "boom", "c", "bad2", "d"]
+    status = cli._per_chunk(files, load, handle_many, True, str, chunk=3)
+    assert status == 1
+    assert [r["file"] for r in shown] == files
+    assert [r.get("value") for r in shown] == ["A", None, "B", None, "C", None, "D"]
+    assert shown[3]["error"] == "boom: cannot be classified"

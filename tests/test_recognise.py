@@ -10,10 +10,13 @@ import pytest
 from autocomplete3d.recognise import (
     Recogniser,
     RecogniserConfig,
+    change_points_of,
     classify_whole,
+    decision_points,
     first_commit,
     label_from_positions,
     recognise,
+    recognise_many,
     velocities_from_positions,
 )
 from autocomplete3d.types import SHAPES
@@ -154,3 +157,63 @@ def test_config_validation():
         RecogniserConfig(threshold=0.2)
     with pytest.raises(ValueError, match="min_change_points"):
         RecogniserConfig(min_change_points=0)
+
+
+def _with_bad_samples(f, seed: int):
+    """A flight's commands with NaN, huge and repeated-time samples inserted."""
+    rng = np.random.default_rng(seed)
+    t, v = f.t.copy(), f.command_world.copy()
+    v[rng.integers(0, len(v), 5)] = np.nan
+    v[rng.integers(0, len(v), 2)] = [1e3, 0.0, 0.0]
+    k = rng.integers(1, len(v), 4)
+    t[k] = t[k - 1]
+    return t, v
+
+
+def _same(a, b) -> None:
+    assert (a.label, a.decided_at, a.change_points, a.dropped) == (
+        b.label, b.decided_at, b.change_points, b.dropped)
+    assert [(r.index, r.t, r.label, r.committed, r.change_points) for r in a.recognitions] == [
+        (r.index, r.t, r.label, r.committed, r.change_points) for r in b.recognitions]
+    for x, y in zip(a.recognitions, b.recognitions, strict=True):
+        np.testing.assert_allclose(x.probabilities, y.probabilities, atol=1e-9)
+    if a.probabilities is None:
+        assert b.probabilities is None
+    else:
+        np.testing.assert_allclose(a.probabilities, b.probabilities, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "config",
+    [RecogniserConfig(), RecogniserConfig(threshold=0.999), RecogniserConfig(threshold=0.5),
+     RecogniserConfig(detector="thesis", threshold=0.999),
+     RecogniserConfig(decision_interval_s=0.0, threshold=0.999),
+     RecogniserConfig(min_change_points=3, decision_interval_s=0.37, threshold=0.999)],
+    ids=["default", "never-commits", "commits-early", "thesis", "change-points-only",
+         "third-change-point"],
+)
+def test_recognise_many_equals_streaming(flights, classifier, config):
+    streams = [(f.t, f.command_world) for f in flights]
+    streams += [_with_bad_samples(f, seed) for seed, f in enumerate(flights[:3])]
+    many = recognise_many(streams, classifier, config)
+    assert len(many) == len(streams)
+    for (t, v), fast in zip(streams, many, strict=True):
+        _same(recognise(t, v, classifier, config), fast)
+        assert change_points_of(t, v, config) == fast.change_points
+    assert sum(len(r.recognitions) for r in many) >= len(streams)  # not vacuous
+    assert sum(r.dropped for r in many) >= 3 * 5
+
+
+def test_decision_points_are_the_recognisers(flights, classifier):
+    cfg = RecogniserConfig(threshold=1.0, decision_interval_s=0.7)
+    f = flights[4]
+    res = recognise(f.t, f.command_world, classifier, cfg)
+    cps = [int(np.searchsorted(f.t, f.t[i])) for i in res.change_points]
+    assert decision_points(f.t, cps, cfg) == [r.index for r in res.recognitions]
+    assert decision_points(f.t, cps[:1], cfg) == []  # fewer than min_change_points
+
+
+def test_recognise_many_rejects_bad_shapes(classifier):
+    with pytest.raises(ValueError, match="n, 3"):
+        recognise_many([(np.arange(4.0), np.zeros((3, 3)))], classifier)
+    assert recognise_many([], classifier) == []

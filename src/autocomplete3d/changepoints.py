@@ -15,7 +15,10 @@ A bad sample (wrong shape, NaN/inf, speed above ``max_speed_mps``, non-increasin
 non-finite time) never raises: it is dropped, counted in ``dropped`` and leaves the state
 unchanged. Sample indices count every sample given to ``step``, dropped ones included, so
 they index the caller's stream. :func:`detect` is the offline form: ``reset()`` then a loop
-over ``step()``, so offline and streaming results cannot disagree.
+over ``step()``, so offline and streaming results cannot disagree. :func:`detect_turns` is
+the turn-angle detector in array form (vector filters, a loop only per change point), with
+:func:`accepted_mask` selecting the samples streaming would keep: the same change points,
+tested against the loop, for logs processed in bulk (``autocomplete3d predict``).
 """
 
 from __future__ import annotations
@@ -457,6 +460,123 @@ class TurnAngleDetector(_StreamingDetector):
             self._t_last_change = tf
             return self._fire(index, tf, vec)
         return None
+
+
+def accepted_mask(t, v, max_speed_mps: float = MAX_SPEED_MPS) -> np.ndarray:
+    """Which samples of ``t (n,)``, ``v (n, 3)`` :func:`accept_sample` would keep, as a stream.
+
+    A sample is kept if its time and velocity are finite, its speed at most
+    ``max_speed_mps``, and its time after every earlier kept sample's (a dropped sample does
+    not move the clock, so only usable samples count in that running maximum).
+    """
+    t = np.asarray(t, dtype=float).reshape(-1)
+    v = np.asarray(v, dtype=float)
+    if v.shape != (len(t), 3):
+        raise ValueError(f"v must be (n, 3) with n = len(t) = {len(t)}; got {v.shape}")
+    with np.errstate(invalid="ignore", over="ignore"):
+        usable = np.isfinite(t) & np.all(np.isfinite(v), axis=1)
+        usable &= np.sqrt(np.einsum("ij,ij->i", v, v)) <= max_speed_mps
+    clock = np.maximum.accumulate(np.where(usable, t, -np.inf))
+    before = np.concatenate(([-np.inf], clock[:-1]))
+    return usable & (t > before)
+
+
+def _ema_scan(x: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """``y_0 = x_0``, ``y_i = keep_i y_{i-1} + (1 - keep_i) x_i`` along axis 0.
+
+    A Hillis-Steele scan of the affine maps ``y -> keep y + (1 - keep) x``: log2(n) vector
+    steps with products of factors in [0, 1] (no division, so no overflow on long gaps).
+    Equal to the sequential loop up to rounding (~1e-15 relative).
+    """
+    a = np.array(keep, dtype=float)
+    b = (1.0 - a)[:, None] * x if x.ndim == 2 else (1.0 - a) * x
+    a[0] = 0.0
+    b[0] = x[0]
+    a = a[:, None] if x.ndim == 2 else a
+    step = 1
+    while step < len(x):
+        b[step:] = a[step:] * b[:-step] + b[step:]
+        a[step:] = a[step:] * a[:-step]
+        step *= 2
+    return b
+
+
+def _running_median(v: np.ndarray, width: int) -> np.ndarray:
+    """Component-wise median of the last ``width`` samples (fewer at the start), as the
+    streaming window: the middle of the sorted values, the mean of the two middle ones for
+    an even count."""
+    n = len(v)
+    out = np.empty_like(v)
+    head = min(width - 1, n)
+    for i in range(head):
+        w = np.sort(v[: i + 1], axis=0)
+        k = (i + 1) // 2
+        out[i] = w[k] if (i + 1) % 2 else 0.5 * (w[k - 1] + w[k])
+    if n > head:
+        windows = np.lib.stride_tricks.sliding_window_view(v, width, axis=0)  # (m, 3, width)
+        out[head:] = np.sort(windows, axis=2)[:, :, width // 2]
+    return out
+
+
+def detect_turns(detector: TurnAngleDetector, t, v) -> list[ChangePoint]:
+    """Array form of :class:`TurnAngleDetector` over usable samples ``t (n,)``, ``v (n, 3)``.
+
+    The same change points as streaming the samples through ``detector.step`` (tested on
+    simulated flights), at a small fraction of the cost: the filters are vector operations
+    and only the firing rule, which carries state from one change point to the next, loops
+    (once per change point). Indices are positions in ``t``. The samples must be usable
+    (see :func:`accepted_mask`); ``detector``'s running state is not touched.
+    """
+    d = detector
+    t = np.asarray(t, dtype=float).reshape(-1)
+    v = np.asarray(v, dtype=float)
+    n = len(t)
+    if v.shape != (n, 3):
+        raise ValueError(f"v must be (n, 3) with n = len(t) = {n}; got {v.shape}")
+    if n == 0:
+        return []
+    axis = d.axis
+
+    def perpendicular(x: np.ndarray) -> np.ndarray:
+        return x - (x @ axis)[:, None] * axis[None, :]
+
+    filtered = _running_median(v, d.median_samples)
+    raw_speed = np.linalg.norm(perpendicular(filtered), axis=1)
+    dt = np.diff(t, prepend=t[0])
+    if d.smoothing_s == 0.0:
+        smoothed = filtered
+    else:
+        smoothed = _ema_scan(filtered, np.exp(-dt / d.smoothing_s))
+    typical = _ema_scan(raw_speed, np.exp(-dt / d.typical_speed_s))
+    p = perpendicular(smoothed)
+    speed = np.linalg.norm(p, axis=1)
+    floor = np.maximum(d.min_speed_mps, d.min_speed_fraction * typical)
+    moving = (t - t[0] >= d.warmup_s) & (speed >= floor) & (speed != 0.0)
+    at = np.flatnonzero(moving)
+    if len(at) < 2:
+        return []
+    heading = p[at] / speed[at, None]
+    prev, cur = heading[:-1], heading[1:]
+    dtheta = np.arctan2(np.cross(prev, cur) @ axis, np.einsum("ij,ij->i", prev, cur))
+    counted = np.abs(dtheta) <= d.max_step_rad
+    pos = at[1:][counted]  # samples whose turn counts, and where the rule is checked
+    turned = np.cumsum(dtheta[counted])
+    t_pos = t[pos]
+    threshold = d.angle_rad - d.tolerance_rad
+    out: list[ChangePoint] = []
+    offset, t_last, start = 0.0, float(t[at[0]]), 0
+    while start < len(pos):
+        since = turned[start:] - offset
+        hit = (np.abs(since) >= threshold) & (t_pos[start:] - t_last >= d.min_interval_s)
+        k = int(np.argmax(hit))
+        if not hit[k]:
+            break
+        j = start + k
+        offset += math.copysign(d.angle_rad, since[k])
+        t_last = float(t_pos[j])
+        out.append(ChangePoint(index=int(pos[j]), t=t_last, velocity=v[pos[j]]))
+        start = j + 1
+    return out
 
 
 def detect(detector: DotProductDetector | TurnAngleDetector, t, v) -> list[ChangePoint]:

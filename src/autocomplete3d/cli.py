@@ -110,6 +110,21 @@ def _cmd_fly(args: argparse.Namespace) -> int:
     return 0
 
 
+def _error_message(exc: Exception) -> str:
+    return " ".join(str(exc).split()) or exc.__class__.__name__
+
+
+def _print_result(result: dict, as_json: bool, format_row: Callable[[dict], str]) -> None:
+    import json
+
+    if as_json:
+        print(json.dumps(result), flush=True)
+    elif "error" in result:
+        print(f"{result['file']}: error: {result['error']}", flush=True)
+    else:
+        print(format_row(result), flush=True)
+
+
 def _per_file(
     files: list[str],
     handle: Callable[[str], dict],
@@ -123,8 +138,6 @@ def _per_file(
     ``{"file", "error"}`` line (or table row) and the others are still processed; the exit
     status is then 1.
     """
-    import json
-
     status = 0
     if header and not as_json:
         print(header)
@@ -133,15 +146,57 @@ def _per_file(
             result = {"file": path, **handle(path)}
         except ValueError as exc:
             status = 1
-            message = " ".join(str(exc).split()) or exc.__class__.__name__
-            result = {"file": path, "error": message}
-        if as_json:
-            print(json.dumps(result), flush=True)
-        elif "error" in result:
-            print(f"{path}: error: {result['error']}", flush=True)
-        else:
-            print(format_row(result), flush=True)
+            result = {"file": path, "error": _error_message(exc)}
+        _print_result(result, as_json, format_row)
     return status
+
+
+def _per_chunk(
+    files: list[str],
+    load: Callable[[str], object],
+    handle_many: Callable[[list], list[dict]],
+    as_json: bool,
+    format_row: Callable[[dict], str],
+    header: str = "",
+    chunk: int = 256,
+) -> int:
+    """:func:`_per_file` for work that is cheaper in batches: ``load(path)`` each file of a
+    chunk (a ``ValueError`` makes that file's error line), ``handle_many(loaded) -> dicts``
+    once per chunk, then print the chunk in input order."""
+    status = 0
+    if header and not as_json:
+        print(header)
+    for start in range(0, len(files), chunk):
+        paths = files[start:start + chunk]
+        loaded: list = []
+        results: list[dict | None] = []
+        for path in paths:
+            try:
+                loaded.append(load(path))
+                results.append(None)
+            except ValueError as exc:
+                status = 1
+                results.append({"file": path, "error": _error_message(exc)})
+        try:
+            done = iter(handle_many(loaded) if loaded else [])
+        except ValueError:  # one of them: find it, and still give the others
+            done = iter(_one_by_one(loaded, handle_many))
+        for path, result in zip(paths, results, strict=True):
+            if result is None:
+                result = {"file": path, **next(done)}
+                status = 1 if "error" in result else status
+            _print_result(result, as_json, format_row)
+    return status
+
+
+def _one_by_one(loaded: list, handle_many: Callable[[list], list[dict]]) -> list[dict]:
+    out = []
+    for item in loaded:
+        try:
+            out.extend(handle_many([item]))
+        except ValueError as exc:
+            out.append({"error": _error_message(exc)})
+    return out
 
 
 def _add_predict(sub: argparse._SubParsersAction) -> None:
@@ -171,9 +226,10 @@ def _cmd_predict(args: argparse.Namespace) -> int:
     from autocomplete3d.logs import read_velocity_log
     from autocomplete3d.recognise import (
         RecogniserConfig,
+        change_points_of,
         classify_whole,
         default_classifier,
-        recognise,
+        recognise_many,
     )
     from autocomplete3d.types import SHAPES
 
@@ -188,27 +244,31 @@ def _cmd_predict(args: argparse.Namespace) -> int:
     def as_dict(probs) -> dict:
         return {s.value: round(float(p), 6) for s, p in zip(SHAPES, probs, strict=True)}
 
-    def handle(path: str) -> dict:
-        log = read_velocity_log(path)
-        result = recognise(log.t, log.values, classifier, config)
-        if args.whole:
-            probs = classify_whole(log.values, classifier, t=log.t)
-            best = int(probs.argmax())
-            return {
-                "label": SHAPES[best].value,
-                "probabilities": as_dict(probs),
-                "decided_at": len(log) - 1,
-                "change_points": list(result.change_points),
-            }
-        probs = result.probabilities
-        if probs is None:
-            probs = classify_whole(log.values, classifier)
+    def whole(log) -> dict:
+        probs = classify_whole(log.values, classifier, t=log.t)
         return {
-            "label": None if result.label is None else result.label.value,
+            "label": SHAPES[int(probs.argmax())].value,
             "probabilities": as_dict(probs),
-            "decided_at": result.decided_at,
-            "change_points": list(result.change_points),
+            "decided_at": len(log) - 1,
+            "change_points": list(change_points_of(log.t, log.values, config)),
         }
+
+    def handle_many(logs: list) -> list[dict]:
+        if args.whole:
+            return [whole(log) for log in logs]
+        results = recognise_many([(log.t, log.values) for log in logs], classifier, config)
+        out = []
+        for log, result in zip(logs, results, strict=True):
+            probs = result.probabilities
+            if probs is None:
+                probs = classify_whole(log.values, classifier)
+            out.append({
+                "label": None if result.label is None else result.label.value,
+                "probabilities": as_dict(probs),
+                "decided_at": result.decided_at,
+                "change_points": list(result.change_points),
+            })
+        return out
 
     def row(r: dict) -> str:
         p = r["probabilities"]
@@ -222,7 +282,7 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         f"{'file':<40} {'label':<10} {'cylinder':>8} {'cone':>8} {'box':>8} {'decided':>8} "
         f"{'cps':>4}"
     )
-    return _per_file(args.files, handle, args.json, row, header)
+    return _per_chunk(args.files, read_velocity_log, handle_many, args.json, row, header)
 
 
 def _add_complete(sub: argparse._SubParsersAction) -> None:

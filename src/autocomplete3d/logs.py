@@ -8,7 +8,9 @@ be unusable is reported as a :class:`LogError` whose message is one line naming 
 from __future__ import annotations
 
 import csv
+import io
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -56,22 +58,24 @@ def read_log(path: str | Path, columns: tuple[str, ...] = VELOCITY_COLUMNS) -> L
         raise LogError(f"{path}: cannot be read ({exc.__class__.__name__})") from None
     if not text.strip():
         raise LogError(f"{path}: file is empty")
-    rows = [r for r in csv.reader(text.splitlines()) if any(c.strip() for c in r)]
-    header = [h.strip().lower() for h in rows[0]]
+    lines = text.splitlines()
+    first = next(i for i, line in enumerate(lines) if line.strip())
+    header = [h.strip().lower() for h in next(csv.reader([lines[first]]))]
     missing = [c for c in columns if c not in header]
     if missing:
         raise LogError(
             f"{path}: missing column(s) {', '.join(missing)}; expected header "
             f"{','.join(columns)} (found {','.join(header) or 'nothing'})"
         )
-    data = rows[1:]
-    if not data:
-        raise LogError(f"{path}: header only, no data rows")
-    if len(data) < 2:
-        raise LogError(f"{path}: only {len(data)} data row; need at least 2")
     idx = [header.index(c) for c in columns]
-    out = _parse_fast(data, idx, columns)
-    if out is None:  # something is wrong: the cell-by-cell pass names the first bad cell
+    body = lines[first + 1:]
+    out = _parse_fast(body, idx, columns)
+    if out is None:  # something is wrong: the csv and cell-by-cell passes name it
+        data = [r for r in csv.reader(body) if any(c.strip() for c in r)]
+        if not data:
+            raise LogError(f"{path}: header only, no data rows")
+        if len(data) < 2:
+            raise LogError(f"{path}: only {len(data)} data row; need at least 2")
         out = _parse_cells(path, data, idx, columns)
     t = out[:, 0]
     dt = np.diff(t)
@@ -103,12 +107,20 @@ def write_log(path: str | Path, t: np.ndarray, values: np.ndarray, columns: tupl
             f.write(f"{ti:.6f}," + ",".join(f"{v:.6f}" for v in row) + "\n")
 
 
-def _parse_fast(data: list[list[str]], idx: list[int], columns: tuple[str, ...]) -> np.ndarray | None:
-    """All cells in one pass (``float``, as the cell pass), or ``None`` if a row is short, a
-    cell is not a number, or a value is not finite or implausibly large."""
+def _parse_fast(lines: list[str], idx: list[int], columns: tuple[str, ...]) -> np.ndarray | None:
+    """The data lines parsed by NumPy's C reader, or ``None`` if anything is unusual (fewer
+    than 2 rows, a short row, quotes, a cell that is not a number, a value not finite or
+    implausibly large): the careful pass then names the problem."""
     try:
-        out = np.array([float(row[k]) for row in data for k in idx]).reshape(len(data), len(idx))
-    except (IndexError, ValueError):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # "empty input" is a warning: make it a failure
+            out = np.loadtxt(
+                io.StringIO("\n".join(lines)), delimiter=",", usecols=idx, comments=None,
+                ndmin=2, dtype=float,
+            )
+    except (ValueError, IndexError, UserWarning):
+        return None
+    if out.shape[0] < 2:
         return None
     limits = np.array([MAX_ABS_VALUE.get(c, 1e7) for c in columns])
     if not np.all(np.isfinite(out)) or np.any(np.abs(out) > limits):

@@ -11,6 +11,9 @@ A bad sample (wrong shape, NaN/inf, absurd speed, time not increasing) never rai
 dropped and counted in ``dropped``. Indices are those of the caller's stream (every sample
 given to :meth:`Recogniser.step` counts, dropped ones included), so they index rows of a log.
 The offline form :func:`recognise` is a loop over :meth:`Recogniser.step`.
+:func:`recognise_many` gives the same results for many logs at once, several times faster
+(array-form change points, the decisions of all logs classified in batches); the
+``predict`` command uses it.
 """
 
 from __future__ import annotations
@@ -138,7 +141,7 @@ class Recogniser:
 
         The stream index and dropped count carry on, so indices still refer to the stream.
         """
-        self._detector = DETECTORS[self.config.detector]()
+        self._detector = DETECTORS[self.config.detector](max_speed_mps=self.config.max_speed_mps)
         self._t: list[float] = []
         self._v: list[np.ndarray] = []
         self._index: list[int] = []
@@ -256,6 +259,129 @@ def run(recogniser: Recogniser, t, v) -> RecognitionResult:
         recognitions=tuple(recogniser.recognitions),
         dropped=recogniser.dropped,
     )
+
+
+def decision_points(t, change_points, config: RecogniserConfig) -> list[int]:
+    """Positions in ``t`` (usable samples) at which a recogniser that never commits decides.
+
+    ``change_points`` are positions in ``t`` (sorted). The recogniser decides at its
+    ``min_change_points``-th change point, at every later one, and whenever
+    ``decision_interval_s`` has passed since its previous decision (the same comparison as
+    :meth:`Recogniser.step`, so the same samples).
+    """
+    t = np.asarray(t, dtype=float)
+    cps = np.asarray(change_points, dtype=np.int64)
+    m = config.min_change_points
+    if len(cps) < m:
+        return []
+    interval = config.decision_interval_s
+    out = [int(cps[m - 1])]
+    n = len(t)
+    while True:
+        last = out[-1]
+        nxt_cp = cps[np.searchsorted(cps, last, side="right"):]
+        nxt = int(nxt_cp[0]) if len(nxt_cp) else n
+        if interval > 0:
+            last_t = t[last]
+            j = max(int(np.searchsorted(t, last_t + interval, side="left")), last + 1)
+            while j > last + 1 and t[j - 1] - last_t >= interval:
+                j -= 1  # the sum rounded up: an earlier sample already qualifies
+            while j < n and not (t[j] - last_t >= interval):
+                j += 1  # rounded down: this one does not qualify yet
+            nxt = min(nxt, j)
+        if nxt >= n:
+            return out
+        out.append(nxt)
+
+
+@dataclass(frozen=True, eq=False)
+class _Prepared:
+    """One log made ready for :func:`recognise_many`: its usable samples and decision points."""
+
+    index: np.ndarray  # (k,) stream index of each usable sample
+    t: np.ndarray  # (k,) s
+    v: np.ndarray  # (k, 3) m/s
+    change_points: list[int]  # positions in t
+    decisions: list[int]  # positions in t, as if never committing
+    dropped: int
+
+
+def _prepare(t, v, config: RecogniserConfig) -> _Prepared:
+    from autocomplete3d.changepoints import accepted_mask, detect, detect_turns
+
+    t = np.asarray(t, dtype=float).reshape(-1)
+    v = np.asarray(v, dtype=float)
+    if v.ndim != 2 or v.shape[1] != 3 or len(v) != len(t):
+        raise ValueError(f"v must be (n, 3) with n = len(t) = {len(t)}; got {v.shape}")
+    keep = accepted_mask(t, v, config.max_speed_mps)
+    ta, va = t[keep], v[keep]
+    detector = DETECTORS[config.detector](max_speed_mps=config.max_speed_mps)
+    found = detect_turns(detector, ta, va) if config.detector == "turn" else detect(detector, ta, va)
+    at = [cp.index for cp in found]
+    return _Prepared(
+        index=np.flatnonzero(keep), t=ta, v=va, change_points=at,
+        decisions=decision_points(ta, at, config), dropped=int(len(t) - len(ta)),
+    )
+
+
+def change_points_of(t, v, config: RecogniserConfig | None = None) -> tuple[int, ...]:
+    """Stream indices of the change points a :class:`Recogniser` finds in a whole log."""
+    p = _prepare(t, v, config or RecogniserConfig())
+    return tuple(int(p.index[k]) for k in p.change_points)
+
+
+def recognise_many(
+    streams, classifier=None, config: RecogniserConfig | None = None
+) -> list[RecognitionResult]:
+    """:func:`recognise` over many logs at once, with the same results, much faster.
+
+    ``streams`` is a sequence of ``(t (n,), v (n, 3))``. Each log gives what streaming it
+    through a fresh :class:`Recogniser` gives (the same change points, decisions, label and
+    dropped count, and the same probabilities up to rounding; tested): the usable samples
+    are selected with :func:`changepoints.accepted_mask`, the turn-angle detector runs in
+    its array form, and the decisions are classified in rounds, one batch per round holding
+    the next decision of every log not yet committed, so no decision after a commit is
+    computed.
+    """
+    clf = classifier if classifier is not None else default_classifier()
+    cfg = config or RecogniserConfig()
+    logs = [_prepare(t, v, cfg) for t, v in streams]
+    decisions: list[list[Recognition]] = [[] for _ in logs]
+    labels: list[Shape | None] = [None] * len(logs)
+    round_ = 0
+    while True:
+        todo = [i for i, p in enumerate(logs) if labels[i] is None and round_ < len(p.decisions)]
+        if not todo:
+            break
+        at = [logs[i].decisions[round_] for i in todo]
+        probs = np.asarray(
+            clf.predict_proba([logs[i].v[: k + 1] for i, k in zip(todo, at, strict=True)]),
+            dtype=float,
+        )
+        for i, k, pr in zip(todo, at, probs, strict=True):
+            p = logs[i]
+            best = int(np.argmax(pr))
+            committed = bool(pr[best] >= cfg.threshold)
+            if committed:
+                labels[i] = SHAPES[best]
+            decisions[i].append(Recognition(
+                index=int(p.index[k]), t=float(p.t[k]), probabilities=pr, label=labels[i],
+                committed=committed,
+                change_points=int(np.searchsorted(p.change_points, k, side="right")),
+            ))
+        round_ += 1
+    return [
+        RecognitionResult(
+            label=label,
+            # the committing decision is the last one computed; else the last decision
+            probabilities=recs[-1].probabilities if recs else None,
+            decided_at=recs[-1].index if label is not None else None,
+            change_points=tuple(int(p.index[k]) for k in p.change_points),
+            recognitions=tuple(recs),
+            dropped=p.dropped,
+        )
+        for p, recs, label in zip(logs, decisions, labels, strict=True)
+    ]
 
 
 def first_commit(recognitions, threshold: float) -> Recognition | None:

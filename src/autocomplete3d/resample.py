@@ -138,6 +138,31 @@ def resample(x, n: int = DEFAULT_LENGTH) -> np.ndarray:
     return zero_pad(arr, n)
 
 
+def interpolation_weights(m, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where the ``n`` outputs of linear interpolation fall in motions of ``m[i]`` samples.
+
+    Output ``j`` of row ``i`` sits at input position ``j (m_i - 1) / (n - 1)`` (the last
+    exactly at ``m_i - 1``): between samples ``lo`` and ``hi`` at fraction ``frac``.
+
+    Returns
+    -------
+    lo, hi : np.ndarray
+        ``(b, n)`` int sample indices (``hi = lo`` for a single-sample motion).
+    frac : np.ndarray
+        ``(b, n)`` float in [0, 1].
+    """
+    m = np.asarray(m, dtype=np.int64).reshape(-1)
+    n = _check_length(n)
+    if n == 1:
+        pos = np.zeros((len(m), 1))
+    else:
+        pos = np.arange(n)[None, :] * ((m - 1) / (n - 1))[:, None]
+        pos[:, -1] = m - 1
+    lo = np.minimum(np.floor(pos).astype(np.int64), np.maximum(m - 2, 0)[:, None])
+    hi = np.minimum(lo + 1, (m - 1)[:, None])
+    return lo, hi, pos - lo
+
+
 def interpolate(x, n: int = DEFAULT_LENGTH) -> np.ndarray:
     """Linear interpolation over normalised time, an alternative to :func:`resample`.
 
@@ -159,10 +184,5 @@ def interpolate(x, n: int = DEFAULT_LENGTH) -> np.ndarray:
         ``(n, d)``.
     """
     arr = _check_motion(x)
-    n = _check_length(n)
-    m = arr.shape[0]
-    if m == 1:
-        return np.repeat(arr, n, axis=0)
-    s_in = np.linspace(0.0, 1.0, m)
-    s_out = np.linspace(0.0, 1.0, n)
-    return np.stack([np.interp(s_out, s_in, arr[:, k]) for k in range(arr.shape[1])], axis=1)
+    lo, hi, frac = (w[0] for w in interpolation_weights([arr.shape[0]], n))
+    return (1.0 - frac)[:, None] * arr[lo] + frac[:, None] * arr[hi]

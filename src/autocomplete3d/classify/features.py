@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from autocomplete3d.classify.axis import axis_channels
-from autocomplete3d.resample import DEFAULT_LENGTH, interpolate, resample
+from autocomplete3d.resample import DEFAULT_LENGTH, interpolation_weights, resample
 
 RESAMPLINGS: tuple[str, ...] = ("interpolate", "paa")
 CHANNELS: dict[str, int] = {"velocity": 3, "kinematic": 5, "geometric": 6, "axis": 8}
@@ -252,26 +252,48 @@ def augment(v, rng: np.random.Generator, config: AugmentConfig | None = None) ->
     return x
 
 
-def _box_filter(v: np.ndarray, width: int) -> np.ndarray:
-    """Centred moving average over ``2 (width // 2) + 1`` samples, narrowed symmetrically at
-    the ends so every output stays centred on its own sample."""
-    c = np.cumsum(np.vstack([np.zeros((1, 3)), v]), axis=0)
-    m = v.shape[0]
-    idx = np.arange(m)
-    half = np.minimum(np.minimum(width // 2, idx), m - 1 - idx)
-    lo, hi = idx - half, idx + half + 1
-    return (c[hi] - c[lo]) / (hi - lo)[:, None]
+def resample_batch(motions: Sequence[np.ndarray], config: FeatureConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Resample motions ``(m_i, 3)`` to ``(b, n, 3)``; also how many leading samples are real.
+
+    ``"paa"``: Algorithm 2 (PAA down, zero padding up). ``"interpolate"``: linear
+    interpolation (:func:`resample.interpolation_weights`); a motion longer than ``2 n`` is
+    first smoothed by a centred moving average over about ``m / n`` samples (narrowed
+    symmetrically at the ends, so every value stays centred on its own sample), as
+    interpolation alone would alias its stick noise. Vectorised over the batch, and each
+    row's result does not depend on the others (a batch of one gives the same numbers).
+    """
+    n = config.length
+    b = len(motions)
+    if config.resampling == "paa":
+        x = np.empty((b, n, 3))
+        for i, v in enumerate(motions):
+            x[i] = resample(v, n)
+        return x, np.array([min(v.shape[0], n) for v in motions], dtype=np.int64)
+    m = np.array([v.shape[0] for v in motions], dtype=np.int64)
+    lo, hi, frac = interpolation_weights(m, n)
+    start = np.concatenate(([0], np.cumsum(m)[:-1]))[:, None]
+    flat = np.concatenate(motions)
+    x = (1.0 - frac)[:, :, None] * flat[start + lo] + frac[:, :, None] * flat[start + hi]
+    smooth = np.flatnonzero(m > 2 * n)
+    if len(smooth):
+        rows = [motions[i] for i in smooth]
+        ms = m[smooth][:, None]
+        sums = np.concatenate([np.cumsum(np.vstack([np.zeros((1, 3)), v]), axis=0) for v in rows])
+        c0 = np.concatenate(([0], np.cumsum(ms[:, 0] + 1)[:-1]))[:, None]
+
+        def averaged(idx: np.ndarray) -> np.ndarray:
+            half = np.minimum(np.minimum((ms // n) // 2, idx), ms - 1 - idx)
+            return (sums[c0 + idx + half + 1] - sums[c0 + idx - half]) / (2 * half + 1)[:, :, None]
+
+        f = frac[smooth][:, :, None]
+        x[smooth] = (1.0 - f) * averaged(lo[smooth]) + f * averaged(hi[smooth])
+    return x, np.full(b, n, dtype=np.int64)
 
 
 def resample_motion(v: np.ndarray, config: FeatureConfig) -> tuple[np.ndarray, int]:
     """Resample one motion to ``(n, 3)``; also return how many leading samples are real."""
-    n = config.length
-    if config.resampling == "paa":
-        return resample(v, n), min(v.shape[0], n)
-    m = v.shape[0]
-    if m > 2 * n:
-        v = _box_filter(v, m // n)
-    return interpolate(v, n), n
+    x, valid = resample_batch([v], config)
+    return x[0], int(valid[0])
 
 
 def normalise_batch(x: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -380,13 +402,9 @@ def features(
         if rng is None:
             raise ValueError("augmentation needs rng, a seeded numpy Generator")
         motions = [augment(v, rng, augmentation) for v in motions]
-    b, n = len(motions), cfg.length
-    x = np.empty((b, n, 3))
-    valid = np.empty(b, dtype=np.int64)
-    raw_len = np.empty(b, dtype=np.int64)
-    for i, v in enumerate(motions):
-        x[i], valid[i] = resample_motion(v, cfg)
-        raw_len[i] = v.shape[0]
+    n = cfg.length
+    x, valid = resample_batch(motions, cfg)
+    raw_len = np.array([v.shape[0] for v in motions], dtype=np.int64)
     if cfg.normalise:
         x = normalise_batch(x, valid)
     if cfg.smoothing > 1:

@@ -1,0 +1,114 @@
+"""What `autocomplete3d predict` costs per file: the batched command against streaming.
+
+    .venv/bin/python benchmarks/bench_predict.py [--data DIR] [--files 100] [--seed 0]
+
+The logs are the velocity columns of the first ``--files`` motions of a dataset (``--data``,
+from ``autocomplete3d dataset generate``), or, without it, of a dataset of simulated pilots
+generated into a temporary directory with ``--seed``. Printed side by side, in one run:
+
+* the command in fresh processes: one file, then all of them; the cost per extra file is
+  the difference over ``files - 1`` (model loading counted once);
+* in process, per file: reading, then recognition by :func:`recognise.recognise` (the
+  definition: a loop over ``Recogniser.step``, as live) against
+  :func:`recognise.recognise_many` (what the command runs), with the ratio, and a check
+  that both give the same labels, decisions and change points.
+
+Timings taken while the machine is busy are inflated: compare the columns of one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _write_logs(data: Path, n: int, out: Path) -> list[str]:
+    files = sorted((data / "motions").glob("*.csv"))[:n]
+    if len(files) < n:
+        raise SystemExit(f"{data} has {len(files)} motions; --files asks for {n}")
+    paths = []
+    for f in files:
+        lines = f.read_text().splitlines()
+        p = out / f.name
+        p.write_text("\n".join(",".join(line.split(",")[:4]) for line in lines) + "\n")
+        paths.append(str(p))
+    return paths
+
+
+def _run(paths: list[str]) -> float:
+    cmd = [sys.executable, "-m", "autocomplete3d", "predict", "--json", *paths]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True)
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, default=None, help="dataset directory")
+    ap.add_argument("--files", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=0, help="seed of the generated dataset")
+    ap.add_argument("--repeat", type=int, default=3, help="command runs (median)")
+    args = ap.parse_args()
+
+    from autocomplete3d.logs import read_velocity_log
+    from autocomplete3d.recognise import default_classifier, recognise, recognise_many
+
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        data = args.data
+        source = f"dataset {data}"
+        if data is None:
+            data = tmp / "data"
+            print(f"generating {args.files} simulated motions (seed {args.seed}) ...", flush=True)
+            subprocess.run(
+                [sys.executable, "-m", "autocomplete3d", "dataset", "generate", "--n",
+                 str(args.files), "--seed", str(args.seed), "--out", str(data)],
+                check=True, capture_output=True,
+            )  # fmt: skip
+            source = f"simulated pilots, `dataset generate --n {args.files} --seed {args.seed}`"
+        logs_dir = tmp / "logs"
+        logs_dir.mkdir()
+        paths = _write_logs(data, args.files, logs_dir)
+
+        one = float(np.median([_run(paths[:1]) for _ in range(args.repeat)]))
+        every = float(np.median([_run(paths) for _ in range(args.repeat)]))
+
+        clf = default_classifier()
+        t0 = time.perf_counter()
+        logs = [read_velocity_log(p) for p in paths]
+        t_read = time.perf_counter() - t0
+        recognise_many([(lg.t, lg.values) for lg in logs[:2]], clf)  # warm up
+        t0 = time.perf_counter()
+        streamed = [recognise(lg.t, lg.values, clf) for lg in logs]
+        t_stream = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        batched = recognise_many([(lg.t, lg.values) for lg in logs], clf)
+        t_many = time.perf_counter() - t0
+
+    same = sum(
+        (a.label, a.decided_at, a.change_points) == (b.label, b.decided_at, b.change_points)
+        for a, b in zip(streamed, batched, strict=True)
+    )
+    n = len(paths)
+    samples = np.median([len(lg) for lg in logs])
+    decisions = np.mean([len(r.recognitions) for r in batched])
+    per = 1e3 / n
+    print(f"\n## `predict` over {n} files ({source}); median {samples:.0f} samples and "
+          f"{decisions:.1f} decisions per file")  # fmt: skip
+    print(f"command, fresh process: 1 file {one:.2f} s, {n} files {every:.2f} s -> "
+          f"{(every - one) / (n - 1) * 1e3:.1f} ms per extra file")  # fmt: skip
+    print(f"\n{'in process, per file':<34}{'streaming (step loop)':>22}{'batched':>10}{'ratio':>8}")
+    print(f"{'reading the CSV':<34}{t_read * per:>19.1f} ms{t_read * per:>7.1f} ms")
+    print(f"{'recognition':<34}{t_stream * per:>19.1f} ms{t_many * per:>7.1f} ms"
+          f"{t_stream / t_many:>7.1f}x")  # fmt: skip
+    print(f"same label, decision and change points: {same} of {n}")
+
+
+if __name__ == "__main__":
+    main()
