@@ -39,7 +39,9 @@ from autocomplete3d.geometry.helices import (
     box_local,
     cone_local,
     cylinder_local,
+    rounded_rectangle,
     rounded_rectangle_jac,
+    rounded_rectangle_parts,
 )
 from autocomplete3d.geometry.init import Guess, axis_candidates, box_u_from_angle, guess_for_axis
 from autocomplete3d.types import Shape, parse_shape
@@ -193,8 +195,10 @@ def _local(shape: Shape, cone_model: str, d: int, shape_x: np.ndarray, phase: fl
 
 
 def _local_jac(shape: Shape, cone_model: str, d: int, sx: np.ndarray, phase: float,
-               omega: float, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Local points (n, 3) and their derivatives (n, 3, 2 + len(sx)) by (phase, rate, *sx)."""
+               omega: float, tau: np.ndarray, parts: tuple | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Local points (n, 3) and their derivatives (n, 3, 2 + len(sx)) by (phase, rate, *sx);
+    ``parts``: a box's :func:`rounded_rectangle_parts` at these arguments, if known."""
     s = omega * tau
     n = len(s)
     out = np.zeros((n, 3, 2 + len(sx)))
@@ -202,7 +206,7 @@ def _local_jac(shape: Shape, cone_model: str, d: int, sx: np.ndarray, phase: flo
         a, b = abs(sx[0]) + 1e-9, abs(sx[1]) + 1e-9
         frac = min(max(sx[2], 0.0), 1.0)
         rc = frac * min(a, b)
-        xy, dxy = rounded_rectangle_jac(a, b, rc, phase + d * s)
+        xy, dxy = rounded_rectangle_jac(a, b, rc, phase + d * s, parts)
         loc = np.concatenate([xy, (sx[3] * s)[:, None]], axis=-1)
         out[:, :2, 0] = dxy[:, :, 0]
         out[:, :2, 1] = d * dxy[:, :, 0] * tau[:, None]
@@ -263,6 +267,7 @@ class _Model:
         out = object.__new__(_Model)
         out.__dict__.update(self.__dict__)
         out.tau = tau
+        out._parts_key = None  # the box's cached curve belongs to the old tau
         return out
 
     def retimed(self, x: np.ndarray, xc: np.ndarray) -> np.ndarray:
@@ -302,19 +307,40 @@ class _Model:
             w = np.zeros(3)
             w[: self.nrot] = x[: self.nrot]
             self._frame_key, self._rot = key, self.r0 @ rotation_from_rotvec(w)
+            self._jr = None
         return self._rot, self.r0 @ x[self.nrot: self.nrot + 3]
+
+    def right_jacobian(self, x: np.ndarray) -> np.ndarray:
+        """:func:`_right_jacobian` of the rotation part of ``x`` (cached with the frame)."""
+        self.frame(x)
+        if self._jr is None:
+            w = np.zeros(3)
+            w[: self.nrot] = x[: self.nrot]
+            self._jr = _right_jacobian(w)
+        return self._jr
+
+    def box_parts(self, x: np.ndarray) -> tuple:
+        """A box's :func:`rounded_rectangle_parts` at ``x`` (cached: fun, then jac, at one x)."""
+        k = self.nrot + 3
+        key = x[k:].tobytes()
+        if getattr(self, "_parts_key", None) != key:
+            sx = x[k + 2:]
+            a, b = abs(sx[0]) + 1e-9, abs(sx[1]) + 1e-9
+            rc = min(max(sx[2], 0.0), 1.0) * min(a, b)
+            self._parts_key = key
+            self._parts = rounded_rectangle_parts(a, b, rc, x[k] + self.d * (x[k + 1] * self.tau))
+        return self._parts
 
     def jac(self, x: np.ndarray) -> np.ndarray:
         """Analytic Jacobian (3n, len(x)) of the flattened positions."""
         k = self.nrot + 3
         rot, _ = self.frame(x)
+        parts = self.box_parts(x) if self.shape is Shape.BOX else None
         loc, dloc = _local_jac(self.shape, self.cone_model, self.d, x[k + 2:], x[k], x[k + 1],
-                               self.tau)
+                               self.tau, parts)
         n = len(loc)
         jac = np.empty((n, 3, len(x)))
-        w = np.zeros(3)
-        w[: self.nrot] = x[: self.nrot]
-        jr = _right_jacobian(w)
+        jr = self.right_jacobian(x)
         # d(R L)/dw_j = R ((J_r e_j) x L) = (R J_r e_j) x (R L), all j at once.
         ra = rot @ jr[:, : self.nrot]  # (3, nrot)
         rl = loc @ rot.T
@@ -330,6 +356,10 @@ class _Model:
         k = self.nrot + 3
         rot, tr = self.frame(x)
         s = x[k + 1] * self.tau
+        if self.shape is Shape.BOX:
+            xy = rounded_rectangle(0.0, 0.0, 0.0, None, self.box_parts(x))
+            loc = np.concatenate([xy, (x[k + 5] * s)[:, None]], axis=-1)
+            return loc @ rot.T + tr
         return _local(self.shape, self.cone_model, self.d, x[k + 2:], x[k], s) @ rot.T + tr
 
 
@@ -627,9 +657,7 @@ def _tilt_prior(m: _Model, fun, jac, up: np.ndarray, w: float):
 
     def j(p):
         rot, _ = m.frame(p)
-        w3 = np.zeros(3)
-        w3[:nrot] = p[:nrot]
-        jr = _right_jacobian(w3)
+        jr = m.right_jacobian(p)
         rows = np.zeros((3, len(p)))
         for k in range(nrot):  # d(R e_z)/dw_k = R ((J_r e_k) x e_z)
             a = jr[:, k]

@@ -256,26 +256,39 @@ def _first_quadrant(a: float, b: float, rc: float, u: np.ndarray):
     return rc, quarter, qi, odd, beta, phi, c, s, px, py
 
 
-def rounded_rectangle(a: float, b: float, rc: float, u: np.ndarray) -> np.ndarray:
+def rounded_rectangle_parts(a: float, b: float, rc: float, u: np.ndarray) -> tuple:
+    """The intermediate values (an opaque tuple) that :func:`rounded_rectangle` and
+    :func:`rounded_rectangle_jac` share at angle parameters ``u`` (n,) rad: a fitter that
+    needs the points and then the Jacobian at one parameter vector computes them once."""
+    return _first_quadrant(a, b, rc, np.asarray(u, dtype=float))
+
+
+def rounded_rectangle(a: float, b: float, rc: float, u: np.ndarray, parts: tuple | None = None
+                      ) -> np.ndarray:
     """Points (n, 2) on a rounded rectangle at angle parameters ``u`` (n,) rad.
 
     ``u`` is 2 pi times the perimeter fraction, anticlockwise from the middle of the +x side.
+    ``parts``: :func:`rounded_rectangle_parts` of the same arguments, if already computed.
     """
-    *_, qi, _, _, _, _, _, px, py = _first_quadrant(a, b, rc, np.asarray(u, dtype=float))
+    if parts is None:
+        parts = _first_quadrant(a, b, rc, np.asarray(u, dtype=float))
+    *_, qi, _, _, _, _, _, px, py = parts
     return np.stack([_QUADRANT_SX[qi] * px, _QUADRANT_SY[qi] * py], axis=-1)
 
 
-def rounded_rectangle_jac(a: float, b: float, rc: float, u: np.ndarray
-                          ) -> tuple[np.ndarray, np.ndarray]:
+def rounded_rectangle_jac(a: float, b: float, rc: float, u: np.ndarray,
+                          parts: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Points (n, 2) of :func:`rounded_rectangle` and their analytic derivatives (n, 2, 4) by
     ``(u, a, b, rc)``, for the box fit's Jacobian.
 
     In a quadrant the point sits at the fixed fraction ``beta`` of the quarter perimeter
     ``Q = a + b + (pi/2 - 2) rc``, so ``dP/dtheta = dP/dtheta|_g + T beta dQ/dtheta`` with
     ``T = (-sin phi, cos phi)`` the unit tangent of the first-quadrant path. ``rc`` must lie
-    in ``[0, min(a, b)]``.
+    in ``[0, min(a, b)]``. ``parts`` as for :func:`rounded_rectangle`.
     """
-    rc, quarter, qi, odd, beta, phi, c, s, px, py = _first_quadrant(a, b, rc, np.asarray(u, dtype=float))
+    if parts is None:
+        parts = _first_quadrant(a, b, rc, np.asarray(u, dtype=float))
+    rc, quarter, qi, odd, beta, phi, c, s, px, py = parts
     n = len(px)
     d = np.empty((n, 2, 4))
     w = 1.0 - phi
