@@ -47,13 +47,13 @@ METHODS = {
 BAD_ERROR = 0.25
 
 
-def _box_jac_finite_difference(shape, cone_model, d, sx, phase, omega, tau):
+def _box_jac_finite_difference(shape, cone_model, d, sx, phase, omega, tau, parts=None):
     """The box Jacobian as it was before the analytic one: forward differences of the
     rounded rectangle by phase, half sizes and corner fraction (other kinds unchanged)."""
     from autocomplete3d.geometry import fit as fit_mod
 
     if shape is not Shape.BOX:
-        return _ANALYTIC_JAC(shape, cone_model, d, sx, phase, omega, tau)
+        return _ANALYTIC_JAC(shape, cone_model, d, sx, phase, omega, tau, parts)
     s = omega * tau
     out = np.zeros((len(s), 3, 2 + len(sx)))
     loc = fit_mod._local(shape, cone_model, d, sx, phase, s)
