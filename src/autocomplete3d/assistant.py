@@ -61,6 +61,9 @@ __all__ = [
     "SPEED_MODES",
     "subsample_by_arc",
     "advanced_helix",
+    "ROUND_SHAPES",
+    "round_probability",
+    "round_choice",
 ]
 
 logger = logging.getLogger("autocomplete3d.assistant")
@@ -70,6 +73,10 @@ _MAX_DEMONSTRATED_SHRINK_M = 0.5
 
 #: Values of :attr:`AssistantConfig.speed_mode`.
 SPEED_MODES = ("cruise", "pilot")
+
+#: The round orbits, which a partial motion often cannot tell apart: the cone's model nests
+#: the cylinder's (radius slope 0).
+ROUND_SHAPES: tuple[Shape, ...] = (Shape.CYLINDER, Shape.CONE)
 
 
 class AssistantState(StrEnum):
@@ -179,6 +186,10 @@ class AssistantConfig:
     takeover_blend_s : how long the command blends from autopilot (or hover) to the pilot, s.
     input_timeout_s : no pilot input for this long -> HOVER, s.
     offer_unreliable : offer suggestions whose fit is flagged unreliable.
+    offer_round : while the recogniser has not committed but is sure the motion is a round
+        orbit (its probabilities of cylinder and cone together reach its threshold: over
+        half a turn the two look alike), fit both and offer the better reliable one under
+        its own label (the "round orbit" offer; see :meth:`Assistant._fit_round`).
     speed_mode : how fast the completion is flown. ``"cruise"`` (default): the autopilot
         tracks far better than a hand on a stick, so it flies at ``cruise_speed_mps`` (never
         slower than the pilot was flying), bounded by the vehicle's and the autopilot's speed
@@ -221,6 +232,7 @@ class AssistantConfig:
     takeover_blend_s: float = 0.6
     input_timeout_s: float = 0.5
     offer_unreliable: bool = False
+    offer_round: bool = False
     speed_mode: str = "cruise"
     completion_speed_mps: float | None = None
     cruise_speed_mps: float = 1.6
@@ -260,6 +272,7 @@ class AssistantConfig:
         if not isinstance(self.safety, SafetyConfig):
             raise ValueError(f"safety must be a SafetyConfig, got {self.safety!r}")
         object.__setattr__(self, "offer_unreliable", bool(self.offer_unreliable))
+        object.__setattr__(self, "offer_round", bool(self.offer_round))
         if self.speed_mode not in SPEED_MODES:
             raise ValueError(f"speed_mode must be one of {SPEED_MODES}, got {self.speed_mode!r}")
         object.__setattr__(self, "synchronous", bool(self.synchronous))
@@ -284,6 +297,42 @@ class _Fitted:
     display_angle_deg: int
     display_axis: np.ndarray
     covered_rad: float = 0.0
+    round_of: tuple[Shape, ...] = ()  # the round shapes weighed (a round-orbit fit), else ()
+
+
+def round_probability(probabilities: dict[str, float] | None) -> float:
+    """Probability (0 if none) that the motion is a round orbit, a cylinder or a cone."""
+    if not probabilities:
+        return 0.0
+    return float(sum(probabilities.get(s.value, 0.0) for s in ROUND_SHAPES))
+
+
+def _tapered(fit: Any) -> bool:
+    """Whether a cone fit kept its taper: the fit holds it at exactly 0 unless it stands out
+    of the pilot's wander (its evidence test), which is then a cylinder."""
+    par = fit.params
+    return par.shape is Shape.CONE and (par.radius_slope != 0.0 or par.taper_per_rad != 0.0)
+
+
+def round_choice(fits: dict[Shape, Any]) -> tuple[Shape, Any]:
+    """The label and fit of a round orbit, from its cylinder and cone fits (``None``: failed).
+
+    The cone model nests the cylinder, so the cone's own evidence test for a taper is the
+    penalty for its extra parameter: a cone fit that kept a taper says cone, one that held it
+    at 0 says cylinder. The label's own fit is used; a cylinder whose fit is unreliable may
+    use the reliable cone fit without taper (the same curve with its climb kept). With only
+    one shape fitted (the other refused by the pilot, or failing), that one.
+    """
+    cyl, cone = fits.get(Shape.CYLINDER), fits.get(Shape.CONE)
+    if cone is None:
+        return Shape.CYLINDER, cyl
+    if cyl is None and Shape.CYLINDER not in fits:
+        return Shape.CONE, cone
+    if _tapered(cone):
+        return Shape.CONE, cone
+    if (cyl is None or not cyl.reliable) and cone.reliable:
+        return Shape.CYLINDER, cone
+    return Shape.CYLINDER, cyl
 
 
 def _arc_about(params: Any, positions: np.ndarray) -> float:
@@ -494,6 +543,26 @@ class Assistant:
         return _Fitted(shape, gen, t_last, fit, "", int(disp.nearest_deg),
                        np.asarray(disp.major_axis), _arc_about(fit.params, pp))
 
+    @staticmethod
+    def _fit_round(shapes: tuple[Shape, ...], gen: int, tt: np.ndarray, pp: np.ndarray,
+                   t_tail: float | None = None) -> _Fitted:
+        """Fit each of the round ``shapes`` and keep the label and fit :func:`round_choice`
+        picks (pure, thread-safe, like :meth:`_fit`)."""
+        fitted = {s: Assistant._fit(s, gen, tt, pp, t_tail) for s in shapes}
+        shape, fit = round_choice({s: f.fit for s, f in fitted.items()})
+        best = fitted[shape] if shape in fitted else None
+        if best is None or best.fit is not fit:  # the cylinder flown as the untapered cone
+            best = fitted[Shape.CONE]
+        return replace(best, shape=shape, round_of=tuple(shapes))
+
+    @staticmethod
+    def _fit_what(what: Shape | tuple[Shape, ...], gen: int, tt: np.ndarray, pp: np.ndarray,
+                  t_tail: float | None = None) -> _Fitted:
+        """Fit ``what``: a shape, or the round shapes of a round-orbit offer."""
+        if isinstance(what, tuple):
+            return Assistant._fit_round(what, gen, tt, pp, t_tail)
+        return Assistant._fit(what, gen, tt, pp, t_tail)
+
     def _tail_start(self) -> float | None:
         """Time of this motion's first change point (a fallback start of its helix)."""
         cps = getattr(self.recogniser, "change_points", None) or ()
@@ -504,15 +573,17 @@ class Assistant:
         tt, pp = self._fit_data()
         return self._fit(shape, self._gen, tt, pp, self._tail_start())
 
-    def _due_fit(self, t: float, shape: Shape, interval_s: float) -> _Fitted | None:
-        """A fit to plan from at this step, or ``None``: a fit is started at most every
-        ``interval_s``; synchronously it is done here, otherwise in the background worker
-        and handed back by a later step."""
+    def _due_fit(self, t: float, what: Shape | tuple[Shape, ...], interval_s: float
+                 ) -> _Fitted | None:
+        """A fit of ``what`` (a shape, or the round shapes of a round-orbit offer) to plan
+        from at this step, or ``None``: a fit is started at most every ``interval_s``;
+        synchronously it is done here, otherwise in the background worker and handed back
+        by a later step."""
         if self.config.synchronous:
             if t - self._fit_t < interval_s:
                 return None
             self._fit_t = t
-            return self._fit_now(shape)
+            return self._fit_what(what, self._gen, *self._fit_data(), self._tail_start())
         done = None
         fut = self._future
         if fut is not None and fut.done():
@@ -522,7 +593,9 @@ class Assistant:
             except Exception as exc:  # noqa: BLE001 - a failed fit is a refusal, not a crash
                 logger.warning("background fit failed: %s", exc)
                 res = None
-            if res is not None and res.gen == self._gen and res.shape is shape:
+            asked = res.round_of if res is not None and res.round_of else (
+                res.shape if res is not None else None)
+            if res is not None and res.gen == self._gen and asked == what:
                 done = res
         if self._future is None and t - self._fit_t >= interval_s:
             self._fit_t = t
@@ -532,7 +605,7 @@ class Assistant:
 
                 self._executor = ThreadPoolExecutor(max_workers=1,
                                                     thread_name_prefix="autocomplete3d-fit")
-            self._future = self._executor.submit(self._fit, shape, self._gen, tt.copy(),
+            self._future = self._executor.submit(self._fit_what, what, self._gen, tt.copy(),
                                                  pp.copy(), self._tail_start())
         return done
 
@@ -778,31 +851,54 @@ class Assistant:
         new = self.recogniser.change_points[n0:]
         return tuple(np.asarray(state.position, dtype=float).copy() for _ in new)
 
+    def _round_shapes(self, t: float) -> tuple[Shape, ...]:
+        """The round shapes to weigh for a round-orbit offer now (``()``: none): the
+        recogniser has not committed, but its last decision puts the probabilities of a
+        cylinder and a cone together at its threshold; shapes the pilot refused recently are
+        left out."""
+        if not self.config.offer_round or getattr(self.recogniser, "label", None) is not None:
+            return ()
+        rcfg = getattr(self.recogniser, "config", None)
+        threshold = float(getattr(rcfg, "threshold", 0.9))
+        if round_probability(self._probs()) < threshold:
+            return ()
+        return tuple(s for s in ROUND_SHAPES
+                     if t - self._rejected.get(s, -math.inf) >= self.config.reject_memory_s)
+
     def _step_manual(self, t: float, state: VehicleState, events: list[Event]) -> None:
         label = getattr(self.recogniser, "label", None)
         if label is None:
-            return
-        shape = Shape(label)
-        if t - self._rejected.get(shape, -math.inf) < self.config.reject_memory_s:
-            return
-        fitted = self._due_fit(t, shape, self.config.refit_interval_s)
+            what: Shape | tuple[Shape, ...] = self._round_shapes(t)
+            if not what:
+                return
+        else:
+            what = Shape(label)
+            if t - self._rejected.get(what, -math.inf) < self.config.reject_memory_s:
+                return
+        fitted = self._due_fit(t, what, self.config.refit_interval_s)
         if fitted is None:
             return
+        shape = fitted.shape
         plan = self._plan_from(fitted, t, state, offer=True)
         probs = self._probs() or {}
-        p = probs.get(shape.value, float("nan"))
+        if fitted.round_of:
+            why = (f"round orbit (p(cylinder)+p(cone)={round_probability(probs):.2f}), "
+                   f"fitted best as a {shape.value}")
+        else:
+            why = f"{shape.value} recognised (p={probs.get(shape.value, float('nan')):.2f})"
         if plan.done:
             self._rearm(t)  # flown by hand to the end: watch for the next motion
             return
         if not plan.ok:
-            self._report_refusal(t, plan, events, f"{shape.value} recognised (p={p:.2f}) but "
-                                 "not offered")
+            self._report_refusal(t, plan, events, f"{why} but not offered")
             return
         self._plan = plan
         self._suggestion = self._suggest_from(plan)
         self._suggested_at = t
+        what_s = (f"a {shape.value} (p={probs.get(shape.value, float('nan')):.2f})"
+                  if not fitted.round_of else f"a {shape.value} ({why})")
         self._event(t, EventKind.SUGGESTED, AssistantState.SUGGESTING,
-                    f"suggesting a {shape.value} (p={p:.2f}): {plan.reason}", events)
+                    f"suggesting {what_s}: {plan.reason}", events)
 
     def _step_suggesting(self, t: float, state: VehicleState, events: list[Event],
                          accept: bool, reject: bool) -> None:
