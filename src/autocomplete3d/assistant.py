@@ -464,11 +464,15 @@ class Assistant:
             self._executor = None
         self._rearm(None)
 
-    def _rearm(self, t: float | None, keep_motion: bool = False) -> None:
+    def _rearm(self, t: float | None, keep_motion: bool = False,
+               keep_recogniser: bool = False) -> None:
         """A new motion starts: forget the partial motion and any plan (``keep_motion``: the
         same motion goes on, e.g. after a wrong suggestion was rejected; the recogniser
-        decides afresh but the positions flown so far still belong to it)."""
-        self.recogniser.rearm()
+        decides afresh but the positions flown so far still belong to it;
+        ``keep_recogniser``: it goes on undisturbed too, as after a round-orbit offer, which
+        it had not decided)."""
+        if not keep_recogniser:
+            self.recogniser.rearm()
         self._gen += 1  # a fit of the previous motion still in flight is discarded
         self._future = None
         self._fit_t = -math.inf
@@ -911,7 +915,10 @@ class Assistant:
             self._event(t, kind, AssistantState.MANUAL,
                         f"{shape.value} withdrawn: {why}; not offered again for "
                         f"{self.config.reject_memory_s:.0f} s; the pilot flies on", events)
-            self._rearm(t, keep_motion=True)
+            # A refused round-orbit offer was the assistant's guess, not the recogniser's
+            # decision: the recogniser watches on (it may still commit, to the other shape).
+            self._rearm(t, keep_motion=True, keep_recogniser=bool(self._plan.fitted
+                                                                  and self._plan.fitted.round_of))
             return
         if accept:
             cfg = self.config
