@@ -304,3 +304,151 @@ def test_unknown_box_is_estimated_with_its_rounded_corners(make_recogniser, box_
         assert float(np.min(box.signed_distance(p))) - TUM_SIMULATOR.radius_m > 0.5
     clear = [o.clearance_m for o in outs if o.suggestion is not None]
     assert all(c is not None and c > 0.0 for c in clear)  # measured to the estimate
+
+
+# ---------------------------------------------------------------------------- round orbits
+class _FixedProbabilities:
+    """A classifier whose every answer is ``probs`` (cylinder, cone, box): a recogniser with
+    it decides on schedule but commits only if one of them reaches its threshold."""
+
+    def __init__(self, probs):
+        self.probs = np.asarray(probs, dtype=float)
+
+    def predict_proba(self, motions):
+        return np.tile(self.probs, (len(motions), 1))
+
+
+def _fixed_recogniser(probs):
+    from autocomplete3d.recognise import Recogniser
+
+    return Recogniser(_FixedProbabilities(probs))
+
+
+@pytest.fixture(scope="module")
+def cylinder_flight():
+    """A level cylinder orbit (a descending one's cone fit may keep a taper: then the round
+    offer is a cone, as for demo seeds 0 and 2)."""
+    task = demo_task(1, "cylinder")
+    assert task.vertical == 0
+    return fly(task, PilotParams.preset(Skill.INTERMEDIATE), seed=1)
+
+
+def _suggested(assistant):
+    return [e for e in assistant.events if e.kind == EventKind.SUGGESTED]
+
+
+def test_an_uncommitted_round_orbit_is_offered_only_with_offer_round(cylinder_flight):
+    """p(cylinder) 0.5 + p(cone) 0.45 never commits at 0.9, but says "round": with
+    ``offer_round`` the cylinder is offered (the cone fit keeps no taper) under its own
+    label, its preview the reliable cylinder completion; without it nothing happens at all."""
+    probs = [0.5, 0.45, 0.05]
+    scene = Scene((cylinder_flight.task.primitive,))
+    on = Assistant(TUM_SIMULATOR, scene=scene, config=AssistantConfig(offer_round=True),
+                   recogniser=_fixed_recogniser(probs))
+    outs = _replay(on, cylinder_flight)
+    assert on.recogniser.label is None  # it never committed
+    sugg = _suggested(on)
+    assert sugg and "round orbit (p(cylinder)+p(cone)=0.95)" in sugg[0].reason, \
+        [e.reason for e in on.events]
+    first = next(o.suggestion for o in outs if o.suggestion is not None)
+    assert first.shape.value == "cylinder" and first.reliable
+    gap = cylinder_flight.task.primitive.signed_distance(first.preview) - TUM_SIMULATOR.radius_m
+    assert float(np.min(gap)) >= AssistantConfig().safety.min_clearance_m - 1e-3
+
+    off = Assistant(TUM_SIMULATOR, scene=scene, config=AssistantConfig(offer_round=False),
+                    recogniser=_fixed_recogniser(probs))
+    outs_off = _replay(off, cylinder_flight)
+    assert off.events == [] and all(o.suggestion is None for o in outs_off)
+
+
+def test_no_round_offer_when_the_motion_may_be_a_box(cylinder_flight):
+    """p(cylinder) + p(cone) = 0.55 < 0.9: not sure it is round, nothing is offered."""
+    a = Assistant(TUM_SIMULATOR, config=AssistantConfig(offer_round=True),
+                  recogniser=_fixed_recogniser([0.45, 0.1, 0.45]))
+    _replay(a, cylinder_flight)
+    assert a.events == []
+
+
+def test_offer_round_changes_nothing_once_the_recogniser_commits(box_flight):
+    """A recogniser that commits at its first decision: the events, commands and previews
+    are the same with and without ``offer_round`` (the round offer only fills its silence)."""
+    runs = []
+    for flag in (False, True):
+        a = Assistant(TUM_SIMULATOR, scene=Scene((box_flight.task.primitive,)),
+                      config=AssistantConfig(offer_round=flag),
+                      recogniser=_fixed_recogniser([0.02, 0.03, 0.95]))
+        outs = _replay(a, box_flight)
+        runs.append(([o.command for o in outs], [(e.t, e.kind, e.reason) for e in a.events],
+                     [o.suggestion.preview for o in outs if o.suggestion is not None]))
+    assert runs[0][0] == runs[1][0] and runs[0][1] == runs[1][1]
+    assert any(k == EventKind.SUGGESTED for _, k, _ in runs[0][1])
+    for p, q in zip(runs[0][2], runs[1][2], strict=True):
+        np.testing.assert_array_equal(p, q)
+
+
+def test_a_rejected_round_offer_keeps_the_recogniser_and_is_not_repeated(cylinder_flight):
+    """Rejecting a round offer tells the assistant "not that shape": the recogniser, which
+    had decided nothing, keeps its decisions, and the rejected label is not offered again
+    within ``reject_memory_s`` (only the other round shape may be)."""
+    a = Assistant(TUM_SIMULATOR, config=AssistantConfig(offer_round=True),
+                  recogniser=_fixed_recogniser([0.5, 0.45, 0.05]))
+    rejected_at = None
+    for i in range(len(cylinder_flight)):
+        f = cylinder_flight
+        st = VehicleState(t=float(f.t[i]), position=f.position[i], velocity=f.velocity[i],
+                          yaw=float(f.yaw[i]))
+        reject = a.state is AssistantState.SUGGESTING and rejected_at is None
+        n_dec = len(a.recogniser.recognitions)
+        out = a.step(float(f.t[i]), Command(*map(float, f.command_body[i])), st, reject=reject)
+        if reject:
+            rejected_at = float(f.t[i])
+            assert out.state is AssistantState.MANUAL
+            assert len(a.recogniser.recognitions) >= n_dec > 0  # not re-armed
+    assert rejected_at is not None
+    later = [e for e in _suggested(a) if e.t > rejected_at]
+    memory = AssistantConfig().reject_memory_s
+    assert not any("a cylinder" in e.reason for e in later if e.t - rejected_at < memory)
+    assert any(e.kind == EventKind.REJECTED for e in a.events)
+
+
+def test_round_offer_in_asynchronous_mode(cylinder_flight):
+    """The round fit also runs on the worker thread and is picked up by a later step."""
+    import concurrent.futures
+
+    a = Assistant(TUM_SIMULATOR, config=AssistantConfig(offer_round=True, synchronous=False),
+                  recogniser=_fixed_recogniser([0.5, 0.45, 0.05]))
+
+    def settle(ass):
+        if ass._future is not None:
+            concurrent.futures.wait([ass._future])
+
+    try:
+        _replay(a, cylinder_flight, settle)
+    finally:
+        a.close()
+    assert any("round orbit" in e.reason and "a cylinder" in e.reason for e in _suggested(a))
+
+
+def test_round_choice_follows_the_cone_fits_taper():
+    """The cone nests the cylinder: a cone fit that kept a taper says cone; one that held it
+    at 0 says cylinder, flown as the cylinder's fit, or as the untapered cone's when only
+    that is reliable; one shape alone is that shape."""
+    from types import SimpleNamespace
+
+    from autocomplete3d.assistant import round_choice
+    from autocomplete3d.types import Shape
+
+    def fit(shape, reliable, slope=0.0):
+        return SimpleNamespace(reliable=reliable, params=SimpleNamespace(
+            shape=shape, radius_slope=slope, taper_per_rad=0.0))
+
+    cyl, cyl_bad = fit(Shape.CYLINDER, True), fit(Shape.CYLINDER, False)
+    tapered, flat = fit(Shape.CONE, False, -0.4), fit(Shape.CONE, True)
+    C, K = Shape.CYLINDER, Shape.CONE
+    assert round_choice({C: cyl, K: tapered}) == (K, tapered)
+    assert round_choice({C: cyl, K: flat}) == (C, cyl)
+    assert round_choice({C: cyl_bad, K: flat}) == (C, flat)
+    assert round_choice({C: None, K: flat}) == (C, flat)
+    assert round_choice({C: cyl, K: None}) == (C, cyl)
+    assert round_choice({K: flat}) == (K, flat)
+    assert round_choice({C: cyl_bad}) == (C, cyl_bad)
