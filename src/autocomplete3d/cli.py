@@ -469,6 +469,9 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--independent-noise", action="store_true",
                    help="give each condition of a trial its own flight seed (default: the "
                         "same seed, so the conditions differ only by the assistant)")
+    p.add_argument("--no-round-offers", action="store_true",
+                   help="no round-orbit offers (the better of the cylinder and cone fits "
+                        "while the recogniser cannot tell the two apart)")
     p.add_argument("--participant", default=None, help="participant id (plan)")
     p.add_argument("--index", type=int, default=None, help="participant's 0-based index (plan)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -512,7 +515,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
     config = StudyConfig(n_pilots=args.pilots, n_trials=args.trials, seed=args.seed,
                          completion_speed_mps=args.completion_speed_mps,
                          pilot_style=args.pilot_style, threshold=args.threshold,
-                         common_noise=not args.independent_noise)
+                         common_noise=not args.independent_noise,
+                         round_offers=not args.no_round_offers)
     s = simulate_study(config, args.out, workers=args.workers, backend=args.backend,
                        model=args.model, progress=not args.no_progress,
                        ray_address=args.ray_address, command=command(
@@ -524,7 +528,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
                            *(["--pilot-style", args.pilot_style]
                              if args.pilot_style != "steady" else []),
                            *(["--threshold", args.threshold] if args.threshold != 0.8 else []),
-                           *(["--independent-noise"] if args.independent_noise else [])))
+                           *(["--independent-noise"] if args.independent_noise else []),
+                           *(["--no-round-offers"] if args.no_round_offers else [])))
     for metric in ("time_s", "distance_m", "smoothness_rad"):
         m = s["metrics"][metric]
         red = m["reduction"]

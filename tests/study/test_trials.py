@@ -96,3 +96,31 @@ def test_common_noise_conditions_are_identical_until_the_assistant_steps_in(tiny
     assert not ass.accepted
     for key in ("time_s", "distance_m", "smoothness_rad", "collisions"):
         assert getattr(man, key) == getattr(ass, key), key
+
+
+def test_flown_completion_error_on_hand_made_paths(small_plan):
+    from autocomplete3d.study.trials import flown_completion_error
+
+    task = small_plan.trials[0].task
+    phi = np.linspace(0.0, task.total_angle_rad, 400)
+    path = task.intended_path(phi)
+    auto = phi > 0.5 * task.total_angle_rad
+    assert flown_completion_error(task, path, auto) == pytest.approx(0.0, abs=0.01)
+    # The autopilot half pushed out 10 % of the orbit radius: an error of about 0.1.
+    local = task.primitive.pose.local_from_world(path)
+    radius = float(np.mean(np.hypot(local[:, 0], local[:, 1])))
+    out = local.copy()
+    out[:, :2] *= 1.0 + 0.1 * radius / np.hypot(local[:, 0], local[:, 1])[:, None]
+    pushed = np.where(auto[:, None], task.primitive.pose.world_from_local(out), path)
+    assert flown_completion_error(task, pushed, auto) == pytest.approx(0.1, abs=0.02)
+    assert flown_completion_error(task, path, np.zeros(len(path), bool)) is None
+
+
+def test_assisted_record_carries_its_completion_error(trial):
+    rec = {r.condition: r for r in trial.records}
+    assert rec["manual"].completion_error is None
+    a = rec["assisted"]
+    if a.accepted:
+        assert a.completion_error is not None and 0.0 <= a.completion_error < 1.0
+    else:
+        assert a.completion_error is None

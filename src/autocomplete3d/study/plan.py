@@ -113,6 +113,9 @@ class StudyConfig:
         assistant's. ``False`` gives each condition its own seed (then collisions, say,
         differ by chance: 23 against 38 in 70 flights of intermittent pilots whom the
         assistant never helped).
+    round_offers : the assistant's round-orbit offers (``AssistantConfig.offer_round``):
+        while the recogniser cannot tell a cylinder from a cone, the better fit of the two is
+        offered.
     """
 
     n_pilots: int = 14
@@ -132,6 +135,7 @@ class StudyConfig:
     pilot_style: str = "steady"
     threshold: float = 0.8
     common_noise: bool = True
+    round_offers: bool = True
 
     def __post_init__(self) -> None:
         for name in ("n_pilots", "n_trials", "max_attempts"):
@@ -177,6 +181,9 @@ class StudyConfig:
         if not isinstance(self.common_noise, bool | np.bool_):
             raise ValueError(f"common_noise must be True or False, got {self.common_noise!r}")
         object.__setattr__(self, "common_noise", bool(self.common_noise))
+        if not isinstance(self.round_offers, bool | np.bool_):
+            raise ValueError(f"round_offers must be True or False, got {self.round_offers!r}")
+        object.__setattr__(self, "round_offers", bool(self.round_offers))
         from autocomplete3d.sim.vehicle import PRESETS
 
         if self.vehicle not in PRESETS:
@@ -196,7 +203,7 @@ class StudyConfig:
             "answer_delay_s": self.answer_delay_s,
             "completion_speed_mps": self.completion_speed_mps, "vehicle": self.vehicle,
             "pilot_style": self.pilot_style, "threshold": self.threshold,
-            "common_noise": self.common_noise,
+            "common_noise": self.common_noise, "round_offers": self.round_offers,
         }
 
 

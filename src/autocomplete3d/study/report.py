@@ -164,6 +164,7 @@ def analyse(records: Sequence[FlightRecord], tlx: Sequence[Mapping] | None = Non
             "mean_hand_fraction": _mean(r.hand_fraction for r in assisted if r.accepted),
             "mean_accept_time_s": _mean(r.accept_time_s for r in assisted if r.accepted),
         },
+        "completion_error": _spread(r.completion_error for r in assisted),
         "order": {f"{c}_first": int(sum(r.position == 1 for r in records if r.condition == c))
                   for c in ("manual", "assisted")},
         "calibration": calib,
@@ -287,6 +288,13 @@ def render_markdown(summary: Mapping[str, Any], figures: Sequence[str] = ()) -> 
                   "the assistant's." if noise else "- Each condition of a trial flies with "
                   "its own flight seed (`--independent-noise`): differences include chance.",
                   ""]
+    rounds = (meta.get("config") or {}).get("round_offers")
+    if not human and rounds is not None:
+        L[-1:] = ["- Round-orbit offers " + (
+            "on: while the recogniser cannot tell a cylinder from a cone, the better of the "
+            "two fits is offered under its label." if rounds else
+            "off (`--no-round-offers`): only a label the recogniser committed to is offered."),
+            ""]
     L += _table42(summary) + _table44(summary) + _stats_tables(summary)
     L += _other_lines(summary)
     if not human:
@@ -393,6 +401,13 @@ def _stats_tables(s) -> list[str]:
 def _other_lines(s) -> list[str]:
     sg = s["suggestions"]
     acc = s["suggestion_accuracy"]
+    ce = s.get("completion_error") or {"n": 0}
+    flown = ("- completions as flown (autopilot path against the intended orbit, symmetric "
+             "mean distance over the orbit radius): none" if not ce["n"] else
+             f"- completions as flown (autopilot path against the intended orbit, symmetric "
+             f"mean distance over the orbit radius), {ce['n']} flights: median "
+             f"{ce['median']:.3f}, 90th percentile {ce['p90']:.3f}, above 0.25 in "
+             f"{ce['above_0.25']} ({100 * ce['above_0.25'] / ce['n']:.0f} %)")
     return [
         "## Collisions, completion and suggestions", "",
         f"- collisions (each restarted the flight): manual {s['collisions']['manual']}, "
@@ -405,8 +420,18 @@ def _other_lines(s) -> list[str]:
         f"at acceptance the pilot had flown {_f(None if sg['mean_hand_fraction'] is None else 100 * sg['mean_hand_fraction'], '.0f')} % "  # noqa: E501
         f"of the revolution by hand ({_f(sg['mean_accept_time_s'], '.1f')} s) on average. "
         "The thesis reports every motion predicted correctly.",
+        flown,
         f"- order (counterbalanced): manual flown first in {s['order']['manual_first']} "
         f"trials, assisted first in {s['order']['assisted_first']}.", ""]
+
+
+def _spread(values) -> dict[str, Any]:
+    """``n``, median, 90th percentile and count above 0.25 of the values that are not None."""
+    v = np.array([x for x in values if x is not None], dtype=float)
+    if not len(v):
+        return {"n": 0, "median": None, "p90": None, "above_0.25": 0}
+    return {"n": int(len(v)), "median": float(np.median(v)), "p90": float(np.percentile(v, 90)),
+            "above_0.25": int(np.sum(v > 0.25))}
 
 
 def _calibration_lines(s) -> list[str]:

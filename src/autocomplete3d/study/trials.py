@@ -70,6 +70,8 @@ class FlightRecord:
     intended_turning_rad : total turning of the intended orbit itself (the floor), rad.
     size_m : the shape's size (radius, base radius, or mean half side), m.
     height_m : the shape's height, m.  seed : the completed flight's seed.
+    completion_error : how far the autopilot flew from the intended orbit (assisted flights
+        with an autopilot segment; :func:`flown_completion_error`).
     """
 
     pilot_id: str
@@ -94,6 +96,7 @@ class FlightRecord:
     size_m: float | None = None
     height_m: float | None = None
     seed: int | None = None
+    completion_error: float | None = None
 
     def __post_init__(self) -> None:
         if self.condition not in CONDITIONS:
@@ -153,6 +156,7 @@ class FlightRecord:
                 intended_turning_rad=_opt_float(row.get("intended_turning_rad")),
                 size_m=_opt_float(row.get("size_m")), height_m=_opt_float(row.get("height_m")),
                 seed=None if not row.get("seed") else int(row["seed"]),
+                completion_error=_opt_float(row.get("completion_error")),
             )
         except KeyError as exc:
             raise ValueError(f"trials row lacks column {exc.args[0]!r}") from None
@@ -231,13 +235,38 @@ def _scene(spec: TrialSpec):
     return Scene((spec.task.primitive,))
 
 
+def flown_completion_error(task, positions: np.ndarray, auto: np.ndarray) -> float | None:
+    """The autopilot's flight against the pilot's intended orbit, over its radius.
+
+    ``positions`` (n, 3) m of the whole flight and ``auto`` (n,) where the autopilot flew.
+    The flown autopilot samples are compared with the intended orbit over the same span of
+    orbit angle by :func:`autocomplete3d.complete.completion_error` (symmetric mean nearest
+    distance, divided by the intended orbit's mean radius): the error of the completion as
+    flown, safety adjustments and takeovers included. ``None`` without an autopilot segment.
+    """
+    from autocomplete3d.complete import completion_error
+
+    auto = np.asarray(auto, dtype=bool)
+    if auto.sum() < 2:
+        return None
+    angle = task.orbit_angle(positions)
+    span = angle[auto]
+    lo, hi = float(span.min()), float(span.max())
+    n = max(int(abs(hi - lo) / (2 * math.pi) * 2000), 50)
+    intended = task.intended_path(np.linspace(lo, hi, n))
+    local = task.primitive.pose.local_from_world(intended)
+    radius = float(np.mean(np.hypot(local[:, 0], local[:, 1])))
+    return float(completion_error(np.asarray(positions)[auto], intended, radius))
+
+
 def _fly_assisted(spec: TrialSpec, pilot, config: StudyConfig, vehicle,
                   classifier: Any) -> tuple[dict, FlightPath]:
     from autocomplete3d.assistant import AssistantConfig, AssistantState, EventKind
     from autocomplete3d.recognise import Recogniser, RecogniserConfig
     from autocomplete3d.sim.assisted import STATE_CODES, PilotBehaviour, fly_assisted
 
-    acfg = AssistantConfig(completion_speed_mps=config.completion_speed_mps)
+    acfg = AssistantConfig(completion_speed_mps=config.completion_speed_mps,
+                           offer_round=config.round_offers)
     beh = PilotBehaviour(answer_delay_s=config.answer_delay_s)
     collisions, seed = 0, spec.seeds["assisted"]
     for attempt in range(config.max_attempts):
@@ -267,6 +296,7 @@ def _fly_assisted(spec: TrialSpec, pilot, config: StudyConfig, vehicle,
                suggestion_right=None if suggested is None else suggested == spec.shape.value,
                accepted=acc is not None, accept_time_s=accept_time, hand_fraction=hand)
     auto = a.state == STATE_CODES[AssistantState.AUTOPILOT]
+    out["completion_error"] = flown_completion_error(spec.task, a.position[:end], auto[:end])
     return out, _decimate(a.t, a.position, auto, end)
 
 
