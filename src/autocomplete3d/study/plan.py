@@ -100,8 +100,9 @@ class StudyConfig:
     threshold : confidence at which the assistant's recogniser commits to a label and the
         suggestion is offered (``RecogniserConfig.threshold``). Lower than the recogniser's
         own 0.9 because the pilot judges every suggestion: a wrong one is rejected at the
-        cost of a glance, and 0.8 offers in more flights, earlier (with steady pilots: 45
-        against 34 of 70, first suggestion right in 91 % against 97 %).
+        cost of a glance, and 0.8 offers in more flights, earlier (measured with steady
+        pilots before round-orbit offers: 45 against 34 of 70, first suggestion right in 91 %
+        against 97 %).
     pilot_style : ``"steady"`` (default: continuous corrections, near-ideal paths, the pilots
         the recogniser handles) or ``"intermittent"`` (discrete, overshooting corrections and
         misjudged distances: paths 1.7x their orbit, as long as the thesis's savings imply,
