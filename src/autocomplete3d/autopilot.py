@@ -42,6 +42,7 @@ from autocomplete3d.sim.vehicle import (
     VehicleState,
     command_from_world_velocity,
 )
+from autocomplete3d.types import check_times
 
 __all__ = [
     "Trajectory",
@@ -91,11 +92,7 @@ class Trajectory:
     axis: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        t = np.array(self.t, dtype=float)
-        if t.ndim != 1 or len(t) < 2 or not np.all(np.isfinite(t)):
-            raise ValueError(f"t must be a finite (m,) array with m >= 2, got shape {t.shape}")
-        if np.any(np.diff(t) <= 0.0):
-            raise ValueError("t must be strictly increasing")
+        t = check_times(self.t).copy()
         t.flags.writeable = False
         object.__setattr__(self, "t", t)
         for name in ("positions", "velocities"):

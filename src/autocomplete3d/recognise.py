@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from autocomplete3d.changepoints import DETECTORS, MAX_SPEED_MPS, ChangePoint, accept_sample
-from autocomplete3d.types import SHAPES, Shape
+from autocomplete3d.types import SHAPES, Shape, check_times
 
 _DEFAULT_CLASSIFIER = None
 
@@ -417,11 +417,7 @@ def classify_whole(v, classifier=None, t=None) -> np.ndarray:
     combiner = getattr(clf, "evidence_", None)
     if t is None or combiner is None:
         return probs
-    t = np.asarray(t, dtype=float)
-    if t.shape != (len(v),):
-        raise ValueError(f"t must have shape ({len(v)},) to match the motion, got {t.shape}")
-    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
-        raise ValueError("t must be finite and strictly increasing")
+    t = check_times(t, len(v))
     from autocomplete3d.classify.evidence import geometric_features
 
     try:

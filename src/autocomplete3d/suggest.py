@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from autocomplete3d.types import check_times
+
 #: The eight display orientations of the thesis (deg).
 DISPLAY_ANGLES_DEG: tuple[int, ...] = (0, 45, 90, 135, 180, 225, 270, 315)
 
@@ -79,13 +81,11 @@ def display_orientation(positions: np.ndarray) -> DisplayOrientation:
 def display_orientation_from_velocities(t: np.ndarray, velocities: np.ndarray) -> DisplayOrientation:
     """Display orientation from velocity samples ``t`` (n,) s, ``velocities`` (n, 3) m/s,
     integrated (trapezoid) into positions relative to the first sample."""
-    t = np.asarray(t, dtype=float)
     v = np.asarray(velocities, dtype=float)
-    if v.ndim != 2 or v.shape[1] != 3 or t.shape != (len(v),) or len(v) < 2:
-        raise ValueError(f"need t (n,) and velocities (n, 3) with n >= 2, got {t.shape}, {v.shape}")
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
-        raise ValueError("t or velocities contain NaN or infinite values")
-    if np.any(np.diff(t) <= 0):
-        raise ValueError("t must be strictly increasing")
+    if v.ndim != 2 or v.shape[1] != 3 or len(v) < 2:
+        raise ValueError(f"need velocities (n, 3) with n >= 2, got {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError("velocities contain NaN or infinite values")
+    t = check_times(t, len(v))
     steps = 0.5 * (v[1:] + v[:-1]) * np.diff(t)[:, None]
     return display_orientation(np.vstack([np.zeros(3), np.cumsum(steps, axis=0)]))

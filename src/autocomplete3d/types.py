@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from enum import StrEnum
 
+import numpy as np
+
 
 class Shape(StrEnum):
     """The three motion primitives: an orbit round a cylinder, a cone or a box."""
@@ -33,3 +35,25 @@ def parse_shape(name: str | Shape) -> Shape:
         raise ValueError(
             f"unknown shape {name!r}; expected one of {', '.join(SHAPE_NAMES)}"
         ) from None
+
+
+def check_times(t, n: int | None = None, min_samples: int = 2) -> np.ndarray:
+    """``t`` as a float (n,) array of sample times, s; ``ValueError`` naming what is wrong.
+
+    It must be one-dimensional, of length ``n`` when given (the samples it times), hold at
+    least ``min_samples`` values, all finite, and increase strictly.
+    """
+    arr = np.asarray(t, dtype=float)
+    if arr.ndim != 1:
+        raise ValueError(f"t must be one-dimensional (n,), got shape {arr.shape}")
+    if n is not None and len(arr) != n:
+        raise ValueError(f"t must have shape ({n},) to match the samples, got {arr.shape}")
+    if len(arr) < min_samples:
+        raise ValueError(f"need at least {min_samples} samples, got {len(arr)}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("t contains NaN or infinite values")
+    steps = np.diff(arr)
+    if np.any(steps <= 0):
+        bad = int(np.argmax(steps <= 0)) + 1
+        raise ValueError(f"t must be strictly increasing (sample {bad} is not after {bad - 1})")
+    return arr

@@ -22,6 +22,7 @@ from autocomplete3d.sim.vehicle import (
     VehicleState,
 )
 from autocomplete3d.sim.world import Box, Scene
+from autocomplete3d.types import check_times
 
 __all__ = ["Flight", "fly", "start_state_for", "seeds_for", "ClearanceScene"]
 
@@ -79,8 +80,7 @@ class Flight:
             object.__setattr__(self, name, arr)
         if n < 2:
             raise ValueError(f"a flight needs at least 2 samples, got {n}")
-        if not np.all(np.diff(self.t) > 0.0):
-            raise ValueError("t must be strictly increasing")
+        check_times(self.t, n)
 
     def __len__(self) -> int:
         return len(self.t)
