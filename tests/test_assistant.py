@@ -452,3 +452,32 @@ def test_round_choice_follows_the_cone_fits_taper():
     assert round_choice({C: cyl, K: None}) == (C, cyl)
     assert round_choice({K: flat}) == (K, flat)
     assert round_choice({C: cyl_bad}) == (C, cyl_bad)
+
+
+def test_round_fit_skips_the_cone_when_the_path_wanders_far(monkeypatch):
+    """A round-orbit fit whose cylinder residual is far above a reliable one's does not
+    also fit the cone (over a partial turn its taper cannot halve the residual)."""
+    from autocomplete3d.types import Shape
+
+    calls: list[Shape] = []
+    fit_one = Assistant._fit
+
+    def counting(shape, *args, **kwargs):
+        calls.append(shape)
+        return fit_one(shape, *args, **kwargs)
+
+    monkeypatch.setattr(Assistant, "_fit", staticmethod(counting))
+    th = np.linspace(0.0, math.radians(200.0), 200)
+    t = th / 0.4
+    clean = np.c_[3.0 * np.cos(th), 3.0 * np.sin(th), 2.0 + 0.2 * th]
+    rng = np.random.default_rng(0)
+    weaving = clean + np.c_[0.9 * np.sin(7 * th), 0.9 * np.cos(5 * th), 0.0 * th]
+    weaving += rng.normal(0.0, 0.05, weaving.shape)
+    shapes = (Shape.CYLINDER, Shape.CONE)
+    done = Assistant._fit_round(shapes, 0, t, clean)
+    assert calls == [Shape.CYLINDER, Shape.CONE] and done.round_of == shapes
+    calls.clear()
+    done = Assistant._fit_round(shapes, 0, t, weaving)
+    assert calls == [Shape.CYLINDER]
+    assert done.shape is Shape.CYLINDER and done.round_of == shapes
+    assert done.fit is not None and not done.fit.reliable

@@ -320,6 +320,23 @@ def _tapered(fit: Any) -> bool:
     return par.shape is Shape.CONE and (par.radius_slope != 0.0 or par.taper_per_rad != 0.0)
 
 
+#: A round-orbit fit whose rms residual exceeds this many times the reliability limit (over
+#: the size) is not followed by the other model's: the cone nests the cylinder, and over the
+#: partial turns of round offers its taper changes the residual by centimetres
+#: (``benchmarks/cone_arc_ambiguity.py``), not by a factor of two.
+WANDER_SKIP_FACTOR = 2.0
+
+
+def _wandering(fit: Any) -> bool:
+    """Whether a fit's residual is far above what a reliable fit allows."""
+    if fit is None:
+        return False
+    from autocomplete3d.geometry.fit import ReliabilityConfig
+
+    size = max(float(fit.params.size_m), 1e-9)
+    return fit.rmse / size > WANDER_SKIP_FACTOR * ReliabilityConfig().max_rmse_ratio
+
+
 def round_choice(fits: dict[Shape, Any]) -> tuple[Shape, Any]:
     """The label and fit of a round orbit, from its cylinder and cone fits (``None``: failed).
 
@@ -558,7 +575,14 @@ class Assistant:
                    t_tail: float | None = None) -> _Fitted:
         """Fit each of the round ``shapes`` and keep the label and fit :func:`round_choice`
         picks (pure, thread-safe, like :meth:`_fit`)."""
-        fitted = {s: Assistant._fit(s, gen, tt, pp, t_tail) for s in shapes}
+        fitted: dict[Shape, _Fitted] = {}
+        for s in shapes:
+            fitted[s] = Assistant._fit(s, gen, tt, pp, t_tail)
+            if _wandering(fitted[s].fit):
+                break  # the path strays far from the round orbit: no other model pins it
+        if len(fitted) == 1 and len(shapes) > 1:
+            only = next(iter(fitted.values()))
+            return replace(only, round_of=tuple(shapes))
         shape, fit = round_choice({s: f.fit for s, f in fitted.items()})
         best = fitted[shape] if shape in fitted else None
         if best is None or best.fit is not fit:  # the cylinder flown as the untapered cone
