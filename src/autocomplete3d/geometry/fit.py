@@ -44,7 +44,7 @@ from autocomplete3d.geometry.helices import (
     rounded_rectangle_parts,
 )
 from autocomplete3d.geometry.init import Guess, axis_candidates, box_u_from_angle, guess_for_axis
-from autocomplete3d.types import Shape, parse_shape
+from autocomplete3d.types import Shape, check_times, parse_shape
 
 #: Cone radius model used when none is given; chosen by benchmarks/bench_fit.py (--cone-models).
 DEFAULT_CONE_MODEL = "linear"
@@ -154,22 +154,15 @@ class FitResult:
 # -- input checks -------------------------------------------------------------------------------
 def check_motion(t: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Validate a partial motion; return float copies of ``t`` (n,) s and ``positions`` (n, 3) m."""
-    t = np.asarray(t, dtype=float)
     x = np.asarray(positions, dtype=float)
     if x.ndim != 2 or x.shape[1] != 3:
         raise ValueError(f"positions must have shape (n, 3), got {x.shape}")
-    if t.shape != (len(x),):
-        raise ValueError(f"t must have shape ({len(x)},) to match positions, got {t.shape}")
     if len(x) < MIN_POINTS:
         raise ValueError(f"need at least {MIN_POINTS} samples to fit a helix, got {len(x)}")
-    if not np.all(np.isfinite(t)):
-        raise ValueError("t contains NaN or infinite values")
+    t = check_times(t, len(x)).copy()
     if not np.all(np.isfinite(x)):
         bad = int(np.argmax(~np.all(np.isfinite(x), axis=1)))
         raise ValueError(f"positions contain NaN or infinite values (first at sample {bad})")
-    if np.any(np.diff(t) <= 0):
-        bad = int(np.argmax(np.diff(t) <= 0)) + 1
-        raise ValueError(f"t must be strictly increasing (sample {bad} is not after {bad - 1})")
     big = float(np.max(np.abs(x)))
     if big > MAX_ABS_COORD_M:
         raise ValueError(f"positions are implausibly large (|coordinate| = {big:.3g} m > {MAX_ABS_COORD_M:g} m)")
