@@ -245,13 +245,17 @@ def _local_jac(shape: Shape, cone_model: str, d: int, sx: np.ndarray, phase: flo
     return loc, out
 
 
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
+
+
 def _right_jacobian(w: np.ndarray) -> np.ndarray:
     """SO(3) right Jacobian: d exp(w + dw) = exp(w) exp(J_r(w) dw)."""
-    th = float(np.linalg.norm(w))
+    th = float(np.sqrt(w @ w))  # np.linalg.norm's value, without its overhead
     k = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
     if th < 1e-6:
-        return np.eye(3) - 0.5 * k + (k @ k) / 6.0
-    return np.eye(3) - (1 - math.cos(th)) / th**2 * k + (th - math.sin(th)) / th**3 * (k @ k)
+        return _EYE3 - 0.5 * k + (k @ k) / 6.0
+    return _EYE3 - (1 - math.cos(th)) / th**2 * k + (th - math.sin(th)) / th**3 * (k @ k)
 
 
 class _Model:
@@ -261,6 +265,10 @@ class _Model:
         self.shape, self.cone_model, self.tau = shape, cone_model, tau
         self.r0, self.d = guess.rotation, guess.direction
         self.nrot = len(_PREFIX[shape])
+        # Caches keyed by the bytes of the parameters they depend on: SciPy asks for the
+        # residuals and the Jacobian at one x, and the priors for the frame again.
+        self._frame_key = self._tr_key = self._parts_key = None
+        self._rot = self._tr = self._jr = self._parts = None
 
     def with_tau(self, tau: np.ndarray) -> _Model:
         """The same model (frame, direction) at other sample parameters ``tau`` (n,)."""
@@ -302,13 +310,17 @@ class _Model:
                                g.shape_params])
 
     def frame(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        key = x[: self.nrot].tobytes()
-        if getattr(self, "_frame_key", None) != key:  # fun and jac come in pairs at one x
+        nrot = self.nrot
+        key = x[: nrot].tobytes()
+        if self._frame_key != key:  # fun and jac come in pairs at one x
             w = np.zeros(3)
-            w[: self.nrot] = x[: self.nrot]
+            w[: nrot] = x[: nrot]
             self._frame_key, self._rot = key, self.r0 @ rotation_from_rotvec(w)
             self._jr = None
-        return self._rot, self.r0 @ x[self.nrot: self.nrot + 3]
+        key = x[nrot: nrot + 3].tobytes()
+        if self._tr_key != key:
+            self._tr_key, self._tr = key, self.r0 @ x[nrot: nrot + 3]
+        return self._rot, self._tr
 
     def right_jacobian(self, x: np.ndarray) -> np.ndarray:
         """:func:`_right_jacobian` of the rotation part of ``x`` (cached with the frame)."""
@@ -323,7 +335,7 @@ class _Model:
         """A box's :func:`rounded_rectangle_parts` at ``x`` (cached: fun, then jac, at one x)."""
         k = self.nrot + 3
         key = x[k:].tobytes()
-        if getattr(self, "_parts_key", None) != key:
+        if self._parts_key != key:
             sx = x[k + 2:]
             a, b = abs(sx[0]) + 1e-9, abs(sx[1]) + 1e-9
             rc = min(max(sx[2], 0.0), 1.0) * min(a, b)

@@ -7,7 +7,12 @@ Euler angles are intrinsic ZYX (yaw, pitch, roll) in rad: ``R = Rz(yaw) @ Ry(pit
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
 
 #: Tolerance on ``R^T R - I`` and ``det R - 1`` accepted by :func:`check_rotation`.
 ROTATION_TOL = 1e-6
@@ -46,13 +51,14 @@ def _skew(v: np.ndarray) -> np.ndarray:
 def rotation_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
     """Rotation of ``|rotvec|`` rad about ``rotvec`` (Rodrigues), (3,) -> (3, 3)."""
     w = np.asarray(rotvec, dtype=float)
-    if w.shape != (3,) or not np.all(np.isfinite(w)):
+    # Element-wise finiteness (not np.isfinite): this runs in the fitter's inner loop.
+    if w.shape != (3,) or not (math.isfinite(w[0]) and math.isfinite(w[1]) and math.isfinite(w[2])):
         raise ValueError(f"rotvec must be a finite (3,) vector, got {w!r}")
     theta = float(np.sqrt(w @ w))
     k = _skew(w)
     if theta < 1e-8:  # second-order series: exact to rounding for tiny angles
-        return np.eye(3) + k + 0.5 * (k @ k)
-    return np.eye(3) + (np.sin(theta) / theta) * k + ((1 - np.cos(theta)) / theta**2) * (k @ k)
+        return _EYE3 + k + 0.5 * (k @ k)
+    return _EYE3 + (np.sin(theta) / theta) * k + ((1 - np.cos(theta)) / theta**2) * (k @ k)
 
 
 def rotvec_from_rotation(rotation: np.ndarray) -> np.ndarray:
@@ -112,13 +118,11 @@ def rotation_from_axis(axis: np.ndarray) -> np.ndarray:
     if n < 1e-12:
         raise ValueError("axis has zero length")
     a = a / n
-    z = np.array([0.0, 0.0, 1.0])
-    c = float(a @ z)
+    c = float(a[2])  # a . z
     if c < -1.0 + 1e-12:  # antiparallel: half turn about x
         return np.diag([1.0, -1.0, -1.0])
-    v = np.cross(z, a)
-    k = _skew(v)
-    return np.eye(3) + k + (k @ k) / (1.0 + c)
+    k = _skew((-a[1], a[0], 0.0))  # skew of z x a
+    return _EYE3 + k + (k @ k) / (1.0 + c)
 
 
 def random_rotation(rng: np.random.Generator) -> np.ndarray:

@@ -231,11 +231,13 @@ def cone_local(r0: float, p: float, k: float, model: str, phase: float, d: float
 
 _QUADRANT_SX = np.array([1.0, -1.0, -1.0, 1.0])
 _QUADRANT_SY = np.array([1.0, 1.0, -1.0, -1.0])
+_QUADRANT_SXY = np.stack([_QUADRANT_SX, _QUADRANT_SY], axis=1)  # (4, 2) signs of x and y
 
 
 def _first_quadrant(a: float, b: float, rc: float, u: np.ndarray):
     """Shared part of the rounded rectangle: quadrant index, mirrored fraction ``beta`` of
-    the quarter perimeter, corner angle ``phi`` and the first-quadrant point.
+    the quarter perimeter, corner angle ``phi``, the first-quadrant point and the point
+    (n, 2) itself (the first-quadrant one with the quadrant's signs).
 
     With ``phi`` clipped to ``[0, pi/2]`` the corner formulas hold along the whole quarter
     (``phi = 0`` on the side, ``pi/2`` on the top), so no branch per segment is needed.
@@ -249,11 +251,14 @@ def _first_quadrant(a: float, b: float, rc: float, u: np.ndarray):
     odd = (qi & 1).astype(bool)
     beta = np.where(odd, 1.0 - alpha, alpha)
     g = beta * quarter  # distance along the quarter from the +x side's middle
-    phi = np.clip((g - l1) * (1.0 / max(rc, 1e-12)), 0.0, 0.5 * math.pi)
+    g1 = g - l1
+    # np.clip's value through minimum/maximum, which cost less per call
+    phi = np.minimum(np.maximum(g1 * (1.0 / max(rc, 1e-12)), 0.0), 0.5 * math.pi)
     c, s = np.cos(phi), np.sin(phi)
-    px = (a - rc) + rc * c - np.maximum(g - l1 - l2, 0.0)
-    py = (b - rc) + rc * s + np.minimum(g - l1, 0.0)
-    return rc, quarter, qi, odd, beta, phi, c, s, px, py
+    px = (a - rc) + rc * c - np.maximum(g1 - l2, 0.0)
+    py = (b - rc) + rc * s + np.minimum(g1, 0.0)
+    sxy = _QUADRANT_SXY[qi]
+    return rc, quarter, qi, odd, beta, phi, c, s, px, py, sxy, sxy * np.stack([px, py], axis=-1)
 
 
 def rounded_rectangle_parts(a: float, b: float, rc: float, u: np.ndarray) -> tuple:
@@ -272,8 +277,7 @@ def rounded_rectangle(a: float, b: float, rc: float, u: np.ndarray, parts: tuple
     """
     if parts is None:
         parts = _first_quadrant(a, b, rc, np.asarray(u, dtype=float))
-    *_, qi, _, _, _, _, _, px, py = parts
-    return np.stack([_QUADRANT_SX[qi] * px, _QUADRANT_SY[qi] * py], axis=-1)
+    return parts[-1].copy()
 
 
 def rounded_rectangle_jac(a: float, b: float, rc: float, u: np.ndarray,
@@ -288,28 +292,27 @@ def rounded_rectangle_jac(a: float, b: float, rc: float, u: np.ndarray,
     """
     if parts is None:
         parts = _first_quadrant(a, b, rc, np.asarray(u, dtype=float))
-    rc, quarter, qi, odd, beta, phi, c, s, px, py = parts
+    rc, quarter, qi, odd, beta, phi, c, s, px, py, sxy, xy = parts
     n = len(px)
     d = np.empty((n, 2, 4))
     w = 1.0 - phi
+    sb, cb = s * beta, c * beta
     # At fixed g (the corner formulas, valid on the side and top too through the clip):
     # d/da = (1, 0), d/db = (s, 1 - c), d/drc = (c - 1 - (1 - phi) s, s - 1 + (1 - phi) c);
     # plus the tangent times beta dQ/dtheta, dQ = (1, 1, pi/2 - 2) for (a, b, rc).
-    d[:, 0, 1] = 1.0 - s * beta
-    d[:, 1, 1] = c * beta
-    d[:, 0, 2] = s - s * beta
-    d[:, 1, 2] = 1.0 - c + c * beta
+    d[:, 0, 1] = 1.0 - sb
+    d[:, 1, 1] = cb
+    d[:, 0, 2] = s - sb
+    d[:, 1, 2] = 1.0 - c + cb
     k = 0.5 * math.pi - 2.0
-    d[:, 0, 3] = c - 1.0 - w * s - s * beta * k
-    d[:, 1, 3] = s - 1.0 + w * c + c * beta * k
+    d[:, 0, 3] = c - 1.0 - w * s - sb * k
+    d[:, 1, 3] = s - 1.0 + w * c + cb * k
     # u moves g by +-4Q/2pi (down the quadrant's mirrored half when odd).
     gu = np.where(odd, -1.0, 1.0) * (4.0 * quarter / TWO_PI)
     d[:, 0, 0] = -s * gu
     d[:, 1, 0] = c * gu
-    sx, sy = _QUADRANT_SX[qi], _QUADRANT_SY[qi]
-    d[:, 0, :] *= sx[:, None]
-    d[:, 1, :] *= sy[:, None]
-    return np.stack([sx * px, sy * py], axis=-1), d
+    d *= sxy[:, :, None]  # the quadrant's signs
+    return xy.copy(), d
 
 
 def rounded_rectangle_perimeter(a: float, b: float, rc: float) -> float:
