@@ -201,24 +201,28 @@ def _local_jac(shape: Shape, cone_model: str, d: int, sx: np.ndarray, phase: flo
     ``parts``: a box's :func:`rounded_rectangle_parts` at these arguments, if known."""
     s = omega * tau
     n = len(s)
-    out = np.zeros((n, 3, 2 + len(sx)))
     if shape is Shape.BOX:
+        # Filled as (coordinate, parameter, sample) and returned as its (n, 3, nl) view:
+        # contiguous rows here and in _Model.jac's product with the rotation.
+        out3 = np.zeros((3, 2 + len(sx), n))
         a, b = abs(sx[0]) + 1e-9, abs(sx[1]) + 1e-9
         frac = min(max(sx[2], 0.0), 1.0)
         rc = frac * min(a, b)
         xy, dxy = rounded_rectangle_jac(a, b, rc, phase + d * s, parts)
+        dt = dxy.transpose(2, 1, 0)  # (4, 2, n) by (u, a, b, rc), coordinate
         loc = np.concatenate([xy, (sx[3] * s)[:, None]], axis=-1)
-        out[:, :2, 0] = dxy[:, :, 0]
-        out[:, :2, 1] = d * dxy[:, :, 0] * tau[:, None]
-        out[:, 2, 1] = sx[3] * tau
+        out3[:2, 0] = dt[0]
+        out3[:2, 1] = d * dt[0] * tau
+        out3[2, 1] = sx[3] * tau
         # rc = frac * min(a, b): it follows the smaller half size, and frac inside [0, 1].
         sa, sb = (1.0 if sx[0] >= 0 else -1.0), (1.0 if sx[1] >= 0 else -1.0)
-        out[:, :2, 2] = sa * (dxy[:, :, 1] + (frac * dxy[:, :, 3] if a < b else 0.0))
-        out[:, :2, 3] = sb * (dxy[:, :, 2] + (frac * dxy[:, :, 3] if a >= b else 0.0))
+        out3[:2, 2] = sa * (dt[1] + (frac * dt[3] if a < b else 0.0))
+        out3[:2, 3] = sb * (dt[2] + (frac * dt[3] if a >= b else 0.0))
         if 0.0 < sx[2] < 1.0:
-            out[:, :2, 4] = min(a, b) * dxy[:, :, 3]
-        out[:, 2, 5] = s
-        return loc, out
+            out3[:2, 4] = min(a, b) * dt[3]
+        out3[2, 5] = s
+        return loc, out3.transpose(2, 0, 1)
+    out = np.zeros((n, 3, 2 + len(sx)))
     r, p = sx[0], sx[1]
     th = phase + d * s
     c, sn = np.cos(th), np.sin(th)
@@ -361,7 +365,11 @@ class _Model:
         jac[:, 2, : self.nrot] = ra[0] * rl[:, 1:2] - ra[1] * rl[:, 0:1]
         jac[:, :, self.nrot: k] = self.r0
         nl = dloc.shape[2]  # R @ dloc for every sample as one (3, 3) x (3, n * nl) product
-        jac[:, :, k:] = (rot @ dloc.transpose(1, 0, 2).reshape(3, n * nl)).reshape(3, n, nl).transpose(1, 0, 2)
+        dl = dloc.transpose(1, 2, 0)  # (3, nl, n): a view, if _local_jac filled it that way
+        if dl.flags.c_contiguous:  # (the product's columns in any order give the same values)
+            jac[:, :, k:] = (rot @ dl.reshape(3, nl * n)).reshape(3, nl, n).transpose(2, 0, 1)
+        else:
+            jac[:, :, k:] = (rot @ dloc.transpose(1, 0, 2).reshape(3, n * nl)).reshape(3, n, nl).transpose(1, 0, 2)
         return jac.reshape(3 * n, len(x))
 
     def positions(self, x: np.ndarray) -> np.ndarray:

@@ -294,7 +294,8 @@ def rounded_rectangle_jac(a: float, b: float, rc: float, u: np.ndarray,
         parts = _first_quadrant(a, b, rc, np.asarray(u, dtype=float))
     rc, quarter, qi, odd, beta, phi, c, s, px, py, sxy, xy = parts
     n = len(px)
-    d = np.empty((n, 2, 4))
+    dt = np.empty((4, 2, n))  # filled by rows (contiguous), returned as its (n, 2, 4) view
+    d = dt.transpose(2, 1, 0)
     w = 1.0 - phi
     sb, cb = s * beta, c * beta
     # At fixed g (the corner formulas, valid on the side and top too through the clip):
@@ -311,7 +312,7 @@ def rounded_rectangle_jac(a: float, b: float, rc: float, u: np.ndarray,
     gu = np.where(odd, -1.0, 1.0) * (4.0 * quarter / TWO_PI)
     d[:, 0, 0] = -s * gu
     d[:, 1, 0] = c * gu
-    d *= sxy[:, :, None]  # the quadrant's signs
+    dt *= sxy.T  # the quadrant's signs
     return xy.copy(), d
 
 
