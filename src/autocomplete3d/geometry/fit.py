@@ -251,6 +251,7 @@ def _local_jac(shape: Shape, cone_model: str, d: int, sx: np.ndarray, phase: flo
 
 _EYE3 = np.eye(3)
 _EYE3.flags.writeable = False
+_NEXT1, _NEXT2 = np.array([1, 2, 0]), np.array([2, 0, 1])  # cyclic successors of x, y, z
 
 
 def _right_jacobian(w: np.ndarray) -> np.ndarray:
@@ -360,9 +361,9 @@ class _Model:
         # d(R L)/dw_j = R ((J_r e_j) x L) = (R J_r e_j) x (R L), all j at once.
         ra = rot @ jr[:, : self.nrot]  # (3, nrot)
         rl = loc @ rot.T
-        jac[:, 0, : self.nrot] = ra[1] * rl[:, 2:3] - ra[2] * rl[:, 1:2]
-        jac[:, 1, : self.nrot] = ra[2] * rl[:, 0:1] - ra[0] * rl[:, 2:3]
-        jac[:, 2, : self.nrot] = ra[0] * rl[:, 1:2] - ra[1] * rl[:, 0:1]
+        # All three components at once: (a x l)_i = a_{i+1} l_{i+2} - a_{i+2} l_{i+1}.
+        jac[:, :, : self.nrot] = (ra[_NEXT1][None] * rl[:, _NEXT2, None]
+                                  - ra[_NEXT2][None] * rl[:, _NEXT1, None])
         jac[:, :, self.nrot: k] = self.r0
         nl = dloc.shape[2]  # R @ dloc for every sample as one (3, 3) x (3, n * nl) product
         dl = dloc.transpose(1, 2, 0)  # (3, nl, n): a view, if _local_jac filled it that way
@@ -627,20 +628,33 @@ def correlation_length(res: np.ndarray) -> float:
     return float(min(max(1.0 + 2.0 * ac[1:k].sum(), 1.0), n))
 
 
-def _penalised(fun, jac, rows: dict[int, float], nx: int):
-    """``fun``/``jac`` with rows ``w_j * x_j`` appended: holds ``x_j`` near 0 (weight ``w_j``)."""
+def _with_rows(fun, jac, extra: list):
+    """``fun``/``jac`` with the rows of each ``(f_rows, j_rows)`` in ``extra`` appended, in
+    order (one concatenation per call, however many priors)."""
+    if not extra:
+        return fun, jac
+
+    def f(p):
+        return np.concatenate([fun(p)] + [fr(p) for fr, _ in extra])
+
+    def j(p):
+        return np.vstack([jac(p)] + [jr(p) for _, jr in extra])
+
+    return f, j
+
+
+def _penalty_rows(rows: dict[int, float], nx: int):
+    """Rows ``w_j * x_j`` (and their Jacobian): hold ``x_j`` near 0 (weight ``w_j``)."""
     idx = np.array(sorted(rows), dtype=int)
     w = np.array([rows[j] for j in idx])
     jp = np.zeros((len(idx), nx))
     jp[np.arange(len(idx)), idx] = w
+    return (lambda p: w * p[idx]), (lambda p: jp)
 
-    def f(p):
-        return np.concatenate([fun(p), w * p[idx]])
 
-    def j(p):
-        return np.vstack([jac(p), jp])
-
-    return f, j
+def _penalised(fun, jac, rows: dict[int, float], nx: int):
+    """``fun``/``jac`` with rows ``w_j * x_j`` appended: holds ``x_j`` near 0 (weight ``w_j``)."""
+    return _with_rows(fun, jac, [_penalty_rows(rows, nx)])
 
 
 def _size_of(shape: Shape, x: np.ndarray, nrot: int) -> float:
@@ -666,14 +680,14 @@ def _same_basin(m: _Model, x0: np.ndarray, rot: np.ndarray, origin: np.ndarray, 
     return True
 
 
-def _tilt_prior(m: _Model, fun, jac, up: np.ndarray, w: float):
-    """``fun``/``jac`` with rows ``w (I - up up^T) axis`` appended: ``w sin(tilt)`` in norm."""
+def _tilt_rows(m: _Model, up: np.ndarray, w: float):
+    """Rows ``w (I - up up^T) axis`` (``w sin(tilt)`` in norm) and their Jacobian."""
     proj = np.eye(3) - np.outer(up, up)
     nrot = m.nrot
 
     def f(p):
         rot, _ = m.frame(p)
-        return np.concatenate([fun(p), w * (proj @ rot[:, 2])])
+        return w * (proj @ rot[:, 2])
 
     def j(p):
         rot, _ = m.frame(p)
@@ -682,25 +696,35 @@ def _tilt_prior(m: _Model, fun, jac, up: np.ndarray, w: float):
         for k in range(nrot):  # d(R e_z)/dw_k = R ((J_r e_k) x e_z)
             a = jr[:, k]
             rows[:, k] = w * (proj @ (rot @ np.array([a[1], -a[0], 0.0])))
-        return np.vstack([jac(p), rows])
+        return rows
+
+    return f, j
+
+
+def _tilt_prior(m: _Model, fun, jac, up: np.ndarray, w: float):
+    """``fun``/``jac`` with rows ``w (I - up up^T) axis`` appended: ``w sin(tilt)`` in norm."""
+    return _with_rows(fun, jac, [_tilt_rows(m, up, w)])
+
+
+def _aspect_rows(m: _Model, w: float):
+    """The row ``w (|a| - |b|)`` (a box's two half sizes) and its Jacobian."""
+    ja = m.nrot + 5
+
+    def f(p):
+        return [w * (abs(p[ja]) - abs(p[ja + 1]))]
+
+    def j(p):
+        row = np.zeros((1, len(p)))
+        row[0, ja] = w * (1.0 if p[ja] >= 0 else -1.0)
+        row[0, ja + 1] = -w * (1.0 if p[ja + 1] >= 0 else -1.0)
+        return row
 
     return f, j
 
 
 def _aspect_prior(m: _Model, fun, jac, w: float):
     """``fun``/``jac`` with the row ``w (|a| - |b|)`` appended (a box's two half sizes)."""
-    ja = m.nrot + 5
-
-    def f(p):
-        return np.concatenate([fun(p), [w * (abs(p[ja]) - abs(p[ja + 1]))]])
-
-    def j(p):
-        row = np.zeros((1, len(p)))
-        row[0, ja] = w * (1.0 if p[ja] >= 0 else -1.0)
-        row[0, ja + 1] = -w * (1.0 if p[ja + 1] >= 0 else -1.0)
-        return np.vstack([jac(p), row])
-
-    return f, j
+    return _with_rows(fun, jac, [_aspect_rows(m, w)])
 
 
 # -- the fitter ---------------------------------------------------------------------------------
@@ -807,13 +831,14 @@ def fit_helix(
         aspect_w = 0.01 * err0 / (ASPECT_PRIOR_REL * max(_size_of(sh, x00, m0.nrot), 1e-6))
 
     def extras(m: _Model, fun, jac, hold, nx):
+        rows = []  # after the data: held parameters, the aspect's row, the tilt's 3
         if hold:
-            fun, jac = _penalised(fun, jac, hold, nx)
+            rows.append(_penalty_rows(hold, nx))
         if aspect_w > 0:
-            fun, jac = _aspect_prior(m, fun, jac, aspect_w)
+            rows.append(_aspect_rows(m, aspect_w))
         if tilt_w > 0:
-            fun, jac = _tilt_prior(m, fun, jac, up, tilt_w)
-        return fun, jac
+            rows.append(_tilt_rows(m, up, tilt_w))
+        return _with_rows(fun, jac, rows)
 
     def solve(m: _Model, x0: np.ndarray, hold: dict[int, float] | None = None,
               max_nfev: int | None = None):

@@ -126,9 +126,10 @@ def box_u_from_angle(a: float, b: float, rc: float, angle: np.ndarray) -> np.nda
         ec = c * cx + s * cy
         r = ec + np.sqrt(np.maximum(ec * ec - (cx * cx + cy * cy) + rc * rc, 0.0))
         phi = np.arctan2(r * s - cy, r * c - cx)
-    g_arc = l1 + rc * np.clip(phi, 0.0, half_pi)
+    # np.clip's values through minimum/maximum (cheaper calls; this runs per start and fit)
+    g_arc = l1 + rc * np.minimum(np.maximum(phi, 0.0), half_pi)
     g = np.where(side, g_side, np.where(top, g_top, g_arc))
-    alpha = np.clip(g / quarter, 0.0, 1.0)
+    alpha = np.minimum(np.maximum(g / quarter, 0.0), 1.0)
     alpha = np.where(odd, 1.0 - alpha, alpha)
     return np.mod((q + alpha) * half_pi, TWO_PI)
 
