@@ -518,7 +518,7 @@ def completion_spread(model: _Model, x: np.ndarray, jac: np.ndarray, fun_data: n
     omega = float(x[k + 1])
     if not (abs(omega) > 1e-9 and size_m > 0):
         return math.inf
-    free = np.setdiff1d(np.arange(jac.shape[1]), np.asarray(fixed, dtype=int))
+    free = np.array([j for j in range(jac.shape[1]) if j not in fixed], dtype=int)  # sorted
     jac = jac[:, free]
     m, n = jac.shape
     sigma2 = float(fun_data @ fun_data) / max(len(fun_data) - n, 1)
@@ -905,6 +905,7 @@ def fit_helix(
         r, ne = solve(m, r.x)
         nfev += ne
     held: tuple[str, ...] = ()
+    res = corr = None
     if evidence > 0:
         # Drift mistaken for a climb or a taper: keep the pitch (and a cone's slope) only if
         # it stands out of the pilot's wander, judged with the residuals' correlation length.
@@ -949,8 +950,10 @@ def fit_helix(
     # fixed (their penalty rows come first after the data's).
     n_prior = (3 if tilt_w > 0 else 0) + (1 if aspect_w > 0 else 0)
     jac_post = np.vstack([r.jac[:n3], r.jac[len(r.fun) - n_prior:]]) if n_prior else r.jac[:n3]
-    spread = completion_spread(m, r.x, jac_post, r.fun[:n3],
-                               correlation_length(r.fun[:n3].reshape(-1, 3)), params.size_m,
+    res_w = r.fun[:n3].reshape(-1, 3)  # the solver's (weighted) residuals
+    if res is None or not np.array_equal(res_w, res):  # else the evidence test's, unchanged
+        corr = correlation_length(res_w)
+    spread = completion_spread(m, r.x, jac_post, r.fun[:n3], corr, params.size_m,
                                fixed=tuple(names.index(h) for h in held))
     return finish(sh, params, r.x, resid, r.jac[:n3], x_all, r.cost, r.success, r.message, nfev,
                   names, method, loss, config, fun_w=r.fun[:n3], completion_std_rel=spread)

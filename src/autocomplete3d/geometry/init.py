@@ -38,7 +38,7 @@ def circle_fit_hyper(xy: np.ndarray) -> tuple[float, float, float]:
     Returns ``(cx, cy, r)`` in m. Unbiased to second order on short arcs, unlike Kasa.
     Raises ``ValueError`` when the points are collinear (no finite circle).
     """
-    mean = xy.mean(axis=0)
+    mean = xy.sum(axis=0) / len(xy)  # xy.mean(axis=0)'s value, for less
     x, y = (xy - mean).T
     z = x * x + y * y
     zm = float(z.mean())
@@ -51,8 +51,7 @@ def circle_fit_hyper(xy: np.ndarray) -> tuple[float, float, float]:
     )
     vals, vecs = np.linalg.eig(n_inv @ m)
     vals = vals.real
-    order = np.argsort(np.where(vals >= -1e-10 * abs(vals).max(), vals, np.inf))
-    a = vecs[:, order[0]].real
+    a = vecs[:, int(np.argmin(np.where(vals >= -1e-10 * abs(vals).max(), vals, np.inf)))].real
     if abs(a[0]) < 1e-12 * np.linalg.norm(a):
         raise ValueError("circle fit: points are collinear")
     cx, cy = -a[1] / (2 * a[0]), -a[2] / (2 * a[0])
