@@ -194,24 +194,28 @@ def _local_jac(shape: Shape, cone_model: str, d: int, sx: np.ndarray, phase: flo
     ``parts``: a box's :func:`rounded_rectangle_parts` at these arguments, if known."""
     s = omega * tau
     n = len(s)
-    out = np.zeros((n, 3, 2 + len(sx)))
     if shape is Shape.BOX:
+        # Filled as (coordinate, parameter, sample) and returned as its (n, 3, nl) view:
+        # contiguous rows here and in _Model.jac's product with the rotation.
+        out3 = np.zeros((3, 2 + len(sx), n))
         a, b = abs(sx[0]) + 1e-9, abs(sx[1]) + 1e-9
         frac = min(max(sx[2], 0.0), 1.0)
         rc = frac * min(a, b)
         xy, dxy = rounded_rectangle_jac(a, b, rc, phase + d * s, parts)
+        dt = dxy.transpose(2, 1, 0)  # (4, 2, n) by (u, a, b, rc), coordinate
         loc = np.concatenate([xy, (sx[3] * s)[:, None]], axis=-1)
-        out[:, :2, 0] = dxy[:, :, 0]
-        out[:, :2, 1] = d * dxy[:, :, 0] * tau[:, None]
-        out[:, 2, 1] = sx[3] * tau
+        out3[:2, 0] = dt[0]
+        out3[:2, 1] = d * dt[0] * tau
+        out3[2, 1] = sx[3] * tau
         # rc = frac * min(a, b): it follows the smaller half size, and frac inside [0, 1].
         sa, sb = (1.0 if sx[0] >= 0 else -1.0), (1.0 if sx[1] >= 0 else -1.0)
-        out[:, :2, 2] = sa * (dxy[:, :, 1] + (frac * dxy[:, :, 3] if a < b else 0.0))
-        out[:, :2, 3] = sb * (dxy[:, :, 2] + (frac * dxy[:, :, 3] if a >= b else 0.0))
+        out3[:2, 2] = sa * (dt[1] + (frac * dt[3] if a < b else 0.0))
+        out3[:2, 3] = sb * (dt[2] + (frac * dt[3] if a >= b else 0.0))
         if 0.0 < sx[2] < 1.0:
-            out[:, :2, 4] = min(a, b) * dxy[:, :, 3]
-        out[:, 2, 5] = s
-        return loc, out
+            out3[:2, 4] = min(a, b) * dt[3]
+        out3[2, 5] = s
+        return loc, out3.transpose(2, 0, 1)
+    out = np.zeros((n, 3, 2 + len(sx)))
     r, p = sx[0], sx[1]
     th = phase + d * s
     c, sn = np.cos(th), np.sin(th)
@@ -238,13 +242,18 @@ def _local_jac(shape: Shape, cone_model: str, d: int, sx: np.ndarray, phase: flo
     return loc, out
 
 
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
+_NEXT1, _NEXT2 = np.array([1, 2, 0]), np.array([2, 0, 1])  # cyclic successors of x, y, z
+
+
 def _right_jacobian(w: np.ndarray) -> np.ndarray:
     """SO(3) right Jacobian: d exp(w + dw) = exp(w) exp(J_r(w) dw)."""
-    th = float(np.linalg.norm(w))
+    th = float(np.sqrt(w @ w))  # np.linalg.norm's value, without its overhead
     k = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
     if th < 1e-6:
-        return np.eye(3) - 0.5 * k + (k @ k) / 6.0
-    return np.eye(3) - (1 - math.cos(th)) / th**2 * k + (th - math.sin(th)) / th**3 * (k @ k)
+        return _EYE3 - 0.5 * k + (k @ k) / 6.0
+    return _EYE3 - (1 - math.cos(th)) / th**2 * k + (th - math.sin(th)) / th**3 * (k @ k)
 
 
 class _Model:
@@ -254,6 +263,10 @@ class _Model:
         self.shape, self.cone_model, self.tau = shape, cone_model, tau
         self.r0, self.d = guess.rotation, guess.direction
         self.nrot = len(_PREFIX[shape])
+        # Caches keyed by the bytes of the parameters they depend on: SciPy asks for the
+        # residuals and the Jacobian at one x, and the priors for the frame again.
+        self._frame_key = self._tr_key = self._parts_key = None
+        self._rot = self._tr = self._jr = self._parts = None
 
     def with_tau(self, tau: np.ndarray) -> _Model:
         """The same model (frame, direction) at other sample parameters ``tau`` (n,)."""
@@ -295,13 +308,17 @@ class _Model:
                                g.shape_params])
 
     def frame(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        key = x[: self.nrot].tobytes()
-        if getattr(self, "_frame_key", None) != key:  # fun and jac come in pairs at one x
+        nrot = self.nrot
+        key = x[: nrot].tobytes()
+        if self._frame_key != key:  # fun and jac come in pairs at one x
             w = np.zeros(3)
-            w[: self.nrot] = x[: self.nrot]
+            w[: nrot] = x[: nrot]
             self._frame_key, self._rot = key, self.r0 @ rotation_from_rotvec(w)
             self._jr = None
-        return self._rot, self.r0 @ x[self.nrot: self.nrot + 3]
+        key = x[nrot: nrot + 3].tobytes()
+        if self._tr_key != key:
+            self._tr_key, self._tr = key, self.r0 @ x[nrot: nrot + 3]
+        return self._rot, self._tr
 
     def right_jacobian(self, x: np.ndarray) -> np.ndarray:
         """:func:`_right_jacobian` of the rotation part of ``x`` (cached with the frame)."""
@@ -316,7 +333,7 @@ class _Model:
         """A box's :func:`rounded_rectangle_parts` at ``x`` (cached: fun, then jac, at one x)."""
         k = self.nrot + 3
         key = x[k:].tobytes()
-        if getattr(self, "_parts_key", None) != key:
+        if self._parts_key != key:
             sx = x[k + 2:]
             a, b = abs(sx[0]) + 1e-9, abs(sx[1]) + 1e-9
             rc = min(max(sx[2], 0.0), 1.0) * min(a, b)
@@ -337,12 +354,16 @@ class _Model:
         # d(R L)/dw_j = R ((J_r e_j) x L) = (R J_r e_j) x (R L), all j at once.
         ra = rot @ jr[:, : self.nrot]  # (3, nrot)
         rl = loc @ rot.T
-        jac[:, 0, : self.nrot] = ra[1] * rl[:, 2:3] - ra[2] * rl[:, 1:2]
-        jac[:, 1, : self.nrot] = ra[2] * rl[:, 0:1] - ra[0] * rl[:, 2:3]
-        jac[:, 2, : self.nrot] = ra[0] * rl[:, 1:2] - ra[1] * rl[:, 0:1]
+        # All three components at once: (a x l)_i = a_{i+1} l_{i+2} - a_{i+2} l_{i+1}.
+        jac[:, :, : self.nrot] = (ra[_NEXT1][None] * rl[:, _NEXT2, None]
+                                  - ra[_NEXT2][None] * rl[:, _NEXT1, None])
         jac[:, :, self.nrot: k] = self.r0
         nl = dloc.shape[2]  # R @ dloc for every sample as one (3, 3) x (3, n * nl) product
-        jac[:, :, k:] = (rot @ dloc.transpose(1, 0, 2).reshape(3, n * nl)).reshape(3, n, nl).transpose(1, 0, 2)
+        dl = dloc.transpose(1, 2, 0)  # (3, nl, n): a view, if _local_jac filled it that way
+        if dl.flags.c_contiguous:  # (the product's columns in any order give the same values)
+            jac[:, :, k:] = (rot @ dl.reshape(3, nl * n)).reshape(3, nl, n).transpose(2, 0, 1)
+        else:
+            jac[:, :, k:] = (rot @ dloc.transpose(1, 0, 2).reshape(3, n * nl)).reshape(3, n, nl).transpose(1, 0, 2)
         return jac.reshape(3 * n, len(x))
 
     def positions(self, x: np.ndarray) -> np.ndarray:
@@ -490,7 +511,7 @@ def completion_spread(model: _Model, x: np.ndarray, jac: np.ndarray, fun_data: n
     omega = float(x[k + 1])
     if not (abs(omega) > 1e-9 and size_m > 0):
         return math.inf
-    free = np.setdiff1d(np.arange(jac.shape[1]), np.asarray(fixed, dtype=int))
+    free = np.array([j for j in range(jac.shape[1]) if j not in fixed], dtype=int)  # sorted
     jac = jac[:, free]
     m, n = jac.shape
     sigma2 = float(fun_data @ fun_data) / max(len(fun_data) - n, 1)
@@ -600,20 +621,33 @@ def correlation_length(res: np.ndarray) -> float:
     return float(min(max(1.0 + 2.0 * ac[1:k].sum(), 1.0), n))
 
 
-def _penalised(fun, jac, rows: dict[int, float], nx: int):
-    """``fun``/``jac`` with rows ``w_j * x_j`` appended: holds ``x_j`` near 0 (weight ``w_j``)."""
+def _with_rows(fun, jac, extra: list):
+    """``fun``/``jac`` with the rows of each ``(f_rows, j_rows)`` in ``extra`` appended, in
+    order (one concatenation per call, however many priors)."""
+    if not extra:
+        return fun, jac
+
+    def f(p):
+        return np.concatenate([fun(p)] + [fr(p) for fr, _ in extra])
+
+    def j(p):
+        return np.vstack([jac(p)] + [jr(p) for _, jr in extra])
+
+    return f, j
+
+
+def _penalty_rows(rows: dict[int, float], nx: int):
+    """Rows ``w_j * x_j`` (and their Jacobian): hold ``x_j`` near 0 (weight ``w_j``)."""
     idx = np.array(sorted(rows), dtype=int)
     w = np.array([rows[j] for j in idx])
     jp = np.zeros((len(idx), nx))
     jp[np.arange(len(idx)), idx] = w
+    return (lambda p: w * p[idx]), (lambda p: jp)
 
-    def f(p):
-        return np.concatenate([fun(p), w * p[idx]])
 
-    def j(p):
-        return np.vstack([jac(p), jp])
-
-    return f, j
+def _penalised(fun, jac, rows: dict[int, float], nx: int):
+    """``fun``/``jac`` with rows ``w_j * x_j`` appended: holds ``x_j`` near 0 (weight ``w_j``)."""
+    return _with_rows(fun, jac, [_penalty_rows(rows, nx)])
 
 
 def _size_of(shape: Shape, x: np.ndarray, nrot: int) -> float:
@@ -639,14 +673,14 @@ def _same_basin(m: _Model, x0: np.ndarray, rot: np.ndarray, origin: np.ndarray, 
     return True
 
 
-def _tilt_prior(m: _Model, fun, jac, up: np.ndarray, w: float):
-    """``fun``/``jac`` with rows ``w (I - up up^T) axis`` appended: ``w sin(tilt)`` in norm."""
+def _tilt_rows(m: _Model, up: np.ndarray, w: float):
+    """Rows ``w (I - up up^T) axis`` (``w sin(tilt)`` in norm) and their Jacobian."""
     proj = np.eye(3) - np.outer(up, up)
     nrot = m.nrot
 
     def f(p):
         rot, _ = m.frame(p)
-        return np.concatenate([fun(p), w * (proj @ rot[:, 2])])
+        return w * (proj @ rot[:, 2])
 
     def j(p):
         rot, _ = m.frame(p)
@@ -655,25 +689,35 @@ def _tilt_prior(m: _Model, fun, jac, up: np.ndarray, w: float):
         for k in range(nrot):  # d(R e_z)/dw_k = R ((J_r e_k) x e_z)
             a = jr[:, k]
             rows[:, k] = w * (proj @ (rot @ np.array([a[1], -a[0], 0.0])))
-        return np.vstack([jac(p), rows])
+        return rows
+
+    return f, j
+
+
+def _tilt_prior(m: _Model, fun, jac, up: np.ndarray, w: float):
+    """``fun``/``jac`` with rows ``w (I - up up^T) axis`` appended: ``w sin(tilt)`` in norm."""
+    return _with_rows(fun, jac, [_tilt_rows(m, up, w)])
+
+
+def _aspect_rows(m: _Model, w: float):
+    """The row ``w (|a| - |b|)`` (a box's two half sizes) and its Jacobian."""
+    ja = m.nrot + 5
+
+    def f(p):
+        return [w * (abs(p[ja]) - abs(p[ja + 1]))]
+
+    def j(p):
+        row = np.zeros((1, len(p)))
+        row[0, ja] = w * (1.0 if p[ja] >= 0 else -1.0)
+        row[0, ja + 1] = -w * (1.0 if p[ja + 1] >= 0 else -1.0)
+        return row
 
     return f, j
 
 
 def _aspect_prior(m: _Model, fun, jac, w: float):
     """``fun``/``jac`` with the row ``w (|a| - |b|)`` appended (a box's two half sizes)."""
-    ja = m.nrot + 5
-
-    def f(p):
-        return np.concatenate([fun(p), [w * (abs(p[ja]) - abs(p[ja + 1]))]])
-
-    def j(p):
-        row = np.zeros((1, len(p)))
-        row[0, ja] = w * (1.0 if p[ja] >= 0 else -1.0)
-        row[0, ja + 1] = -w * (1.0 if p[ja + 1] >= 0 else -1.0)
-        return np.vstack([jac(p), row])
-
-    return f, j
+    return _with_rows(fun, jac, [_aspect_rows(m, w)])
 
 
 # -- the fitter ---------------------------------------------------------------------------------
@@ -780,13 +824,14 @@ def fit_helix(
         aspect_w = 0.01 * err0 / (ASPECT_PRIOR_REL * max(_size_of(sh, x00, m0.nrot), 1e-6))
 
     def extras(m: _Model, fun, jac, hold, nx):
+        rows = []  # after the data: held parameters, the aspect's row, the tilt's 3
         if hold:
-            fun, jac = _penalised(fun, jac, hold, nx)
+            rows.append(_penalty_rows(hold, nx))
         if aspect_w > 0:
-            fun, jac = _aspect_prior(m, fun, jac, aspect_w)
+            rows.append(_aspect_rows(m, aspect_w))
         if tilt_w > 0:
-            fun, jac = _tilt_prior(m, fun, jac, up, tilt_w)
-        return fun, jac
+            rows.append(_tilt_rows(m, up, tilt_w))
+        return _with_rows(fun, jac, rows)
 
     def solve(m: _Model, x0: np.ndarray, hold: dict[int, float] | None = None,
               max_nfev: int | None = None):
@@ -853,6 +898,7 @@ def fit_helix(
         r, ne = solve(m, r.x)
         nfev += ne
     held: tuple[str, ...] = ()
+    res = corr = None
     if evidence > 0:
         # Drift mistaken for a climb or a taper: keep the pitch (and a cone's slope) only if
         # it stands out of the pilot's wander, judged with the residuals' correlation length.
@@ -897,8 +943,10 @@ def fit_helix(
     # fixed (their penalty rows come first after the data's).
     n_prior = (3 if tilt_w > 0 else 0) + (1 if aspect_w > 0 else 0)
     jac_post = np.vstack([r.jac[:n3], r.jac[len(r.fun) - n_prior:]]) if n_prior else r.jac[:n3]
-    spread = completion_spread(m, r.x, jac_post, r.fun[:n3],
-                               correlation_length(r.fun[:n3].reshape(-1, 3)), params.size_m,
+    res_w = r.fun[:n3].reshape(-1, 3)  # the solver's (weighted) residuals
+    if res is None or not np.array_equal(res_w, res):  # else the evidence test's, unchanged
+        corr = correlation_length(res_w)
+    spread = completion_spread(m, r.x, jac_post, r.fun[:n3], corr, params.size_m,
                                fixed=tuple(names.index(h) for h in held))
     return finish(sh, params, r.x, resid, r.jac[:n3], x_all, r.cost, r.success, r.message, nfev,
                   names, method, loss, config, fun_w=r.fun[:n3], completion_std_rel=spread)
