@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from autocomplete3d.geometry.frames import rotation_from_rotvec
+from autocomplete3d.geometry.frames import _EYE3, rotation_from_rotvec
 from autocomplete3d.geometry.helices import (
     TWO_PI,
     HelixParams,
@@ -242,8 +242,6 @@ def _local_jac(shape: Shape, cone_model: str, d: int, sx: np.ndarray, phase: flo
     return loc, out
 
 
-_EYE3 = np.eye(3)
-_EYE3.flags.writeable = False
 _NEXT1, _NEXT2 = np.array([1, 2, 0]), np.array([2, 0, 1])  # cyclic successors of x, y, z
 
 
@@ -645,11 +643,6 @@ def _penalty_rows(rows: dict[int, float], nx: int):
     return (lambda p: w * p[idx]), (lambda p: jp)
 
 
-def _penalised(fun, jac, rows: dict[int, float], nx: int):
-    """``fun``/``jac`` with rows ``w_j * x_j`` appended: holds ``x_j`` near 0 (weight ``w_j``)."""
-    return _with_rows(fun, jac, [_penalty_rows(rows, nx)])
-
-
 def _size_of(shape: Shape, x: np.ndarray, nrot: int) -> float:
     """Orbit size (m) of a raw parameter vector: radius, or a box's mean half size."""
     j = nrot + 5  # first shape parameter: radius, or box half size a (then b)
@@ -694,11 +687,6 @@ def _tilt_rows(m: _Model, up: np.ndarray, w: float):
     return f, j
 
 
-def _tilt_prior(m: _Model, fun, jac, up: np.ndarray, w: float):
-    """``fun``/``jac`` with rows ``w (I - up up^T) axis`` appended: ``w sin(tilt)`` in norm."""
-    return _with_rows(fun, jac, [_tilt_rows(m, up, w)])
-
-
 def _aspect_rows(m: _Model, w: float):
     """The row ``w (|a| - |b|)`` (a box's two half sizes) and its Jacobian."""
     ja = m.nrot + 5
@@ -713,11 +701,6 @@ def _aspect_rows(m: _Model, w: float):
         return row
 
     return f, j
-
-
-def _aspect_prior(m: _Model, fun, jac, w: float):
-    """``fun``/``jac`` with the row ``w (|a| - |b|)`` appended (a box's two half sizes)."""
-    return _with_rows(fun, jac, [_aspect_rows(m, w)])
 
 
 # -- the fitter ---------------------------------------------------------------------------------
