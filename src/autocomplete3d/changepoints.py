@@ -488,11 +488,10 @@ def _ema_scan(x: np.ndarray, keep: np.ndarray) -> np.ndarray:
     steps with products of factors in [0, 1] (no division, so no overflow on long gaps).
     Equal to the sequential loop up to rounding (~1e-15 relative).
     """
-    a = np.array(keep, dtype=float)
-    b = (1.0 - a)[:, None] * x if x.ndim == 2 else (1.0 - a) * x
+    a = np.array(keep, dtype=float).reshape(len(x), *([1] * (x.ndim - 1)))
+    b = (1.0 - a) * x
     a[0] = 0.0
     b[0] = x[0]
-    a = a[:, None] if x.ndim == 2 else a
     step = 1
     while step < len(x):
         b[step:] = a[step:] * b[:-step] + b[step:]

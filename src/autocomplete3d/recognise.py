@@ -311,9 +311,7 @@ def _prepare(t, v, config: RecogniserConfig) -> _Prepared:
 
     t = np.asarray(t, dtype=float).reshape(-1)
     v = np.asarray(v, dtype=float)
-    if v.ndim != 2 or v.shape[1] != 3 or len(v) != len(t):
-        raise ValueError(f"v must be (n, 3) with n = len(t) = {len(t)}; got {v.shape}")
-    keep = accepted_mask(t, v, config.max_speed_mps)
+    keep = accepted_mask(t, v, config.max_speed_mps)  # checks v is (n, 3)
     ta, va = t[keep], v[keep]
     detector = DETECTORS[config.detector](max_speed_mps=config.max_speed_mps)
     found = detect_turns(detector, ta, va) if config.detector == "turn" else detect(detector, ta, va)
