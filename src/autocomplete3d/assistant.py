@@ -580,9 +580,6 @@ class Assistant:
             fitted[s] = Assistant._fit(s, gen, tt, pp, t_tail)
             if _wandering(fitted[s].fit):
                 break  # the path strays far from the round orbit: no other model pins it
-        if len(fitted) == 1 and len(shapes) > 1:
-            only = next(iter(fitted.values()))
-            return replace(only, round_of=tuple(shapes))
         shape, fit = round_choice({s: f.fit for s, f in fitted.items()})
         best = fitted[shape] if shape in fitted else None
         if best is None or best.fit is not fit:  # the cylinder flown as the untapered cone
@@ -627,9 +624,7 @@ class Assistant:
             except Exception as exc:  # noqa: BLE001 - a failed fit is a refusal, not a crash
                 logger.warning("background fit failed: %s", exc)
                 res = None
-            asked = res.round_of if res is not None and res.round_of else (
-                res.shape if res is not None else None)
-            if res is not None and res.gen == self._gen and asked == what:
+            if res is not None and res.gen == self._gen and (res.round_of or res.shape) == what:
                 done = res
         if self._future is None and t - self._fit_t >= interval_s:
             self._fit_t = t
