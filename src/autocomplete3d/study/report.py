@@ -251,12 +251,13 @@ def _pct(v: Any) -> str:
 def render_markdown(summary: Mapping[str, Any], figures: Sequence[str] = ()) -> str:
     """The ``report.md`` text of ``summary`` (from :func:`analyse`)."""
     meta = summary.get("meta", {})
+    config = meta.get("config") or {}
     human = summary.get("kind") == "human"
     L: list[str] = []
     who = "human participants" if human else "SIMULATED pilots (not people)"
     L += [f"# 3D Autocomplete study: {who}", ""]
     if not human:
-        style = (meta.get("config") or {}).get("pilot_style")
+        style = config.get("pilot_style")
         how = {
             "intermittent": "*intermittent* pilots: like people tracking a moving target, "
                             "they re-aim their correction in discrete moves every 0.45-1 s, "
@@ -280,7 +281,7 @@ def render_markdown(summary: Mapping[str, Any], figures: Sequence[str] = ()) -> 
             facts.append(f"{k} {meta[k]}")
     L += ["; ".join(facts) + ".", ""]
     L += _method_lines()
-    noise = (meta.get("config") or {}).get("common_noise")
+    noise = config.get("common_noise")
     if not human and noise is not None:
         L[-1:] = ["- Both conditions of a trial fly with the same flight seed (common random "
                   "numbers): the pilot's tremor, misjudgements and gusts are the same, so the "
@@ -288,7 +289,7 @@ def render_markdown(summary: Mapping[str, Any], figures: Sequence[str] = ()) -> 
                   "the assistant's." if noise else "- Each condition of a trial flies with "
                   "its own flight seed (`--independent-noise`): differences include chance.",
                   ""]
-    rounds = (meta.get("config") or {}).get("round_offers")
+    rounds = config.get("round_offers")
     if not human and rounds is not None:
         L[-1:] = ["- Round-orbit offers " + (
             "on: while the recogniser cannot tell a cylinder from a cone, the better of the "
