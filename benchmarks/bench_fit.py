@@ -114,8 +114,7 @@ def make_cases(n_per_class: int, seed: int, style: str = "steady"):
                 continue
             phi0 = float(f.orbit_angle[i])
             intended = task.intended_path(np.linspace(phi0, phi0 + 2 * math.pi, 3000))
-            loc = prim.pose.local_from_world(intended)
-            radius = float(np.mean(np.hypot(loc[:, 0], loc[:, 1])))
+            radius = task.mean_axis_distance_m(intended)
             cases.append((shape, f.t[: i + 1], f.position[: i + 1], intended, radius,
                           str(pilot.skill)))
             made += 1

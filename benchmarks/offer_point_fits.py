@@ -33,8 +33,7 @@ import numpy as np
 def _intended(task, phi0: float) -> tuple[np.ndarray, float, float]:
     rest = 1.0 - phi0 / task.total_angle_rad
     intended = task.intended_path(np.linspace(phi0, phi0 + 2 * math.pi * rest, 2000))
-    local = task.primitive.pose.local_from_world(intended)
-    return intended, float(np.mean(np.hypot(local[:, 0], local[:, 1]))), rest
+    return intended, task.mean_axis_distance_m(intended), rest
 
 
 def _circle_completion(x: np.ndarray, cx: float, cy: float, r: float, rest: float) -> np.ndarray:

@@ -59,6 +59,14 @@ def test_intended_path_keeps_the_standoff_and_its_angles(kind, tilted):
     assert abs(gaps.sum() - task.path_length_m()) < 0.01
 
 
+@pytest.mark.parametrize("tilted", [False, True])
+def test_mean_axis_distance_of_a_cylinder_orbit_is_radius_plus_standoff(tilted):
+    prim = _small("cylinder", tilted)
+    task = OrbitTask(prim, 1, 1, 1.7, 0.4, 1.0, 1.5, 1.0)
+    path = task.intended_path(np.linspace(0.0, task.total_angle_rad, 400))
+    assert task.mean_axis_distance_m(path) == pytest.approx(prim.radius + 1.7, abs=1e-9)
+
+
 def test_orbit_task_rejects_bad_values():
     prim = _small("cylinder", False)
     with pytest.raises(ValueError, match="direction"):

@@ -260,6 +260,12 @@ class OrbitTask:
         rel[0] = (rel[0] + math.pi) % _TWO_PI - math.pi
         return np.unwrap(rel)
 
+    def mean_axis_distance_m(self, points) -> float:
+        """Mean distance (m) of world points (n, 3) from the primitive's axis: the radius
+        the completion error is measured against."""
+        local = self.primitive.pose.local_from_world(np.asarray(points, dtype=float))
+        return float(np.mean(np.hypot(local[:, 0], local[:, 1])))
+
     def local_height(self, points) -> np.ndarray:
         """Height along the axis (n,) m of world points (n, 3)."""
         return self.primitive.pose.local_from_world(np.asarray(points, dtype=float))[:, 2]

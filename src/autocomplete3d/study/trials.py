@@ -254,9 +254,8 @@ def flown_completion_error(task, positions: np.ndarray, auto: np.ndarray) -> flo
     lo, hi = float(span.min()), float(span.max())
     n = max(int(abs(hi - lo) / (2 * math.pi) * 2000), 50)
     intended = task.intended_path(np.linspace(lo, hi, n))
-    local = task.primitive.pose.local_from_world(intended)
-    radius = float(np.mean(np.hypot(local[:, 0], local[:, 1])))
-    return float(completion_error(np.asarray(positions)[auto], intended, radius))
+    return float(completion_error(np.asarray(positions)[auto], intended,
+                                  task.mean_axis_distance_m(intended)))
 
 
 def _fly_assisted(spec: TrialSpec, pilot, config: StudyConfig, vehicle,
