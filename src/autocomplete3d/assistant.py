@@ -537,21 +537,21 @@ class Assistant:
 
     @staticmethod
     def _fit(shape: Shape, gen: int, tt: np.ndarray, pp: np.ndarray,
-             t_tail: float | None = None) -> _Fitted:
+             t_tail: float | None = None, **fit_kw: Any) -> _Fitted:
         """Fit ``shape`` to a motion (the expensive part of planning; pure, thread-safe).
 
         If the whole motion does not fit reliably and ``t_tail`` is given, the part from
         ``t_tail`` on is fitted too, and used if it does: a motion that began with a
         transition (climbing from the previous orbit to this one, consecutive motions) is not
         a helix from its first sample. ``covered_rad`` is the angle of the whole motion round
-        the fit's axis either way.
+        the fit's axis either way. ``fit_kw`` go to :func:`~autocomplete3d.geometry.fit.fit_helix`.
         """
         from autocomplete3d.geometry.fit import fit_helix
         from autocomplete3d.suggest import display_orientation
 
         t_last = float(tt[-1]) if len(tt) else -math.inf
         try:
-            fit = fit_helix(tt, pp, shape)
+            fit = fit_helix(tt, pp, shape, **fit_kw)
             disp = display_orientation(pp)
         except ValueError as exc:
             fit, err = None, str(exc)
@@ -559,7 +559,7 @@ class Assistant:
             tail = tt >= t_tail
             if np.count_nonzero(tail) >= 10 and np.count_nonzero(~tail) > 0:
                 try:
-                    f2 = fit_helix(tt[tail], pp[tail], shape)
+                    f2 = fit_helix(tt[tail], pp[tail], shape, **fit_kw)
                     if f2.reliable:
                         fit = f2
                         disp = display_orientation(pp[tail])
@@ -574,10 +574,13 @@ class Assistant:
     def _fit_round(shapes: tuple[Shape, ...], gen: int, tt: np.ndarray, pp: np.ndarray,
                    t_tail: float | None = None) -> _Fitted:
         """Fit each of the round ``shapes`` and keep the label and fit :func:`round_choice`
-        picks (pure, thread-safe, like :meth:`_fit`)."""
+        picks (pure, thread-safe, like :meth:`_fit`). The cone's slope, where the data do not
+        show one, is held at 0 (not a cone's typical slope): that is the nested test of cone
+        against cylinder :func:`round_choice` reads."""
         fitted: dict[Shape, _Fitted] = {}
         for s in shapes:
-            fitted[s] = Assistant._fit(s, gen, tt, pp, t_tail)
+            kw = dict(cone_slope_prior=0.0) if s is Shape.CONE else {}
+            fitted[s] = Assistant._fit(s, gen, tt, pp, t_tail, **kw)
             if _wandering(fitted[s].fit):
                 break  # the path strays far from the round orbit: no other model pins it
         shape, fit = round_choice({s: f.fit for s, f in fitted.items()})

@@ -8,7 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from autocomplete3d.geometry.fit import correlation_length, fit_helix, subsample_by_arc_length
+from autocomplete3d.geometry.fit import (
+    CONE_SLOPE_PRIOR,
+    correlation_length,
+    fit_helix,
+    subsample_by_arc_length,
+)
 from autocomplete3d.geometry.helices import HelixParams
 from autocomplete3d.types import Shape
 
@@ -69,12 +74,34 @@ def test_a_clear_climb_is_kept(climb):
     assert abs(p.climb_per_rev_m - climb) < 0.35
 
 
+def _world_slope(p: HelixParams) -> float:
+    """A cone's ``dr/dz`` with z up (the fit's slope is along the helix's own +z)."""
+    return p.radius_slope * float(np.sign(p.rotation[2, 2]))
+
+
 def test_a_cone_does_not_widen_upwards_unless_told_the_world_has_no_up():
     t, x = _pilot_like(1.5, 7, radius_drift=0.5)  # radius grows as it climbs: pilot drift
     held = fit_helix(t, x, "cone")
-    assert held.params.radius_slope == 0.0
+    assert _world_slope(held.params) == pytest.approx(CONE_SLOPE_PRIOR)  # a cone's, narrowing
     free = fit_helix(t, x, "cone", up=None)
     assert free.params.radius_slope > 0.2
+
+
+@pytest.mark.parametrize("climb", [0.8, -0.8])
+def test_a_cone_slope_lost_in_the_wander_takes_the_prior_and_keeps_the_climb(climb):
+    """Over 200 deg a slow climb changes the radius by less than the standoff wander: the
+    slope is held at a cone's typical one (not 0, a cylinder), and the climb stays where the
+    fit with the slope free put it instead of being dragged by the radius trend."""
+    held = 0
+    for seed in range(4):
+        t, x = _pilot_like(climb, 60 + seed, wander_m=0.15, radius_drift=-0.35)
+        sel = t >= -9.0  # about 200 deg
+        p = fit_helix(t[sel], x[sel], "cone").params
+        if _world_slope(p) == pytest.approx(CONE_SLOPE_PRIOR):
+            held += 1
+            free = fit_helix(t[sel], x[sel], "cone", evidence=0.0).params
+            assert p.climb_per_rev_m == pytest.approx(free.climb_per_rev_m, abs=0.02)
+    assert held >= 2  # measured: 3 of 4 for either climb
 
 
 def test_a_clear_taper_is_kept():
@@ -107,7 +134,9 @@ def test_a_level_cone_fit_does_not_take_an_absurd_slope():
     slopes = [fit_helix(*_pilot_like(0.0, 40 + seed, wander_m=0.15), "cone").params.radius_slope
               for seed in range(3)]
     assert all(abs(k) <= fit_mod.MAX_CONE_SLOPE for k in slopes)
-    assert slopes[0] == 0.0  # measured: -6.0 without the bound
+    # measured: -6.0 without the bound; held, it takes a cone's typical slope
+    assert _world_slope(fit_helix(*_pilot_like(0.0, 40, wander_m=0.15), "cone").params) \
+        == pytest.approx(CONE_SLOPE_PRIOR)
 
 
 def test_up_must_be_a_vector():

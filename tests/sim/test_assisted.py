@@ -218,10 +218,12 @@ def test_consecutive_motions_round_a_tree(make_recogniser):
     # (The shipped model first calls the trunk a cone at p = 0.62: rejected, not accepted.)
     acc = [e for e in f.events if e.kind == EventKind.ACCEPTED]
     done = [e for e in f.events if e.kind == EventKind.COMPLETED]
-    assert len(acc) == 2 and len(done) == 2, f.event_kinds()
+    # The crown's first fit is unreliable (shown only because of offer_unreliable): its
+    # completion may fall short of the crown's revolution, which is then offered again.
+    assert len(acc) == len(done) >= 2, f.event_kinds()
     t_second = f.t[f.task_starts[1]]
     assert done[0].t <= t_second < acc[1].t  # one motion, then the next
-    assert "cylinder" in acc[0].reason and "cone" in acc[1].reason
+    assert "cylinder" in acc[0].reason and all("cone" in a.reason for a in acc[1:])
     for i, task in enumerate(f.tasks):
         sl = f.task_slice(i)
         assert task.orbit_angle(f.position[sl]).max() >= 0.9 * 2 * math.pi

@@ -51,7 +51,8 @@ def geometric_features(t: np.ndarray, v: np.ndarray) -> np.ndarray:
     fits = {}
     for shape in SHAPES:
         try:
-            fits[shape] = fit_helix(t, p, shape)
+            # The cone's slope is a test against the cylinder: held at 0 when unseen.
+            fits[shape] = fit_helix(t, p, shape, cone_slope_prior=0.0)
         except ValueError:
             fits[shape] = None
 

@@ -27,6 +27,7 @@ origin in ``R0`` coordinates, phase, angular rate, then the shape parameters.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,6 +61,15 @@ ASPECT_PRIOR_REL = 0.5
 FIT_TOL = 1e-6
 #: Steepest cone radius slope |dr/dz| kept (about a 63 deg half-angle).
 MAX_CONE_SLOPE = 2.0
+#: World radius slope ``dr/dz`` (m/m; negative narrows upward) a cone's orbit is held at when
+#: its own slope does not stand out of the pilot's wander (or widens upward). Over half to
+#: three quarters of a turn a pilot's height changes by about a metre and the radius by a
+#: third of that, about the size of the standoff wander, so the slope is often not seen;
+#: 0 (a cylinder) is then the worst guess for a cone. The cones of the simulated scenes
+#: (radius 1-4 m, height 3-10 m) have median slope -0.4; the cones whose slope is not seen
+#: are the shallower ones. Chosen on ``benchmarks/bench_fit.py`` seeds 0-2 (-0.2 to -0.4
+#: tried), checked on seeds 3 and 4.
+CONE_SLOPE_PRIOR = -0.3
 #: Evaluations allowed to each start after the first (a probe for a better basin).
 PROBE_NFEV = 8
 #: Fewest samples accepted by the fitters.
@@ -634,13 +644,15 @@ def _with_rows(fun, jac, extra: list):
     return f, j
 
 
-def _penalty_rows(rows: dict[int, float], nx: int):
-    """Rows ``w_j * x_j`` (and their Jacobian): hold ``x_j`` near 0 (weight ``w_j``)."""
+def _penalty_rows(rows: dict[int, float], nx: int, at: Mapping[int, float]):
+    """Rows ``w_j * (x_j - at_j)`` (and their Jacobian): hold ``x_j`` near ``at_j`` (0 where
+    ``at`` has no entry; weight ``w_j``)."""
     idx = np.array(sorted(rows), dtype=int)
     w = np.array([rows[j] for j in idx])
+    x0 = np.array([at.get(int(j), 0.0) for j in idx])
     jp = np.zeros((len(idx), nx))
     jp[np.arange(len(idx)), idx] = w
-    return (lambda p: w * p[idx]), (lambda p: jp)
+    return (lambda p: w * (p[idx] - x0)), (lambda p: jp)
 
 
 def _size_of(shape: Shape, x: np.ndarray, nrot: int) -> float:
@@ -719,6 +731,7 @@ def fit_helix(
     up: np.ndarray | None = (0.0, 0.0, 1.0),
     max_points: int = 300,
     tilt_prior_rad: float | None = TILT_PRIOR_RAD,
+    cone_slope_prior: float = CONE_SLOPE_PRIOR,
 ) -> FitResult:
     """Fit a partial motion to a placed helix of kind ``shape``.
 
@@ -736,6 +749,9 @@ def fit_helix(
     tilt_prior_rad : one-sigma Gaussian prior (rad) on the axis's tilt from ``up`` (objects
         stand on the ground; over a partial turn a tilted axis and a climb look alike), its
         weight set against the pilot's wander; ``None`` (or ``up=None``) for no prior.
+    cone_slope_prior : world ``dr/dz`` (m/m) a linear cone's slope is held at when the data
+        do not show one (:data:`CONE_SLOPE_PRIOR`); 0 holds it at a cylinder's constant radius,
+        as a test of cone against cylinder wants. Needs ``up``.
     """
     sh = parse_shape(shape)
     if method not in ("trf", "lm", "dogbox"):
@@ -746,6 +762,9 @@ def fit_helix(
         raise ValueError(f"cone_model must be 'linear' or 'exponential', got {cone_model!r}")
     if int(n_starts) < 1:
         raise ValueError(f"n_starts must be >= 1, got {n_starts!r}")
+    if not (math.isfinite(cone_slope_prior) and abs(cone_slope_prior) <= MAX_CONE_SLOPE):
+        raise ValueError(f"cone_slope_prior must be finite and within +-{MAX_CONE_SLOPE}, "
+                         f"got {cone_slope_prior!r}")
     config = config or ReliabilityConfig()
     if up is not None:
         up = np.asarray(up, dtype=float)
@@ -809,7 +828,7 @@ def fit_helix(
     def extras(m: _Model, fun, jac, hold, nx):
         rows = []  # after the data: held parameters, the aspect's row, the tilt's 3
         if hold:
-            rows.append(_penalty_rows(hold, nx))
+            rows.append(_penalty_rows(hold, nx, hold_at))
         if aspect_w > 0:
             rows.append(_aspect_rows(m, aspect_w))
         if tilt_w > 0:
@@ -837,6 +856,7 @@ def fit_helix(
             ne += r.nfev
         return r, ne
 
+    hold_at: dict[int, float] = {}  # where held parameters are held (0 if not listed)
     solved: list[tuple[np.ndarray, np.ndarray, float]] = []  # frame, origin, size of each fit
     tried = 0
     for _, m, x0 in starts:
@@ -911,11 +931,20 @@ def fit_helix(
                                           + 1.0)
                 held += (name,)
         if hold:
+            if "radius_slope" in held and up is not None and cone_slope_prior != 0.0:
+                # A held cone slope takes the typical cone's, not a cylinder's 0 (the label
+                # says the radius changes with height). The climb is held where the data put
+                # it: with the slope fixed the radius trend would otherwise drag it.
+                j, jp = names.index("radius_slope"), names.index("pitch_m_per_rad")
+                rot, _ = m.frame(r.x)
+                hold_at[j] = cone_slope_prior * float(np.sign(r.x[m.nrot + 5])
+                                                      * np.sign(rot[:, 2] @ up))
+                hold[jp], hold_at[jp] = hold[j], float(r.x[jp])
             x1 = r.x.copy()
-            x1[list(hold)] = 0.0
+            x1[list(hold)] = [hold_at.get(j, 0.0) for j in hold]
             r, ne = solve(m, x1, hold)
             nfev += ne
-            r.x[list(hold)] = 0.0
+            r.x[list(hold)] = [hold_at.get(j, 0.0) for j in hold]
     params = _params_from_x(m, r.x, origin, float(t[-1]))
     xc_all = x_all - origin
     m_all = m.with_tau(t_all - t_all[-1])
