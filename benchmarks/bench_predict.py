@@ -7,7 +7,10 @@ from ``autocomplete3d dataset generate``), or, without it, of a dataset of simul
 generated into a temporary directory with ``--seed``. Printed side by side, in one run:
 
 * the command in fresh processes: one file, then all of them; the cost per extra file is
-  the difference over ``files - 1`` (model loading counted once);
+  the difference over ``files - 1`` (model loading counted once); in one process
+  (``--workers 1``, as before worker processes) and as by default (one worker per usable
+  CPU), the runs interleaved, with the CPU time of each (all its processes) and a check
+  that both print the same bytes;
 * in process, per file: reading, then recognition by :func:`recognise.recognise` (the
   definition: a loop over ``Recogniser.step``, as live) against
   :func:`recognise.recognise_many` (what the command runs), with the ratio, and a check
@@ -19,6 +22,7 @@ Timings taken while the machine is busy are inflated: compare the columns of one
 from __future__ import annotations
 
 import argparse
+import resource
 import subprocess
 import sys
 import tempfile
@@ -41,11 +45,20 @@ def _write_logs(data: Path, n: int, out: Path) -> list[str]:
     return paths
 
 
-def _run(paths: list[str]) -> float:
-    cmd = [sys.executable, "-m", "autocomplete3d", "predict", "--json", *paths]
+def _run(paths: list[str], options: list[str]) -> tuple[float, float, bytes]:
+    """Wall time s, CPU time s (the command and its workers) and output of one run."""
+    cmd = [sys.executable, "-m", "autocomplete3d", "predict", "--json", *options, *paths]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, capture_output=True)
-    return time.perf_counter() - t0
+    out = subprocess.run(cmd, check=True, capture_output=True).stdout
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+    return wall, cpu, out
+
+
+#: The command lines compared: the old path (everything in one process), then the default.
+_PATHS = {"one process (--workers 1)": ["--workers", "1"], "default": []}
 
 
 def main() -> None:
@@ -76,8 +89,10 @@ def main() -> None:
         logs_dir.mkdir()
         paths = _write_logs(data, args.files, logs_dir)
 
-        one = float(np.median([_run(paths[:1]) for _ in range(args.repeat)]))
-        every = float(np.median([_run(paths) for _ in range(args.repeat)]))
+        runs: dict[str, list] = {name: [] for name in _PATHS}
+        for _ in range(args.repeat):  # interleaved, so a busy spell hits both alike
+            for name, options in _PATHS.items():
+                runs[name].append((_run(paths[:1], options), _run(paths, options)))
 
         clf = default_classifier()
         t0 = time.perf_counter()
@@ -101,8 +116,17 @@ def main() -> None:
     per = 1e3 / n
     print(f"\n## `predict` over {n} files ({source}); median {samples:.0f} samples and "
           f"{decisions:.1f} decisions per file")  # fmt: skip
-    print(f"command, fresh process: 1 file {one:.2f} s, {n} files {every:.2f} s -> "
-          f"{(every - one) / (n - 1) * 1e3:.1f} ms per extra file")  # fmt: skip
+    print(f"\n{'command, fresh process':<28}{'1 file':>8}{n:>5} files{'per extra file':>16}"
+          f"{'CPU per extra file':>20}")  # fmt: skip
+    outputs = set()
+    for name, pairs in runs.items():
+        one = float(np.median([a[0] for a, _ in pairs]))
+        every = float(np.median([b[0] for _, b in pairs]))
+        extra = np.median([(b[0] - a[0]) / (n - 1) for a, b in pairs]) * 1e3
+        cpu = np.median([(b[1] - a[1]) / (n - 1) for a, b in pairs]) * 1e3
+        outputs |= {b[2] for _, b in pairs}
+        print(f"{name:<28}{one:>6.2f} s{every:>9.2f} s{extra:>13.1f} ms{cpu:>17.1f} ms")
+    print(f"same output from every run: {'yes' if len(outputs) == 1 else 'NO'}")
     print(f"\n{'in process, per file':<34}{'streaming (step loop)':>22}{'batched':>10}{'ratio':>8}")
     print(f"{'reading the CSV':<34}{t_read * per:>19.1f} ms{t_read * per:>7.1f} ms")
     print(f"{'recognition':<34}{t_stream * per:>19.1f} ms{t_many * per:>7.1f} ms"

@@ -127,7 +127,8 @@ def test_results_are_the_streaming_recognisers(good_logs, tiny_model_dir):
             assert got == pytest.approx(ref.probabilities.tolist(), abs=2e-6)
 
 
-def test_chunks_keep_input_order_and_errors(monkeypatch):
+@pytest.mark.parametrize("workers", [1, 2])
+def test_chunks_keep_input_order_and_errors(monkeypatch, workers):
     import autocomplete3d.cli as cli
 
     def load(path: str) -> str:
@@ -145,8 +146,38 @@ def test_chunks_keep_input_order_and_errors(monkeypatch):
     shown: list[dict] = []
     monkeypatch.setattr(cli, "_print_result", lambda result, as_json, row: shown.append(result))
     files = ["a", "bad1", "b", "boom", "c", "bad2", "d"]
-    status = cli._per_chunk(files, load, handle_many, True, str, chunk=3)
+    status = cli._per_chunk(files, load, handle_many, True, str, chunk=3, workers=workers)
     assert status == 1
     assert [r["file"] for r in shown] == files
     assert [r.get("value") for r in shown] == ["A", None, "B", None, "C", None, "D"]
     assert shown[3]["error"] == "boom: cannot be classified"
+
+
+@pytest.mark.parametrize("as_json", [True, False])
+def test_worker_processes_give_the_one_process_output(good_logs, tiny_model_dir, tmp_path, as_json):
+    """Enough files for two workers, a bad one in the middle: the same bytes as one
+    process (order, error line, status 1, the table header once)."""
+    from autocomplete3d.cli import _PREDICT_LEAST
+
+    bad = tmp_path / "bad.csv"
+    bad.write_text(BAD_FILES["non_numeric.csv"])
+    half = (good_logs * _PREDICT_LEAST)[:_PREDICT_LEAST]
+    files = [*half, str(bad), *half]
+    fmt = ["--json"] if as_json else []
+    args = ["predict", *fmt, "--model", str(tiny_model_dir), *files]
+    one = run_cli(*args, "--workers", "1")
+    two = run_cli(*args, "--workers", "2")
+    assert one.returncode == two.returncode == 1
+    assert "Traceback" not in two.stderr
+    assert two.stdout == one.stdout
+    lines = two.stdout.strip().splitlines()
+    assert len(lines) == len(files) + (0 if as_json else 1)
+    if as_json:
+        assert json.loads(lines[len(half)]) == {
+            "file": str(bad), "error": json.loads(lines[len(half)])["error"]}
+
+
+def test_workers_must_be_positive(good_logs):
+    res = run_cli("predict", "--workers", "0", good_logs[0])
+    assert res.returncode == 2
+    assert "positive integer" in res.stderr

@@ -159,34 +159,50 @@ def _per_chunk(
     format_row: Callable[[dict], str],
     header: str = "",
     chunk: int = 256,
+    workers: int = 1,
+    least: int = 1,
 ) -> int:
-    """:func:`_per_file` for work that is cheaper in batches: ``load(path)`` each file of a
-    chunk (a ``ValueError`` makes that file's error line), ``handle_many(loaded) -> dicts``
-    once per chunk, then print the chunk in input order."""
+    """:func:`_per_file` for work that is cheaper in batches: :func:`_run_chunk` on chunks
+    of at most ``chunk`` files (in ``workers`` forked processes when there are several
+    chunks of at least ``least`` files: :func:`workers.split`), printing each chunk in
+    input order as soon as it and those before it are done."""
+    from functools import partial
+
+    from autocomplete3d.workers import map_in_order, split
+
     status = 0
     if header and not as_json:
         print(header)
-    for start in range(0, len(files), chunk):
-        paths = files[start:start + chunk]
-        loaded: list = []
-        results: list[dict | None] = []
-        for path in paths:
-            try:
-                loaded.append(load(path))
-                results.append(None)
-            except ValueError as exc:
-                status = 1
-                results.append({"file": path, "error": _error_message(exc)})
-        try:
-            done = iter(handle_many(loaded) if loaded else [])
-        except ValueError:  # one of them: find it, and still give the others
-            done = iter(_one_by_one(loaded, handle_many))
-        for path, result in zip(paths, results, strict=True):
-            if result is None:
-                result = {"file": path, **next(done)}
-                status = 1 if "error" in result else status
+    chunks = [files[a:b] for a, b in split(len(files), workers, most=chunk, least=least)]
+    for results in map_in_order(partial(_run_chunk, load, handle_many), chunks, workers):
+        for result in results:
+            status = 1 if "error" in result else status
             _print_result(result, as_json, format_row)
     return status
+
+
+def _run_chunk(
+    load: Callable[[str], object], handle_many: Callable[[list], list[dict]], paths: list[str]
+) -> list[dict]:
+    """The result of every file of a chunk, in order: ``load(path)`` each (a ``ValueError``
+    makes that file's error), ``handle_many(loaded) -> dicts`` once for all the others, and
+    if that raises ``ValueError``, once per file to find the culprit and still give the rest."""
+    loaded: list = []
+    results: list[dict | None] = []
+    for path in paths:
+        try:
+            loaded.append(load(path))
+            results.append(None)
+        except ValueError as exc:
+            results.append({"file": path, "error": _error_message(exc)})
+    try:
+        done = iter(handle_many(loaded) if loaded else [])
+    except ValueError:  # one of them: find it, and still give the others
+        done = iter(_one_by_one(loaded, handle_many))
+    return [
+        {"file": path, **next(done)} if result is None else result
+        for path, result in zip(paths, results, strict=True)
+    ]
 
 
 def _one_by_one(loaded: list, handle_many: Callable[[list], list[dict]]) -> list[dict]:
@@ -219,7 +235,25 @@ def _add_predict(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--detector", default="turn", choices=["turn", "thesis"], help="change-point detector"
     )
+    p.add_argument("--workers", type=_positive_int, default=None, metavar="N", help=(
+        "processes to spread the files over (default: one per usable CPU, when there are "
+        f"at least {_PREDICT_LEAST} files per process; 1: all in this process)"))
     p.set_defaults(func=_cmd_predict)
+
+
+#: Fewest files a ``predict`` worker process is given: smaller batches cost more per file
+#: than a second core saves.
+_PREDICT_LEAST = 16
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return value
 
 
 def _cmd_predict(args: argparse.Namespace) -> int:
@@ -282,7 +316,13 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         f"{'file':<40} {'label':<10} {'cylinder':>8} {'cone':>8} {'box':>8} {'decided':>8} "
         f"{'cps':>4}"
     )
-    return _per_chunk(args.files, read_velocity_log, handle_many, args.json, row, header)
+    from autocomplete3d.workers import usable_cpus
+
+    workers = args.workers or usable_cpus()
+    return _per_chunk(
+        args.files, read_velocity_log, handle_many, args.json, row, header,
+        workers=workers, least=_PREDICT_LEAST,
+    )  # fmt: skip
 
 
 def _add_complete(sub: argparse._SubParsersAction) -> None:
