@@ -217,3 +217,43 @@ def test_recognise_many_rejects_bad_shapes(classifier):
     with pytest.raises(ValueError, match="n, 3"):
         recognise_many([(np.arange(4.0), np.zeros((3, 3)))], classifier)
     assert recognise_many([], classifier) == []
+
+
+class _Counting:
+    """A classifier that records the size of every batch it is given."""
+
+    def __init__(self, classifier) -> None:
+        self.classifier = classifier
+        self.sizes: list[int] = []
+
+    def predict_proba(self, X):
+        self.sizes.append(len(X))
+        return self.classifier.predict_proba(X)
+
+
+@pytest.mark.parametrize(
+    "config", [RecogniserConfig(threshold=0.5), RecogniserConfig(threshold=0.999)],
+    ids=["commits-early", "never-commits"],
+)
+def test_recognise_many_batching_does_not_change_results(flights, classifier, config):
+    """One decision per log and round, or several per log when few are left (the ones
+    after a commit dropped): the same results, in fewer classifier calls."""
+    streams = [(f.t, f.command_world) for f in flights]
+    one = _Counting(classifier)
+    ref = recognise_many(streams, one, config, min_batch=1)
+    kept = sum(len(r.recognitions) for r in ref)
+    assert len(one.sizes) == max(len(r.recognitions) for r in ref)  # one call per round
+    assert sum(one.sizes) == kept  # nothing after a commit
+    for min_batch in (4, 10_000):
+        many = _Counting(classifier)
+        got = recognise_many(streams, many, config, min_batch=min_batch)
+        for a, b in zip(ref, got, strict=True):
+            _same(a, b)
+        assert len(many.sizes) < len(one.sizes)
+        assert sum(many.sizes) >= kept
+    assert len(many.sizes) == 1  # every decision of every log at once
+
+
+def test_recognise_many_rejects_bad_min_batch(classifier):
+    with pytest.raises(ValueError, match="min_batch"):
+        recognise_many([], classifier, min_batch=0)

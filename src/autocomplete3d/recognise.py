@@ -328,9 +328,16 @@ def change_points_of(t, v, config: RecogniserConfig | None = None) -> tuple[int,
     return tuple(int(p.index[k]) for k in p.change_points)
 
 
+#: Decisions a batch of :func:`recognise_many` aims to hold: a call of the classifier costs
+#: about a millisecond on top of its ~0.4 ms per decision (tens of NumPy calls for the
+#: features, the ONNX run), so once few logs are undecided each contributes several.
+MIN_BATCH = 32
+
+
 def recognise_many(
-    streams, classifier=None, config: RecogniserConfig | None = None
-) -> list[RecognitionResult]:
+    streams, classifier=None, config: RecogniserConfig | None = None, *,
+    min_batch: int = MIN_BATCH,
+) -> list[RecognitionResult]:  # fmt: skip
     """:func:`recognise` over many logs at once, with the same results, much faster.
 
     ``streams`` is a sequence of ``(t (n,), v (n, 3))``. Each log gives what streaming it
@@ -338,25 +345,36 @@ def recognise_many(
     dropped count, and the same probabilities up to rounding; tested): the usable samples
     are selected with :func:`changepoints.accepted_mask`, the turn-angle detector runs in
     its array form, and the decisions are classified in rounds, one batch per round holding
-    the next decision of every log not yet committed, so no decision after a commit is
-    computed.
+    the next decision of every log not yet committed, or, when fewer than ``min_batch``
+    logs are left, the next ``ceil(min_batch / left)`` of each. A log's decisions are read
+    in order and stop at its commit: those after it in the same batch (only in such
+    shared batches) are computed and dropped.
     """
+    if isinstance(min_batch, bool) or not isinstance(min_batch, int) or min_batch < 1:
+        raise ValueError(f"min_batch must be a positive integer; got {min_batch!r}")
     clf = classifier if classifier is not None else default_classifier()
     cfg = config or RecogniserConfig()
     logs = [_prepare(t, v, cfg) for t, v in streams]
     decisions: list[list[Recognition]] = [[] for _ in logs]
     labels: list[Shape | None] = [None] * len(logs)
-    round_ = 0
     while True:
-        todo = [i for i, p in enumerate(logs) if labels[i] is None and round_ < len(p.decisions)]
+        todo = [
+            i for i, p in enumerate(logs)
+            if labels[i] is None and len(decisions[i]) < len(p.decisions)
+        ]  # fmt: skip
         if not todo:
             break
-        at = [logs[i].decisions[round_] for i in todo]
+        ahead = -(-min_batch // len(todo))
+        batch = [
+            (i, k) for i in todo
+            for k in logs[i].decisions[len(decisions[i]):len(decisions[i]) + ahead]
+        ]  # fmt: skip
         probs = np.asarray(
-            clf.predict_proba([logs[i].v[: k + 1] for i, k in zip(todo, at, strict=True)]),
-            dtype=float,
+            clf.predict_proba([logs[i].v[: k + 1] for i, k in batch]), dtype=float
         )
-        for i, k, pr in zip(todo, at, probs, strict=True):
+        for (i, k), pr in zip(batch, probs, strict=True):
+            if labels[i] is not None:
+                continue  # committed at an earlier decision of this batch
             p = logs[i]
             best = int(np.argmax(pr))
             committed = bool(pr[best] >= cfg.threshold)
@@ -367,11 +385,10 @@ def recognise_many(
                 committed=committed,
                 change_points=int(np.searchsorted(p.change_points, k, side="right")),
             ))
-        round_ += 1
     return [
         RecognitionResult(
             label=label,
-            # the committing decision is the last one computed; else the last decision
+            # the committing decision is the last one kept; else the last decision
             probabilities=recs[-1].probabilities if recs else None,
             decided_at=recs[-1].index if label is not None else None,
             change_points=tuple(int(p.index[k]) for k in p.change_points),
