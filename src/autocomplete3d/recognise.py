@@ -348,13 +348,18 @@ def recognise_many(
     the next decision of every log not yet committed, or, when fewer than ``min_batch``
     logs are left, the next ``ceil(min_batch / left)`` of each. A log's decisions are read
     in order and stop at its commit: those after it in the same batch (only in such
-    shared batches) are computed and dropped.
+    shared batches) are computed and dropped. A batch is handed to the classifier as
+    :class:`classify.features.Prefixes` of the logs' usable samples (a sequence of
+    ``(m, 3)`` arrays that the shipped classifier's features read without copying).
     """
     if isinstance(min_batch, bool) or not isinstance(min_batch, int) or min_batch < 1:
         raise ValueError(f"min_batch must be a positive integer; got {min_batch!r}")
     clf = classifier if classifier is not None else default_classifier()
     cfg = config or RecogniserConfig()
+    from autocomplete3d.classify.features import Motions
+
     logs = [_prepare(t, v, cfg) for t, v in streams]
+    motions = Motions.of([p.v for p in logs])  # each decision classifies one of its prefixes
     decisions: list[list[Recognition]] = [[] for _ in logs]
     labels: list[Shape | None] = [None] * len(logs)
     while True:
@@ -369,9 +374,8 @@ def recognise_many(
             (i, k) for i in todo
             for k in logs[i].decisions[len(decisions[i]):len(decisions[i]) + ahead]
         ]  # fmt: skip
-        probs = np.asarray(
-            clf.predict_proba([logs[i].v[: k + 1] for i, k in batch]), dtype=float
-        )
+        prefixes = motions.prefixes([i for i, _ in batch], [k + 1 for _, k in batch])
+        probs = np.asarray(clf.predict_proba(prefixes), dtype=float)
         for (i, k), pr in zip(batch, probs, strict=True):
             if labels[i] is not None:
                 continue  # committed at an earlier decision of this batch

@@ -8,6 +8,7 @@ import pytest
 from autocomplete3d.classify.features import (
     AugmentConfig,
     FeatureConfig,
+    Motions,
     augment,
     features,
     stretch_time,
@@ -184,3 +185,38 @@ def test_smoothing_removes_a_weave_and_keeps_the_orbit():
     for w in (0, 1):
         np.testing.assert_array_equal(features(weave, FeatureConfig(channels="axis", smoothing=w)),
                                       features(weave, FeatureConfig(channels="axis")))
+
+
+@pytest.mark.parametrize("config", [
+    FeatureConfig(channels="axis"), FeatureConfig(channels="kinematic", smoothing=5),
+    FeatureConfig(resampling="paa", channels="velocity"),
+], ids=["axis", "smoothed", "paa"])
+def test_prefixes_give_the_features_of_the_arrays(config):
+    """The leading parts of a few motions, short and long (anti-aliased: > 2 n samples),
+    read from the source's concatenation and running sums: the very same numbers."""
+    rng = np.random.default_rng(3)
+    vs = [helix(turns=1.5, rate_hz=60), np.zeros((0, 3)), helix(turns=0.4), helix(rate_hz=90)]
+    vs = [v + rng.normal(0.0, 0.05, v.shape) for v in vs]
+    source = Motions.of(vs)
+    which = [0, 2, 0, 3, 0, 2, 3]
+    lengths = [5, 17, 401, 1, len(vs[0]), len(vs[2]), len(vs[3])]
+    prefixes = source.prefixes(which, lengths)
+    arrays = [vs[i][:k] for i, k in zip(which, lengths, strict=True)]
+    assert len(prefixes) == len(arrays)
+    for a, b in zip(prefixes, arrays, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert max(len(a) for a in arrays) > 2 * config.length  # the anti-alias path is taken
+    np.testing.assert_array_equal(features(prefixes, config), features(arrays, config))
+
+
+def test_prefixes_are_checked():
+    with pytest.raises(ValueError, match="NaN"):
+        Motions.of([np.full((4, 3), np.nan)])
+    with pytest.raises(ValueError, match=r"\(m, 3\)"):
+        Motions.of([np.zeros((4, 2))])
+    source = Motions.of([np.ones((4, 3)), np.zeros((0, 3))])
+    for which, lengths in [([0], [5]), ([1], [1]), ([0], [0]), ([2], [1]), ([0, 0], [1])]:
+        with pytest.raises(ValueError):
+            source.prefixes(which, lengths)
+    with pytest.raises(ValueError, match="empty"):
+        features(source.prefixes([], []))

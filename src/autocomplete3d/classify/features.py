@@ -165,8 +165,13 @@ def check_motion(v, name: str = "motion") -> np.ndarray:
     return arr
 
 
-def as_motion_list(X) -> list[np.ndarray]:
-    """Accept one motion ``(m, 3)``, a batch ``(b, m, 3)`` or a sequence of ``(m_i, 3)``."""
+def as_motion_list(X) -> list[np.ndarray] | Prefixes:
+    """Accept one motion ``(m, 3)``, a batch ``(b, m, 3)`` or a sequence of ``(m_i, 3)``
+    (:class:`Prefixes` are returned as they are: their motions were checked once)."""
+    if isinstance(X, Prefixes):
+        if len(X) == 0:
+            raise ValueError("X is empty: give at least one motion")
+        return X
     if isinstance(X, np.ndarray):
         if X.ndim == 2:
             return [check_motion(X)]
@@ -180,6 +185,96 @@ def as_motion_list(X) -> list[np.ndarray]:
     if len(X) == 0:
         raise ValueError("X is empty: give at least one motion")
     return [check_motion(x, f"motion {i}") for i, x in enumerate(X)]
+
+
+@dataclass(frozen=True, eq=False)
+class Motions:
+    """Whole motions whose leading parts are classified again and again (each decision of
+    a streamed log classifies the samples seen so far): checked, concatenated and summed
+    once, so that a batch of leading parts (:meth:`prefixes`) is neither copied nor
+    summed again. Build with :meth:`of`.
+
+    Attributes
+    ----------
+    flat : np.ndarray
+        ``(sum m_i, 3)`` the motions one after another; motion ``i`` from row ``start[i]``.
+    start : np.ndarray
+        ``(k,)`` int.
+    length : np.ndarray
+        ``(k,)`` int, ``m_i``.
+    sums : np.ndarray
+        ``(sum (m_i + 1), 3)`` running sums of each motion after a zero row, motion ``i``
+        from row ``sums_start[i]``: those of a leading part are the first ones of its
+        motion's (a running sum adds in order), which the anti-alias filter uses.
+    sums_start : np.ndarray
+        ``(k,)`` int.
+    """
+
+    flat: np.ndarray
+    start: np.ndarray
+    length: np.ndarray
+    sums: np.ndarray
+    sums_start: np.ndarray
+
+    @classmethod
+    def of(cls, motions: Sequence) -> Motions:
+        """Motions ``(m_i, 3)``, finite (``m_i = 0`` allowed: it has no leading parts)."""
+        arrs = []
+        for i, v in enumerate(motions):
+            arr = np.asarray(v, dtype=float)
+            if arr.ndim != 2 or arr.shape[1] != 3:
+                raise ValueError(f"motion {i} must be a (m, 3) velocity array, got shape {arr.shape}")
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"motion {i} contains NaN or infinite values")
+            arrs.append(arr)
+        length = np.array([len(a) for a in arrs], dtype=np.int64)
+        zero = np.zeros((1, 3))
+        flat = np.concatenate([zero[:0], *arrs])
+        sums = np.concatenate([zero[:0], *(np.cumsum(np.vstack([zero, a]), axis=0) for a in arrs)])
+        return cls(
+            flat=flat, start=_starts(length), length=length, sums=sums,
+            sums_start=_starts(length + 1),
+        )  # fmt: skip
+
+    def prefixes(self, which, lengths) -> Prefixes:
+        """The first ``lengths[j]`` samples of motion ``which[j]``, for every ``j``."""
+        which = np.asarray(which, dtype=np.int64).reshape(-1)
+        lengths = np.asarray(lengths, dtype=np.int64).reshape(-1)
+        if len(which) != len(lengths):
+            raise ValueError(f"which and lengths differ in length: {len(which)} != {len(lengths)}")
+        if len(which) and (which.min() < 0 or which.max() >= len(self.length)):
+            raise ValueError(f"which must index the {len(self.length)} motions; got {which}")
+        if np.any(lengths < 1) or np.any(lengths > self.length[which]):
+            raise ValueError("every prefix needs 1 to m_i samples of its motion")
+        return Prefixes(source=self, which=which, lengths=lengths)
+
+
+@dataclass(frozen=True, eq=False)
+class Prefixes(Sequence):
+    """Leading parts of :class:`Motions`, a sequence of ``(m_j, 3)`` arrays: item ``j`` is
+    the first ``lengths[j]`` samples of motion ``which[j]``.
+
+    Anything that classifies a sequence of motions takes it; :func:`features` gives the
+    same numbers as for the list of those arrays, from the source's concatenation and
+    running sums."""
+
+    source: Motions
+    which: np.ndarray
+    lengths: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.which)
+
+    def __getitem__(self, j):
+        if isinstance(j, slice):
+            return [self[i] for i in range(len(self))[j]]
+        a = self.source.start[self.which[j]]
+        return self.source.flat[a:a + self.lengths[j]]
+
+
+def _starts(length: np.ndarray) -> np.ndarray:
+    """Where each of consecutive blocks of ``length`` rows starts."""
+    return np.concatenate(([0], np.cumsum(length)[:-1])).astype(np.int64)
 
 
 def _rot_z(a: float) -> np.ndarray:
@@ -252,7 +347,9 @@ def augment(v, rng: np.random.Generator, config: AugmentConfig | None = None) ->
     return x
 
 
-def resample_batch(motions: Sequence[np.ndarray], config: FeatureConfig) -> tuple[np.ndarray, np.ndarray]:
+def resample_batch(
+    motions: Sequence[np.ndarray] | Prefixes, config: FeatureConfig
+) -> tuple[np.ndarray, np.ndarray]:
     """Resample motions ``(m_i, 3)`` to ``(b, n, 3)``; also how many leading samples are real.
 
     ``"paa"``: Algorithm 2 (PAA down, zero padding up). ``"interpolate"``: linear
@@ -269,17 +366,27 @@ def resample_batch(motions: Sequence[np.ndarray], config: FeatureConfig) -> tupl
         for i, v in enumerate(motions):
             x[i] = resample(v, n)
         return x, np.array([min(v.shape[0], n) for v in motions], dtype=np.int64)
-    m = np.array([v.shape[0] for v in motions], dtype=np.int64)
+    prefixes = isinstance(motions, Prefixes)
+    if prefixes:  # rows of the source's concatenation
+        m, flat = motions.lengths, motions.source.flat
+        start = motions.source.start[motions.which][:, None]
+    else:
+        m = np.array([v.shape[0] for v in motions], dtype=np.int64)
+        start, flat = _starts(m)[:, None], np.concatenate(motions)
     lo, hi, frac = interpolation_weights(m, n)
-    start = np.concatenate(([0], np.cumsum(m)[:-1]))[:, None]
-    flat = np.concatenate(motions)
     x = (1.0 - frac)[:, :, None] * flat[start + lo] + frac[:, :, None] * flat[start + hi]
     smooth = np.flatnonzero(m > 2 * n)
     if len(smooth):
-        rows = [motions[i] for i in smooth]
         ms = m[smooth][:, None]
-        sums = np.concatenate([np.cumsum(np.vstack([np.zeros((1, 3)), v]), axis=0) for v in rows])
-        c0 = np.concatenate(([0], np.cumsum(ms[:, 0] + 1)[:-1]))[:, None]
+        if prefixes:  # a prefix's running sums are the first ones of its motion's
+            sums = motions.source.sums
+            c0 = motions.source.sums_start[motions.which[smooth]][:, None]
+        else:
+            rows = [motions[i] for i in smooth]
+            sums = np.concatenate(
+                [np.cumsum(np.vstack([np.zeros((1, 3)), v]), axis=0) for v in rows]
+            )
+            c0 = _starts(ms[:, 0] + 1)[:, None]
 
         def averaged(idx: np.ndarray) -> np.ndarray:
             half = np.minimum(np.minimum((ms // n) // 2, idx), ms - 1 - idx)
@@ -404,7 +511,10 @@ def features(
         motions = [augment(v, rng, augmentation) for v in motions]
     n = cfg.length
     x, valid = resample_batch(motions, cfg)
-    raw_len = np.array([v.shape[0] for v in motions], dtype=np.int64)
+    if isinstance(motions, Prefixes):
+        raw_len = motions.lengths
+    else:
+        raw_len = np.array([v.shape[0] for v in motions], dtype=np.int64)
     if cfg.normalise:
         x = normalise_batch(x, valid)
     if cfg.smoothing > 1:
