@@ -8,7 +8,6 @@ be unusable is reported as a :class:`LogError` whose message is one line naming 
 from __future__ import annotations
 
 import csv
-import io
 import math
 import warnings
 from dataclasses import dataclass
@@ -114,9 +113,8 @@ def _parse_fast(lines: list[str], idx: list[int], columns: tuple[str, ...]) -> n
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error")  # "empty input" is a warning: make it a failure
-            out = np.loadtxt(
-                io.StringIO("\n".join(lines)), delimiter=",", usecols=idx, comments=None,
-                ndmin=2, dtype=float,
+            out = np.loadtxt(  # the lines as they are: joining them again costs a tenth
+                lines, delimiter=",", usecols=idx, comments=None, ndmin=2, dtype=float,
             )
     except (ValueError, IndexError, UserWarning):
         return None
