@@ -18,6 +18,7 @@ The offline form :func:`recognise` is a loop over :meth:`Recogniser.step`.
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 
@@ -269,21 +270,23 @@ def decision_points(t, change_points, config: RecogniserConfig) -> list[int]:
     ``decision_interval_s`` has passed since its previous decision (the same comparison as
     :meth:`Recogniser.step`, so the same samples).
     """
-    t = np.asarray(t, dtype=float)
-    cps = np.asarray(change_points, dtype=np.int64)
+    # Python floats and bisect: a decision costs a few scalar steps, which NumPy scalars
+    # and searchsorted would make several times dearer (the same float arithmetic).
+    t = np.asarray(t, dtype=float).tolist()
+    cps = [int(k) for k in change_points]
     m = config.min_change_points
     if len(cps) < m:
         return []
     interval = config.decision_interval_s
-    out = [int(cps[m - 1])]
+    out = [cps[m - 1]]
     n = len(t)
     while True:
         last = out[-1]
-        nxt_cp = cps[np.searchsorted(cps, last, side="right"):]
-        nxt = int(nxt_cp[0]) if len(nxt_cp) else n
+        k = bisect.bisect_right(cps, last)
+        nxt = cps[k] if k < len(cps) else n
         if interval > 0:
             last_t = t[last]
-            j = max(int(np.searchsorted(t, last_t + interval, side="left")), last + 1)
+            j = max(bisect.bisect_left(t, last_t + interval), last + 1)
             while j > last + 1 and t[j - 1] - last_t >= interval:
                 j -= 1  # the sum rounded up: an earlier sample already qualifies
             while j < n and not (t[j] - last_t >= interval):
@@ -376,18 +379,18 @@ def recognise_many(
         ]  # fmt: skip
         prefixes = motions.prefixes([i for i, _ in batch], [k + 1 for _, k in batch])
         probs = np.asarray(clf.predict_proba(prefixes), dtype=float)
-        for (i, k), pr in zip(batch, probs, strict=True):
+        best = np.argmax(probs, axis=1)
+        commits = (probs[np.arange(len(probs)), best] >= cfg.threshold).tolist()
+        for (i, k), pr, b, committed in zip(batch, probs, best.tolist(), commits, strict=True):
             if labels[i] is not None:
                 continue  # committed at an earlier decision of this batch
             p = logs[i]
-            best = int(np.argmax(pr))
-            committed = bool(pr[best] >= cfg.threshold)
             if committed:
-                labels[i] = SHAPES[best]
+                labels[i] = SHAPES[b]
             decisions[i].append(Recognition(
                 index=int(p.index[k]), t=float(p.t[k]), probabilities=pr, label=labels[i],
                 committed=committed,
-                change_points=int(np.searchsorted(p.change_points, k, side="right")),
+                change_points=bisect.bisect_right(p.change_points, k),
             ))
     return [
         RecognitionResult(
