@@ -374,8 +374,12 @@ def resample_batch(
         m = np.array([v.shape[0] for v in motions], dtype=np.int64)
         start, flat = _starts(m)[:, None], np.concatenate(motions)
     lo, hi, frac = interpolation_weights(m, n)
-    x = (1.0 - frac)[:, :, None] * flat[start + lo] + frac[:, :, None] * flat[start + hi]
-    smooth = np.flatnonzero(m > 2 * n)
+    x = np.empty((b, n, 3))
+    long = m > 2 * n
+    smooth, plain = np.flatnonzero(long), np.flatnonzero(~long)
+    if len(plain):  # interpolated as they are (the long ones are smoothed below)
+        fp, start = frac[plain][:, :, None], start[plain]
+        x[plain] = (1.0 - fp) * flat[start + lo[plain]] + fp * flat[start + hi[plain]]
     if len(smooth):
         ms = m[smooth][:, None]
         if prefixes:  # a prefix's running sums are the first ones of its motion's
@@ -422,19 +426,19 @@ def normalise_batch(x: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """
     b, n, _ = x.shape
     mask = np.arange(n)[None, :] < valid[:, None]
-    speed = np.linalg.norm(x, axis=2)
+    speed = _norm(x)
     mean_speed = (speed * mask).sum(axis=1) / np.maximum(mask.sum(axis=1), 1)
     scale = np.where(mean_speed > 1e-9, mean_speed, 1.0)
     u = x / scale[:, None, None]
     # Initial heading: the first samples whose horizontal speed is a fair part of the typical
     # one (a pilot may climb or hover before orbiting, where the heading means nothing).
-    h = np.linalg.norm(u[:, :, :2], axis=2)
+    h = _norm(u[:, :, :2])
     typical = _prefix_median(h, valid)
     moving = mask & (h >= 0.3 * typical[:, None]) & (h > 1e-9)
     rank = np.cumsum(moving, axis=1)
     first = moving & (rank <= _HEADING_SAMPLES)
     head = (u[:, :, :2] * first[:, :, None]).sum(axis=1)
-    angle = np.where(np.linalg.norm(head, axis=1) > 1e-12, np.arctan2(head[:, 1], head[:, 0]), 0.0)
+    angle = np.where(_norm(head) > 1e-12, np.arctan2(head[:, 1], head[:, 0]), 0.0)
     c, s = np.cos(-angle)[:, None], np.sin(-angle)[:, None]
     out = np.empty_like(u)
     out[:, :, 0] = c * u[:, :, 0] - s * u[:, :, 1]
@@ -443,6 +447,18 @@ def normalise_batch(x: np.ndarray, valid: np.ndarray) -> np.ndarray:
     turning = _turn(out).sum(axis=1)
     out[:, :, 1] *= np.where(turning < 0.0, -1.0, 1.0)[:, None]
     return out
+
+
+def _norm(a: np.ndarray) -> np.ndarray:
+    """Euclidean norm over the last axis, of 2 or 3 components: the numbers of
+    ``np.linalg.norm(a, axis=-1)`` (the squares added left to right, as NumPy reduces an
+    axis that short), several times faster (NumPy's reduction of such an axis is slow)."""
+    if a.shape[-1] not in (2, 3):
+        raise ValueError(f"expected 2 or 3 components, got {a.shape[-1]}")
+    s = a[..., 0] * a[..., 0] + a[..., 1] * a[..., 1]
+    if a.shape[-1] == 3:
+        s += a[..., 2] * a[..., 2]
+    return np.sqrt(s)
 
 
 def _prefix_median(a: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -526,9 +542,9 @@ def features(
         u = x
     else:  # the extra channels are always scale-free, else they would dwarf the velocities
         mask = np.arange(n)[None, :] < valid[:, None]
-        sp = (np.linalg.norm(x, axis=2) * mask).sum(axis=1) / np.maximum(valid, 1)
+        sp = (_norm(x) * mask).sum(axis=1) / np.maximum(valid, 1)
         u = x / np.where(sp > 1e-9, sp, 1.0)[:, None, None]
-    hspeed = np.linalg.norm(u[:, :, :2], axis=2)
+    hspeed = _norm(u[:, :, :2])
     turn = _turn(u) * (n / (2.0 * np.pi))
     turn[:, 0] = turn[:, 1]  # the first sample has no predecessor: repeat the next turn
     # Linear interpolation of a sparse motion puts all its turning at the raw samples; a box
