@@ -241,9 +241,9 @@ def _add_predict(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_predict)
 
 
-#: Fewest files a ``predict`` worker process is given: smaller batches cost more per file
-#: than a second core saves.
-_PREDICT_LEAST = 16
+#: Fewest files a ``predict`` worker process is given: a pool costs about 30 ms to start,
+#: and chunks of fewer files about 10 % more CPU per file (smaller batches of decisions).
+_PREDICT_LEAST = 8
 
 
 def _positive_int(text: str) -> int:
