@@ -9,19 +9,23 @@ generated into a temporary directory with ``--seed``. Printed side by side, in o
 * the command in fresh processes: one file, then all of them; the cost per extra file is
   the difference over ``files - 1`` (model loading counted once); in one process
   (``--workers 1``, as before worker processes) and as by default (one worker per usable
-  CPU), the runs interleaved, with the CPU time of each (all its processes) and a check
-  that both print the same bytes;
+  CPU), the runs interleaved, with the CPU time of each (all its processes), how many
+  cores other processes kept busy meanwhile, and a check that both print the same bytes;
 * in process, per file: reading, then recognition by :func:`recognise.recognise` (the
   definition: a loop over ``Recogniser.step``, as live) against
   :func:`recognise.recognise_many` (what the command runs), with the ratio, and a check
   that both give the same labels, decisions and change points.
 
-Timings taken while the machine is busy are inflated: compare the columns of one run.
+Timings taken while the machine is busy are inflated: compare the columns of one run. The
+workers' wall time needs a free second core: with another process keeping one busy it is no
+better than one process's.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import resource
 import subprocess
 import sys
@@ -45,16 +49,28 @@ def _write_logs(data: Path, n: int, out: Path) -> list[str]:
     return paths
 
 
-def _run(paths: list[str], options: list[str]) -> tuple[float, float, bytes]:
-    """Wall time s, CPU time s (the command and its workers) and output of one run."""
+def _machine_busy_s() -> float:
+    """CPU seconds all processes of the machine have used since boot (Linux; else NaN)."""
+    try:
+        with open("/proc/stat") as f:
+            ticks = [int(x) for x in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return math.nan
+    return (sum(ticks) - ticks[3] - ticks[4]) / os.sysconf("SC_CLK_TCK")  # not idle, iowait
+
+
+def _run(paths: list[str], options: list[str]) -> tuple[float, float, bytes, float]:
+    """Wall time s, CPU time s (the command and its workers), output, and how many cores
+    other processes kept busy meanwhile (a second core taken by them makes the workers'
+    wall time meaningless)."""
     cmd = [sys.executable, "-m", "autocomplete3d", "predict", "--json", *options, *paths]
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    before, busy = resource.getrusage(resource.RUSAGE_CHILDREN), _machine_busy_s()
     t0 = time.perf_counter()
     out = subprocess.run(cmd, check=True, capture_output=True).stdout
     wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    after, busy = resource.getrusage(resource.RUSAGE_CHILDREN), _machine_busy_s() - busy
     cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
-    return wall, cpu, out
+    return wall, cpu, out, max(0.0, busy - cpu) / wall
 
 
 #: The command lines compared: the old path (everything in one process), then the default.
@@ -117,16 +133,19 @@ def main() -> None:
     print(f"\n## `predict` over {n} files ({source}); median {samples:.0f} samples and "
           f"{decisions:.1f} decisions per file")  # fmt: skip
     print(f"\n{'command, fresh process':<28}{'1 file':>8}{n:>5} files{'per extra file':>16}"
-          f"{'CPU per extra file':>20}")  # fmt: skip
+          f"{'CPU per extra file':>20}{'others busy':>13}")  # fmt: skip
     outputs = set()
     for name, pairs in runs.items():
         one = float(np.median([a[0] for a, _ in pairs]))
         every = float(np.median([b[0] for _, b in pairs]))
         extra = np.median([(b[0] - a[0]) / (n - 1) for a, b in pairs]) * 1e3
         cpu = np.median([(b[1] - a[1]) / (n - 1) for a, b in pairs]) * 1e3
+        others = np.median([b[3] for _, b in pairs])
         outputs |= {b[2] for _, b in pairs}
-        print(f"{name:<28}{one:>6.2f} s{every:>9.2f} s{extra:>13.1f} ms{cpu:>17.1f} ms")
-    print(f"same output from every run: {'yes' if len(outputs) == 1 else 'NO'}")
+        print(f"{name:<28}{one:>6.2f} s{every:>9.2f} s{extra:>13.1f} ms{cpu:>17.1f} ms"
+              f"{others:>7.2f} cores")  # fmt: skip
+    print(f"same output from every run: {'yes' if len(outputs) == 1 else 'NO'}; 'others busy': "
+          f"cores other processes used during the {n}-file runs (median)")  # fmt: skip
     print(f"\n{'in process, per file':<34}{'streaming (step loop)':>22}{'batched':>10}{'ratio':>8}")
     print(f"{'reading the CSV':<34}{t_read * per:>19.1f} ms{t_read * per:>7.1f} ms")
     print(f"{'recognition':<34}{t_stream * per:>19.1f} ms{t_many * per:>7.1f} ms"
