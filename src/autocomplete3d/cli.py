@@ -266,6 +266,7 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         recognise_many,
     )
     from autocomplete3d.types import SHAPES
+    from autocomplete3d.workers import usable_cpus
 
     if args.model:
         from autocomplete3d.classify.classifier import MotionClassifier
@@ -316,8 +317,6 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         f"{'file':<40} {'label':<10} {'cylinder':>8} {'cone':>8} {'box':>8} {'decided':>8} "
         f"{'cps':>4}"
     )
-    from autocomplete3d.workers import usable_cpus
-
     workers = args.workers or usable_cpus()
     return _per_chunk(
         args.files, read_velocity_log, handle_many, args.json, row, header,
