@@ -154,3 +154,23 @@ def test_cli_complete_table(tmp_path, capsys):
     assert cli.main(["complete", "--shape", "cylinder", str(good)]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     assert lines[0].split()[:2] == ["file", "shape"] and "cylinder" in lines[1]
+
+
+def test_cli_stops_quietly_when_the_reader_goes_away(tmp_path):
+    """``complete ... | head -1``: the pipe closes after one line; no traceback."""
+    import subprocess
+    import sys
+
+    _, t, x = _orbit(direction=1)
+    good = tmp_path / "good.csv"
+    write_log(good, t - t[0], x, ("t", "x", "y", "z"))
+    # Each line holds a whole completion (~20 kB): 40 of them overflow any pipe buffer.
+    proc = subprocess.Popen([sys.executable, "-m", "autocomplete3d", "complete", "--json",
+                             "--shape", "cylinder", *[str(good)] * 40],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    first = proc.stdout.readline()
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141
+    assert json.loads(first)["shape"] == "cylinder"
+    assert "Traceback" not in err and "BrokenPipe" not in err, err

@@ -8,6 +8,7 @@ so that ``autocomplete3d --help`` starts fast.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable
 
@@ -511,6 +512,9 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-round-offers", action="store_true",
                    help="no round-orbit offers (the better of the cylinder and cone fits "
                         "while the recogniser cannot tell the two apart)")
+    p.add_argument("--offer-unreliable", action="store_true",
+                   help="also offer completions whose fit is flagged unreliable (an "
+                        "ablation: by default they are refused)")
     p.add_argument("--participant", default=None, help="participant id (plan)")
     p.add_argument("--index", type=int, default=None, help="participant's 0-based index (plan)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -555,7 +559,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
                          completion_speed_mps=args.completion_speed_mps,
                          pilot_style=args.pilot_style, threshold=args.threshold,
                          common_noise=not args.independent_noise,
-                         round_offers=not args.no_round_offers)
+                         round_offers=not args.no_round_offers,
+                         offer_unreliable=args.offer_unreliable)
     s = simulate_study(config, args.out, workers=args.workers, backend=args.backend,
                        model=args.model, progress=not args.no_progress,
                        ray_address=args.ray_address, command=command(
@@ -568,7 +573,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
                              if args.pilot_style != "steady" else []),
                            *(["--threshold", args.threshold] if args.threshold != 0.8 else []),
                            *(["--independent-noise"] if args.independent_noise else []),
-                           *(["--no-round-offers"] if args.no_round_offers else [])))
+                           *(["--no-round-offers"] if args.no_round_offers else []),
+                           *(["--offer-unreliable"] if args.offer_unreliable else [])))
     for metric in ("time_s", "distance_m", "smoothness_rad"):
         m = s["metrics"][metric]
         red = m["reduction"]
@@ -612,6 +618,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader went away (``predict ... | head``): stop quietly. Point stdout at
+        # /dev/null so the interpreter's final flush does not raise again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141  # 128 + SIGPIPE, as a shell reports a process the pipe killed
     except ValueError as exc:  # bad user input: one line, no traceback
         print(f"autocomplete3d: error: {exc}", file=sys.stderr)
         return 2

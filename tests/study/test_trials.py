@@ -124,3 +124,22 @@ def test_assisted_record_carries_its_completion_error(trial):
         assert a.completion_error is not None and 0.0 <= a.completion_error < 1.0
     else:
         assert a.completion_error is None
+
+
+@pytest.mark.parametrize("offer", [False, True])
+def test_the_assistant_flies_with_the_studys_offer_settings(small_plan, tiny_classifier,
+                                                             monkeypatch, offer):
+    import autocomplete3d.sim.assisted as assisted
+
+    real, seen = assisted.fly_assisted, []
+
+    def spy(*args, **kw):
+        seen.append(kw["config"])
+        return real(*args, **kw)
+
+    monkeypatch.setattr(assisted, "fly_assisted", spy)
+    cfg = dataclasses.replace(small_plan.config, offer_unreliable=offer, round_offers=not offer)
+    spec = small_plan.trials[0]
+    rec = run_trial(spec, small_plan.pilot(spec), cfg, tiny_classifier).record("assisted")
+    assert seen and all(c.offer_unreliable is offer and c.offer_round is not offer for c in seen)
+    assert rec.completed

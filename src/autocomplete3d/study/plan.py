@@ -117,6 +117,8 @@ class StudyConfig:
     round_offers : the assistant's round-orbit offers (``AssistantConfig.offer_round``):
         while the recogniser cannot tell a cylinder from a cone, the better fit of the two is
         offered.
+    offer_unreliable : the assistant also offers completions whose fit is flagged unreliable
+        (``AssistantConfig.offer_unreliable``; an ablation, off by default).
     """
 
     n_pilots: int = 14
@@ -137,6 +139,7 @@ class StudyConfig:
     threshold: float = 0.8
     common_noise: bool = True
     round_offers: bool = True
+    offer_unreliable: bool = False
 
     def __post_init__(self) -> None:
         for name in ("n_pilots", "n_trials", "max_attempts"):
@@ -185,6 +188,9 @@ class StudyConfig:
         if not isinstance(self.round_offers, bool | np.bool_):
             raise ValueError(f"round_offers must be True or False, got {self.round_offers!r}")
         object.__setattr__(self, "round_offers", bool(self.round_offers))
+        if not isinstance(self.offer_unreliable, bool | np.bool_):
+            raise ValueError(f"offer_unreliable must be True or False, got {self.offer_unreliable!r}")
+        object.__setattr__(self, "offer_unreliable", bool(self.offer_unreliable))
         from autocomplete3d.sim.vehicle import PRESETS
 
         if self.vehicle not in PRESETS:
@@ -205,6 +211,7 @@ class StudyConfig:
             "completion_speed_mps": self.completion_speed_mps, "vehicle": self.vehicle,
             "pilot_style": self.pilot_style, "threshold": self.threshold,
             "common_noise": self.common_noise, "round_offers": self.round_offers,
+            "offer_unreliable": self.offer_unreliable,
         }
 
 

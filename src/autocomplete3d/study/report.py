@@ -296,6 +296,9 @@ def render_markdown(summary: Mapping[str, Any], figures: Sequence[str] = ()) -> 
             "two fits is offered under its label." if rounds else
             "off (`--no-round-offers`): only a label the recogniser committed to is offered."),
             ""]
+    if not human and config.get("offer_unreliable"):
+        L[-1:] = ["- Unreliable fits offered too (`--offer-unreliable`, an ablation): by "
+                  "default a completion whose fit is flagged unreliable is not offered.", ""]
     L += _table42(summary) + _table44(summary) + _stats_tables(summary)
     L += _other_lines(summary)
     if not human:

@@ -265,7 +265,8 @@ def _fly_assisted(spec: TrialSpec, pilot, config: StudyConfig, vehicle,
     from autocomplete3d.sim.assisted import STATE_CODES, PilotBehaviour, fly_assisted
 
     acfg = AssistantConfig(completion_speed_mps=config.completion_speed_mps,
-                           offer_round=config.round_offers)
+                           offer_round=config.round_offers,
+                           offer_unreliable=config.offer_unreliable)
     beh = PilotBehaviour(answer_delay_s=config.answer_delay_s)
     collisions, seed = 0, spec.seeds["assisted"]
     for attempt in range(config.max_attempts):
