@@ -239,8 +239,9 @@ def main() -> None:
         print()
     if len(seeds) > 1:
         print("Summary, default method: completion error p50/p90 per class and seed")
-        table({f"seed {s}": r for s, r in summary.items()})
-        reliability_table([v for r in summary.values() for v in r])
+        pooled = [v for r in summary.values() for v in r]
+        table({**{f"seed {s}": r for s, r in summary.items()}, "all seeds pooled": pooled})
+        reliability_table(pooled)
 
     cones = [c for c in cases if c[0] is Shape.CONE]
     print(f"Cone radius model on the cone flights of seed {seeds[-1]} (ours, default solver): "
