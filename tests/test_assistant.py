@@ -481,3 +481,50 @@ def test_round_fit_skips_the_cone_when_the_path_wanders_far(monkeypatch):
     assert calls == [Shape.CYLINDER]
     assert done.shape is Shape.CYLINDER and done.round_of == shapes
     assert done.fit is not None and not done.fit.reliable
+
+
+def _tilted_cylinder_flight(seed: int, tilt_rad: float = 0.18):
+    """A steady pilot's partial orbit (about 200 deg) round a cylinder tilted ``tilt_rad``."""
+    from autocomplete3d.sim.orbits import random_task
+
+    rng = np.random.default_rng(seed)
+    yaw = rng.uniform(0.0, 2 * math.pi)
+    axis = np.array([math.sin(tilt_rad) * math.cos(yaw), math.sin(tilt_rad) * math.sin(yaw),
+                     math.cos(tilt_rad)])
+    from autocomplete3d.geometry.frames import rotation_from_rotvec
+
+    rot = rotation_from_rotvec(np.cross([0.0, 0.0, 1.0], axis) / math.sin(tilt_rad) * tilt_rad)
+    prim = Cylinder(2.0, 8.0, Pose([0.0, 0.0, 0.0], rot))
+    task = random_task(rng, prim, revolutions=1.0)
+    f = fly(task, PilotParams.preset(Skill.INTERMEDIATE), seed=seed)
+    i = int(np.searchsorted(f.orbit_angle, math.radians(200.0)))
+    return prim, f.t[: i + 1], f.position[: i + 1]
+
+
+def test_the_fit_takes_the_circled_objects_axis_from_the_scene():
+    """Over 200 deg a tilted axis and a climb look alike; the scene knows the object, so its
+    axis centres the tilt prior, and the fitted axis follows the object instead of the
+    vertical."""
+    from autocomplete3d.types import Shape
+
+    err = {"scene": [], "free": []}
+    for seed in range(4):
+        prim, t, x = _tilted_cylinder_flight(seed)
+        axis = prim.pose.rotation[:, 2]
+        a = Assistant(TUM_SIMULATOR, scene=Scene((prim,)))
+        kw = a._scene_fit_kw(x)
+        assert np.allclose(kw["up"], axis) and kw["tilt_prior_rad"] == 0.02
+        off = Assistant(TUM_SIMULATOR, scene=Scene((prim,)),
+                        config=AssistantConfig(scene_axis_prior_rad=None))
+        assert off._scene_fit_kw(x) == {} and Assistant(TUM_SIMULATOR)._scene_fit_kw(x) == {}
+        for name, opts in (("scene", kw), ("free", {})):
+            fit = Assistant._fit(Shape.CYLINDER, 0, t, x, None, **opts).fit
+            err[name].append(math.degrees(math.acos(min(1.0, abs(fit.params.rotation[:, 2] @ axis)))))
+    assert max(err["scene"]) < 2.0  # measured: 0.1-1.2 deg; free 3-10 deg
+    assert np.mean(err["scene"]) < 0.5 * np.mean(err["free"])
+
+
+def test_scene_axis_prior_is_checked():
+    with pytest.raises(ValueError):
+        AssistantConfig(scene_axis_prior_rad=0.0)
+    assert AssistantConfig(scene_axis_prior_rad=None).scene_axis_prior_rad is None

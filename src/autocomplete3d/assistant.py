@@ -225,6 +225,11 @@ class AssistantConfig:
         closer than the pilot would. When that would push the completion further than
         ``safety.max_adjust_m``, the plain minimum applies; an unreliable fit's completion
         (offered only with ``offer_unreliable``) is a guess and is not pushed. 0 turns it off.
+    scene_axis_prior_rad : with the circled obstacle in the scene (the simulator; a mixed-
+        reality scene of known objects), the fit's tilt prior is centred on that obstacle's
+        axis with this sigma (rad), not on the vertical: over a partial turn a tilted axis and
+        a climb look alike, and the object says which it is. Radius, centre, climb and phase
+        still come from the partial motion. ``None``: the vertical prior, as without a scene.
     autopilot, safety : settings of those stages.
     """
 
@@ -250,6 +255,7 @@ class AssistantConfig:
     fit_max_points: int | None = 150
     refit_on_accept: bool = False
     keep_standoff_fraction: float = 0.7
+    scene_axis_prior_rad: float | None = 0.02
     autopilot: AutopilotConfig = field(default_factory=AutopilotConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
 
@@ -283,6 +289,9 @@ class AssistantConfig:
             raise ValueError(f"speed_mode must be one of {SPEED_MODES}, got {self.speed_mode!r}")
         object.__setattr__(self, "synchronous", bool(self.synchronous))
         object.__setattr__(self, "refit_on_accept", bool(self.refit_on_accept))
+        if self.scene_axis_prior_rad is not None:
+            object.__setattr__(self, "scene_axis_prior_rad",
+                               _check("scene_axis_prior_rad", self.scene_axis_prior_rad))
         if self.fit_max_points is not None:
             n = self.fit_max_points
             if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 10:
@@ -572,14 +581,14 @@ class Assistant:
 
     @staticmethod
     def _fit_round(shapes: tuple[Shape, ...], gen: int, tt: np.ndarray, pp: np.ndarray,
-                   t_tail: float | None = None) -> _Fitted:
+                   t_tail: float | None = None, **fit_kw: Any) -> _Fitted:
         """Fit each of the round ``shapes`` and keep the label and fit :func:`round_choice`
         picks (pure, thread-safe, like :meth:`_fit`). The cone's slope, where the data do not
         show one, is held at 0 (not a cone's typical slope): that is the nested test of cone
         against cylinder :func:`round_choice` reads."""
         fitted: dict[Shape, _Fitted] = {}
         for s in shapes:
-            kw = dict(cone_slope_prior=0.0) if s is Shape.CONE else {}
+            kw = dict(fit_kw, cone_slope_prior=0.0) if s is Shape.CONE else fit_kw
             fitted[s] = Assistant._fit(s, gen, tt, pp, t_tail, **kw)
             if _wandering(fitted[s].fit):
                 break  # the path strays far from the round orbit: no other model pins it
@@ -591,11 +600,21 @@ class Assistant:
 
     @staticmethod
     def _fit_what(what: Shape | tuple[Shape, ...], gen: int, tt: np.ndarray, pp: np.ndarray,
-                  t_tail: float | None = None) -> _Fitted:
+                  t_tail: float | None = None, **fit_kw: Any) -> _Fitted:
         """Fit ``what``: a shape, or the round shapes of a round-orbit offer."""
         if isinstance(what, tuple):
-            return Assistant._fit_round(what, gen, tt, pp, t_tail)
-        return Assistant._fit(what, gen, tt, pp, t_tail)
+            return Assistant._fit_round(what, gen, tt, pp, t_tail, **fit_kw)
+        return Assistant._fit(what, gen, tt, pp, t_tail, **fit_kw)
+
+    def _scene_fit_kw(self, pp: np.ndarray) -> dict[str, Any]:
+        """Fit options from the scene for a motion ``pp`` (n, 3): the circled obstacle's axis
+        as the tilt prior's centre (``AssistantConfig.scene_axis_prior_rad``), if known."""
+        sigma = self.config.scene_axis_prior_rad
+        target = self.safety.target_index(pp) if sigma is not None and len(pp) else None
+        if target is None:
+            return {}
+        axis = np.asarray(self.scene.primitives[target].pose.rotation, dtype=float)[:, 2]
+        return dict(up=axis, tilt_prior_rad=sigma)
 
     def _tail_start(self) -> float | None:
         """Time of this motion's first change point (a fallback start of its helix)."""
@@ -605,7 +624,7 @@ class Assistant:
     def _fit_now(self, shape: Shape) -> _Fitted:
         """Fit in this step (synchronous)."""
         tt, pp = self._fit_data()
-        return self._fit(shape, self._gen, tt, pp, self._tail_start())
+        return self._fit(shape, self._gen, tt, pp, self._tail_start(), **self._scene_fit_kw(pp))
 
     def _due_fit(self, t: float, what: Shape | tuple[Shape, ...], interval_s: float
                  ) -> _Fitted | None:
@@ -617,7 +636,9 @@ class Assistant:
             if t - self._fit_t < interval_s:
                 return None
             self._fit_t = t
-            return self._fit_what(what, self._gen, *self._fit_data(), self._tail_start())
+            tt, pp = self._fit_data()
+            return self._fit_what(what, self._gen, tt, pp, self._tail_start(),
+                                  **self._scene_fit_kw(pp))
         done = None
         fut = self._future
         if fut is not None and fut.done():
@@ -638,7 +659,8 @@ class Assistant:
                 self._executor = ThreadPoolExecutor(max_workers=1,
                                                     thread_name_prefix="autocomplete3d-fit")
             self._future = self._executor.submit(self._fit_what, what, self._gen, tt.copy(),
-                                                 pp.copy(), self._tail_start())
+                                                 pp.copy(), self._tail_start(),
+                                                 **self._scene_fit_kw(pp))
         return done
 
     def _speeds(self, positions: np.ndarray, pilot_speed: float, state: VehicleState

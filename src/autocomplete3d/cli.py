@@ -512,6 +512,9 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-round-offers", action="store_true",
                    help="no round-orbit offers (the better of the cylinder and cone fits "
                         "while the recogniser cannot tell the two apart)")
+    p.add_argument("--no-scene-axis", action="store_true",
+                   help="fit about a free axis (tilt prior on the vertical) even though the "
+                        "scene knows the circled object's axis (an ablation)")
     p.add_argument("--offer-unreliable", action="store_true",
                    help="also offer completions whose fit is flagged unreliable (an "
                         "ablation: by default they are refused)")
@@ -560,7 +563,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
                          pilot_style=args.pilot_style, threshold=args.threshold,
                          common_noise=not args.independent_noise,
                          round_offers=not args.no_round_offers,
-                         offer_unreliable=args.offer_unreliable)
+                         offer_unreliable=args.offer_unreliable,
+                         scene_axis=not args.no_scene_axis)
     s = simulate_study(config, args.out, workers=args.workers, backend=args.backend,
                        model=args.model, progress=not args.no_progress,
                        ray_address=args.ray_address, command=command(
@@ -574,7 +578,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
                            *(["--threshold", args.threshold] if args.threshold != 0.8 else []),
                            *(["--independent-noise"] if args.independent_noise else []),
                            *(["--no-round-offers"] if args.no_round_offers else []),
-                           *(["--offer-unreliable"] if args.offer_unreliable else [])))
+                           *(["--offer-unreliable"] if args.offer_unreliable else []),
+                           *(["--no-scene-axis"] if args.no_scene_axis else [])))
     for metric in ("time_s", "distance_m", "smoothness_rad"):
         m = s["metrics"][metric]
         red = m["reduction"]

@@ -138,8 +138,10 @@ def test_the_assistant_flies_with_the_studys_offer_settings(small_plan, tiny_cla
         return real(*args, **kw)
 
     monkeypatch.setattr(assisted, "fly_assisted", spy)
-    cfg = dataclasses.replace(small_plan.config, offer_unreliable=offer, round_offers=not offer)
+    cfg = dataclasses.replace(small_plan.config, offer_unreliable=offer, round_offers=not offer,
+                              scene_axis=not offer)
     spec = small_plan.trials[0]
     rec = run_trial(spec, small_plan.pilot(spec), cfg, tiny_classifier).record("assisted")
     assert seen and all(c.offer_unreliable is offer and c.offer_round is not offer for c in seen)
+    assert all((c.scene_axis_prior_rad is None) is offer for c in seen)
     assert rec.completed

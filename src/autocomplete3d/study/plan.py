@@ -119,6 +119,8 @@ class StudyConfig:
         offered.
     offer_unreliable : the assistant also offers completions whose fit is flagged unreliable
         (``AssistantConfig.offer_unreliable``; an ablation, off by default).
+    scene_axis : the assistant fits about the circled object's axis, which the simulated
+        scene knows (``AssistantConfig.scene_axis_prior_rad``); ``False`` for a free axis.
     """
 
     n_pilots: int = 14
@@ -140,6 +142,7 @@ class StudyConfig:
     common_noise: bool = True
     round_offers: bool = True
     offer_unreliable: bool = False
+    scene_axis: bool = True
 
     def __post_init__(self) -> None:
         for name in ("n_pilots", "n_trials", "max_attempts"):
@@ -191,6 +194,9 @@ class StudyConfig:
         if not isinstance(self.offer_unreliable, bool | np.bool_):
             raise ValueError(f"offer_unreliable must be True or False, got {self.offer_unreliable!r}")
         object.__setattr__(self, "offer_unreliable", bool(self.offer_unreliable))
+        if not isinstance(self.scene_axis, bool | np.bool_):
+            raise ValueError(f"scene_axis must be True or False, got {self.scene_axis!r}")
+        object.__setattr__(self, "scene_axis", bool(self.scene_axis))
         from autocomplete3d.sim.vehicle import PRESETS
 
         if self.vehicle not in PRESETS:
@@ -211,7 +217,7 @@ class StudyConfig:
             "completion_speed_mps": self.completion_speed_mps, "vehicle": self.vehicle,
             "pilot_style": self.pilot_style, "threshold": self.threshold,
             "common_noise": self.common_noise, "round_offers": self.round_offers,
-            "offer_unreliable": self.offer_unreliable,
+            "offer_unreliable": self.offer_unreliable, "scene_axis": self.scene_axis,
         }
 
 

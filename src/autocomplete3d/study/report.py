@@ -296,6 +296,14 @@ def render_markdown(summary: Mapping[str, Any], figures: Sequence[str] = ()) -> 
             "two fits is offered under its label." if rounds else
             "off (`--no-round-offers`): only a label the recogniser committed to is offered."),
             ""]
+    axis = config.get("scene_axis")
+    if not human and axis is not None:
+        L[-1:] = ["- " + (
+            "The assistant fits about the circled object's axis, which the simulated scene "
+            "knows (its tilt prior is centred there, not on the vertical); radius, centre, "
+            "climb and phase come from the partial motion." if axis else
+            "The assistant fits about a free axis (`--no-scene-axis`): tilt prior on the "
+            "vertical, as without a scene."), ""]
     if not human and config.get("offer_unreliable"):
         L[-1:] = ["- Unreliable fits offered too (`--offer-unreliable`, an ablation): by "
                   "default a completion whose fit is flagged unreliable is not offered.", ""]
