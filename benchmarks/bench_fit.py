@@ -98,8 +98,8 @@ _ANALYTIC_U = _fit_mod.box_u_from_angle
 
 
 def make_cases(n_per_class: int, seed: int, style: str = "steady"):
-    """Cut flights: (shape, t, positions, intended (m, 3), radius_m, skill); pilots of
-    ``style`` (``PilotParams.random``)."""
+    """Cut flights: (shape, t, positions, intended (m, 3), radius_m, skill, object axis (3,));
+    pilots of ``style`` (``PilotParams.random``)."""
     rng = np.random.default_rng(seed)
     cases = []
     for shape in SHAPES:
@@ -117,13 +117,13 @@ def make_cases(n_per_class: int, seed: int, style: str = "steady"):
             intended = task.intended_path(np.linspace(phi0, phi0 + 2 * math.pi, 3000))
             radius = task.mean_axis_distance_m(intended)
             cases.append((shape, f.t[: i + 1], f.position[: i + 1], intended, radius,
-                          str(pilot.skill)))
+                          str(pilot.skill), prim.pose.rotation[:, 2].copy()))
             made += 1
     return cases
 
 
 def run_ours(case, box_jac: str = "analytic", **kw):
-    shape, t, x, intended, radius, _ = case
+    shape, t, x, intended, radius = case[:5]
     _set_box_jacobian(box_jac)
     t0 = time.thread_time()
     c = complete_motion(t, x, shape, **kw)
@@ -133,7 +133,7 @@ def run_ours(case, box_jac: str = "analytic", **kw):
 
 
 def run_thesis(case):
-    shape, t, x, intended, radius, _ = case
+    shape, t, x, intended, radius = case[:5]
     t0 = time.thread_time()
     fit = fit_helix_thesis(t, x, shape)
     comp = sample_by_arc_length(fit.params, 0.0, 2 * math.pi, 0.1)
@@ -232,6 +232,10 @@ def main() -> None:
         rows: dict[str, list] = {}
         for name, kw in METHODS.items():
             rows[name] = [(c[0], *run_ours(c, **kw)) for c in cases]
+        # What the assistant does when the scene knows the object: its axis centres the tilt
+        # prior (AssistantConfig.scene_axis_prior_rad). Not what `complete` can do.
+        rows["ours, object's axis known"] = [
+            (c[0], *run_ours(c, fit_options=dict(up=c[6], tilt_prior_rad=0.02))) for c in cases]
         rows["thesis (LM, PCA, t=angle)"] = [(c[0], *run_thesis(c)) for c in cases]
         table(rows)
         reliability_table(rows["ours lm (default)"])

@@ -34,7 +34,7 @@ def main() -> None:
     args = ap.parse_args()
     cases = make_cases(args.per_class, args.seed)
     fig = plt.figure(figsize=(5.0 * args.per_class, 4.6 * len(SHAPES)))
-    for k, (shape, t, x, intended, radius, skill) in enumerate(cases):
+    for k, (shape, t, x, intended, radius, skill, _) in enumerate(cases):
         ax = fig.add_subplot(len(SHAPES), args.per_class, k + 1, projection="3d")
         c = complete_motion(t, x, shape)
         th = fit_helix_thesis(t, x, shape)
