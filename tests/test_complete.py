@@ -174,3 +174,37 @@ def test_cli_stops_quietly_when_the_reader_goes_away(tmp_path):
     assert proc.wait(timeout=120) == 141
     assert json.loads(first)["shape"] == "cylinder"
     assert "Traceback" not in err and "BrokenPipe" not in err, err
+
+
+def test_cli_complete_axis_centres_the_fit_on_a_known_axis(tmp_path, capsys):
+    """``--axis`` says which way the circled object stands: a partial orbit round a tilted
+    cylinder is then fitted about that axis."""
+    from autocomplete3d.geometry.frames import rotation_from_rotvec
+    from autocomplete3d.sim.orbits import random_task
+    from autocomplete3d.sim.pilots import PilotParams, Skill
+    from autocomplete3d.sim.runner import fly
+    from autocomplete3d.sim.world import Cylinder, Pose
+
+    rot = rotation_from_rotvec(np.array([0.18, 0.0, 0.0]))
+    axis = rot[:, 2]
+    prim = Cylinder(2.0, 8.0, Pose([0.0, 0.0, 0.0], rot))
+    f = fly(random_task(np.random.default_rng(2), prim, revolutions=1.0),
+            PilotParams.preset(Skill.INTERMEDIATE), seed=2)
+    i = int(np.searchsorted(f.orbit_angle, np.radians(200.0)))
+    log = tmp_path / "tilted.csv"
+    write_log(log, f.t[: i + 1], f.position[: i + 1], ("t", "x", "y", "z"))
+    errs = {}
+    for name, extra in (("given", ["--axis", ",".join(f"{v:.6f}" for v in axis)]), ("free", [])):
+        assert cli.main(["complete", "--json", "--shape", "cylinder", *extra, str(log)]) == 0
+        rot_fit = np.array(json.loads(capsys.readouterr().out)["rotation"])
+        errs[name] = np.degrees(np.arccos(min(1.0, abs(rot_fit[:, 2] @ axis))))
+    assert errs["given"] < 1.0 and errs["free"] > 3.0  # measured: 0.2 and 4.7 deg
+
+
+@pytest.mark.parametrize("bad", ["0,0,0", "1,2", "a,b,c", "nan,0,1"])
+def test_cli_complete_bad_axis_is_one_line(bad, capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["complete", "--axis", bad, "x.csv"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "--axis" in err[-1] and "Traceback" not in "\n".join(err)

@@ -334,7 +334,28 @@ def _add_complete(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--shape", choices=["cylinder", "cone", "box"], default=None,
                    help="motion type (default: the recogniser's label)")
     p.add_argument("--revolutions", type=float, default=1.0, help="revolutions to complete")
+    p.add_argument("--axis", type=_axis_vector, default=None, metavar="X,Y,Z", help=(
+        "the circled object's axis, if known (e.g. 0,0,1 for an upright tower): the fit's "
+        f"tilt prior is centred on it with sigma {AXIS_PRIOR_RAD} rad instead of on the "
+        "vertical with the default sigma"))
     p.set_defaults(func=_cmd_complete)
+
+
+#: Sigma (rad) of the tilt prior round an axis given with ``complete --axis``: the same as
+#: the assistant's round a known object (``AssistantConfig.scene_axis_prior_rad``).
+AXIS_PRIOR_RAD = 0.02
+
+
+def _axis_vector(text: str):
+    import numpy as np
+
+    try:
+        v = np.array([float(c) for c in text.split(",")])
+    except ValueError:
+        v = np.array([])
+    if v.shape != (3,) or not np.all(np.isfinite(v)) or not np.linalg.norm(v) > 0:
+        raise argparse.ArgumentTypeError(f"must be three numbers X,Y,Z, not all 0, got {text!r}")
+    return v / np.linalg.norm(v)
 
 
 def _cmd_complete(args: argparse.Namespace) -> int:
@@ -356,7 +377,9 @@ def _cmd_complete(args: argparse.Namespace) -> int:
                 raise ValueError("the motion type could not be recognised; pass --shape "
                                  "cylinder|cone|box")
             shape = parse_shape(shape)
-        c = complete_motion(log.t, log.values, shape, revolutions=args.revolutions)
+        opts = None if args.axis is None else dict(up=args.axis, tilt_prior_rad=AXIS_PRIOR_RAD)
+        c = complete_motion(log.t, log.values, shape, revolutions=args.revolutions,
+                            fit_options=opts)
         p = c.fit.params
         return {
             "shape": shape.value,
