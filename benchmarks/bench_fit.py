@@ -29,7 +29,7 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from autocomplete3d.complete import complete_motion, completion_error  # noqa: E402
-from autocomplete3d.geometry.fit import fit_helix_thesis  # noqa: E402
+from autocomplete3d.geometry.fit import KNOWN_AXIS_PRIOR_RAD, fit_helix_thesis  # noqa: E402
 from autocomplete3d.geometry.helices import random_helix, sample_by_arc_length  # noqa: E402
 from autocomplete3d.sim.orbits import random_task  # noqa: E402
 from autocomplete3d.sim.pilots import PilotParams  # noqa: E402
@@ -235,7 +235,8 @@ def main() -> None:
         # What the assistant does when the scene knows the object: its axis centres the tilt
         # prior (AssistantConfig.scene_axis_prior_rad). Not what `complete` can do.
         rows["ours, object's axis known"] = [
-            (c[0], *run_ours(c, fit_options=dict(up=c[6], tilt_prior_rad=0.02))) for c in cases]
+            (c[0], *run_ours(c, fit_options=dict(up=c[6], tilt_prior_rad=KNOWN_AXIS_PRIOR_RAD)))
+            for c in cases]
         rows["thesis (LM, PCA, t=angle)"] = [(c[0], *run_thesis(c)) for c in cases]
         table(rows)
         reliability_table(rows["ours lm (default)"])

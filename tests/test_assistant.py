@@ -505,6 +505,7 @@ def test_the_fit_takes_the_circled_objects_axis_from_the_scene():
     """Over 200 deg a tilted axis and a climb look alike; the scene knows the object, so its
     axis centres the tilt prior, and the fitted axis follows the object instead of the
     vertical."""
+    from autocomplete3d.geometry.fit import KNOWN_AXIS_PRIOR_RAD
     from autocomplete3d.types import Shape
 
     err = {"scene": [], "free": []}
@@ -513,7 +514,7 @@ def test_the_fit_takes_the_circled_objects_axis_from_the_scene():
         axis = prim.pose.rotation[:, 2]
         a = Assistant(TUM_SIMULATOR, scene=Scene((prim,)))
         kw = a._scene_fit_kw(x)
-        assert np.allclose(kw["up"], axis) and kw["tilt_prior_rad"] == 0.02
+        assert np.allclose(kw["up"], axis) and kw["tilt_prior_rad"] == KNOWN_AXIS_PRIOR_RAD
         off = Assistant(TUM_SIMULATOR, scene=Scene((prim,)),
                         config=AssistantConfig(scene_axis_prior_rad=None))
         assert off._scene_fit_kw(x) == {} and Assistant(TUM_SIMULATOR)._scene_fit_kw(x) == {}

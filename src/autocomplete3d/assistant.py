@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from autocomplete3d.autopilot import Autopilot, AutopilotConfig, AutopilotStatus, Trajectory
+from autocomplete3d.geometry.fit import KNOWN_AXIS_PRIOR_RAD
 from autocomplete3d.safety import SafetyChecker, SafetyConfig, SafetyReport, estimated_obstacle
 from autocomplete3d.sim.vehicle import (
     Command,
@@ -255,7 +256,7 @@ class AssistantConfig:
     fit_max_points: int | None = 150
     refit_on_accept: bool = False
     keep_standoff_fraction: float = 0.7
-    scene_axis_prior_rad: float | None = 0.02
+    scene_axis_prior_rad: float | None = KNOWN_AXIS_PRIOR_RAD
     autopilot: AutopilotConfig = field(default_factory=AutopilotConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
 

@@ -336,14 +336,8 @@ def _add_complete(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--revolutions", type=float, default=1.0, help="revolutions to complete")
     p.add_argument("--axis", type=_axis_vector, default=None, metavar="X,Y,Z", help=(
         "the circled object's axis, if known (e.g. 0,0,1 for an upright tower): the fit's "
-        f"tilt prior is centred on it with sigma {AXIS_PRIOR_RAD} rad instead of on the "
-        "vertical with the default sigma"))
+        "tilt prior is centred on it, tightly, instead of loosely on the vertical"))
     p.set_defaults(func=_cmd_complete)
-
-
-#: Sigma (rad) of the tilt prior round an axis given with ``complete --axis``: the same as
-#: the assistant's round a known object (``AssistantConfig.scene_axis_prior_rad``).
-AXIS_PRIOR_RAD = 0.02
 
 
 def _axis_vector(text: str):
@@ -360,6 +354,7 @@ def _axis_vector(text: str):
 
 def _cmd_complete(args: argparse.Namespace) -> int:
     from autocomplete3d.complete import complete_motion
+    from autocomplete3d.geometry.fit import KNOWN_AXIS_PRIOR_RAD
     from autocomplete3d.logs import read_position_log
     from autocomplete3d.types import parse_shape
 
@@ -377,7 +372,8 @@ def _cmd_complete(args: argparse.Namespace) -> int:
                 raise ValueError("the motion type could not be recognised; pass --shape "
                                  "cylinder|cone|box")
             shape = parse_shape(shape)
-        opts = None if args.axis is None else dict(up=args.axis, tilt_prior_rad=AXIS_PRIOR_RAD)
+        opts = None if args.axis is None else dict(up=args.axis,
+                                                   tilt_prior_rad=KNOWN_AXIS_PRIOR_RAD)
         c = complete_motion(log.t, log.values, shape, revolutions=args.revolutions,
                             fit_options=opts)
         p = c.fit.params

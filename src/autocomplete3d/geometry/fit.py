@@ -53,6 +53,9 @@ DEFAULT_CONE_MODEL = "linear"
 OUTLIER_RATIO = 3.5
 #: One-sigma prior (rad) on the orbit axis's tilt from the world vertical.
 TILT_PRIOR_RAD = 0.15
+#: Sigma (rad) of the tilt prior round an axis that is known (the circled object's, from a
+#: scene or the caller), not guessed: the data can still move it by a degree or two.
+KNOWN_AXIS_PRIOR_RAD = 0.02
 #: One-sigma prior on a box orbit's aspect, ``(a - b)`` over the mean half size: a side the
 #: partial motion has not flown is otherwise free to slide (with the centre), a flat
 #: direction the solver settles in by rounding (fits then depended on memory alignment), and
