@@ -53,6 +53,7 @@ def main() -> None:
     from tqdm import tqdm
 
     from autocomplete3d.complete import complete_motion, completion_error
+    from autocomplete3d.geometry.fit import KNOWN_AXIS_PRIOR_RAD
     from autocomplete3d.geometry.init import circle_fit_hyper
     from autocomplete3d.recognise import RecogniserConfig, default_classifier, recognise_many
     from autocomplete3d.sim.runner import fly
@@ -68,7 +69,9 @@ def main() -> None:
                                   seed=spec.seeds["manual"], max_time_s=cfg.max_time_s)))
     decisions = recognise_many([(f.t, f.command_world) for _, f in flights], default_classifier(),
                                RecogniserConfig(threshold=1.0))
-    errs: dict[str, list[float]] = {"this project's fit": [], "Hyper circle, vertical axis": [],
+    errs: dict[str, list[float]] = {"this project's fit": [],
+                                    "the same, told the object's axis": [],
+                                    "Hyper circle, vertical axis": [],
                                     "circle about the true centre": []}
     arcs = []
     for (spec, f), res in zip(flights, decisions, strict=True):
@@ -82,6 +85,12 @@ def main() -> None:
         t, x = f.t[: i + 1], f.position[: i + 1]
         c = complete_motion(t, x, spec.shape, revolutions=rest)
         errs["this project's fit"].append(completion_error(c.positions, intended, radius))
+        # What the assistant fits when its scene knows the object (scene_axis_prior_rad).
+        known = dict(up=spec.task.primitive.pose.rotation[:, 2],
+                     tilt_prior_rad=KNOWN_AXIS_PRIOR_RAD)
+        c = complete_motion(t, x, spec.shape, revolutions=rest, fit_options=known)
+        errs["the same, told the object's axis"].append(completion_error(c.positions, intended,
+                                                                         radius))
         centre = spec.task.primitive.pose.world_from_local(np.zeros((1, 3)))[0]
         for name, circle in (("Hyper circle, vertical axis", circle_fit_hyper(x[:, :2])),
                              ("circle about the true centre", (centre[0], centre[1], float(
