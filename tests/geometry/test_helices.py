@@ -12,6 +12,7 @@ from autocomplete3d.geometry.frames import (
     euler_from_rotation,
     orthonormalize,
     random_rotation,
+    right_jacobian,
     rotation_from_axis,
     rotation_from_euler,
     rotation_from_rotvec,
@@ -216,3 +217,20 @@ def test_helix_params_reject_bad_pose():
         HelixParams(Shape.CYLINDER, np.diag([1.0, 1.0, -1.0]), Z3, radius_m=1.0)
     with pytest.raises(ValueError, match="travelled angles"):
         points_from_helix(HelixParams(Shape.CYLINDER, I3, Z3, radius_m=1.0), np.array([np.nan]))
+
+
+@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize("scale", [1e-8, 1e-3, 0.5, 2.5])
+def test_right_jacobian_is_the_derivative_of_the_exponential(seed, scale):
+    """exp(w + h dw) = exp(w) exp(h J_r(w) dw) to first order in h, at small and large angles."""
+    rng = np.random.default_rng(seed)
+    w = rng.normal(size=3)
+    w *= scale / np.linalg.norm(w)
+    dw = rng.normal(size=3)
+    h = 1e-6
+    lhs = rotation_from_rotvec(w + h * dw)
+    rhs = rotation_from_rotvec(w) @ rotation_from_rotvec(h * right_jacobian(w) @ dw)
+    assert np.max(np.abs(lhs - rhs)) < 1e-10
+    naive = rotation_from_rotvec(w) @ rotation_from_rotvec(h * dw)  # J_r = I: wrong unless w ~ 0
+    if scale > 0.1:
+        assert np.max(np.abs(lhs - naive)) > 1e-8

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from autocomplete3d.geometry.frames import _EYE3, rotation_from_rotvec
+from autocomplete3d.geometry.frames import right_jacobian, rotation_from_rotvec
 from autocomplete3d.geometry.helices import (
     TWO_PI,
     HelixParams,
@@ -258,15 +258,6 @@ def _local_jac(shape: Shape, cone_model: str, d: int, sx: np.ndarray, phase: flo
 _NEXT1, _NEXT2 = np.array([1, 2, 0]), np.array([2, 0, 1])  # cyclic successors of x, y, z
 
 
-def _right_jacobian(w: np.ndarray) -> np.ndarray:
-    """SO(3) right Jacobian: d exp(w + dw) = exp(w) exp(J_r(w) dw)."""
-    th = float(np.sqrt(w @ w))  # np.linalg.norm's value, without its overhead
-    k = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-    if th < 1e-6:
-        return _EYE3 - 0.5 * k + (k @ k) / 6.0
-    return _EYE3 - (1 - math.cos(th)) / th**2 * k + (th - math.sin(th)) / th**3 * (k @ k)
-
-
 class _Model:
     """Model positions (n, 3) for a parameter vector, in the centred data frame."""
 
@@ -332,12 +323,13 @@ class _Model:
         return self._rot, self._tr
 
     def right_jacobian(self, x: np.ndarray) -> np.ndarray:
-        """:func:`_right_jacobian` of the rotation part of ``x`` (cached with the frame)."""
+        """:func:`~autocomplete3d.geometry.frames.right_jacobian` of the rotation part of
+        ``x`` (cached with the frame)."""
         self.frame(x)
         if self._jr is None:
             w = np.zeros(3)
             w[: self.nrot] = x[: self.nrot]
-            self._jr = _right_jacobian(w)
+            self._jr = right_jacobian(w)
         return self._jr
 
     def box_parts(self, x: np.ndarray) -> tuple:

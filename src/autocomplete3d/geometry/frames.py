@@ -61,6 +61,16 @@ def rotation_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
     return _EYE3 + (np.sin(theta) / theta) * k + ((1 - np.cos(theta)) / theta**2) * (k @ k)
 
 
+def right_jacobian(w: np.ndarray) -> np.ndarray:
+    """SO(3) right Jacobian (3, 3) at rotation vector ``w`` (3,):
+    ``exp(w + dw) = exp(w) exp(J_r(w) dw)`` to first order (the fitter's rotation derivative)."""
+    th = float(np.sqrt(w @ w))  # np.linalg.norm's value, without its overhead
+    k = _skew(w)
+    if th < 1e-6:
+        return _EYE3 - 0.5 * k + (k @ k) / 6.0
+    return _EYE3 - (1 - math.cos(th)) / th**2 * k + (th - math.sin(th)) / th**3 * (k @ k)
+
+
 def rotvec_from_rotation(rotation: np.ndarray) -> np.ndarray:
     """Rotation vector (3,) rad of a rotation matrix (inverse of :func:`rotation_from_rotvec`)."""
     r = check_rotation(rotation)
