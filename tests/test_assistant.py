@@ -513,11 +513,11 @@ def test_the_fit_takes_the_circled_objects_axis_from_the_scene():
         prim, t, x = _tilted_cylinder_flight(seed)
         axis = prim.pose.rotation[:, 2]
         a = Assistant(TUM_SIMULATOR, scene=Scene((prim,)))
-        kw = a._scene_fit_kw(x)
+        kw = a._fit_kw(x)
         assert np.allclose(kw["up"], axis) and kw["tilt_prior_rad"] == KNOWN_AXIS_PRIOR_RAD
         off = Assistant(TUM_SIMULATOR, scene=Scene((prim,)),
                         config=AssistantConfig(scene_axis_prior_rad=None))
-        assert off._scene_fit_kw(x) == {} and Assistant(TUM_SIMULATOR)._scene_fit_kw(x) == {}
+        assert set(off._fit_kw(x)) == {"config"} == set(Assistant(TUM_SIMULATOR)._fit_kw(x))
         for name, opts in (("scene", kw), ("free", {})):
             fit = Assistant._fit(Shape.CYLINDER, 0, t, x, None, **opts).fit
             err[name].append(math.degrees(math.acos(min(1.0, abs(fit.params.rotation[:, 2] @ axis)))))
@@ -529,3 +529,18 @@ def test_scene_axis_prior_is_checked():
     with pytest.raises(ValueError):
         AssistantConfig(scene_axis_prior_rad=0.0)
     assert AssistantConfig(scene_axis_prior_rad=None).scene_axis_prior_rad is None
+
+
+def test_the_assistants_reliability_thresholds_reach_the_fit():
+    from autocomplete3d.geometry.fit import ReliabilityConfig
+    from autocomplete3d.types import Shape
+
+    prim, t, x = _tilted_cylinder_flight(2)
+    strict = ReliabilityConfig(max_rmse_ratio=1e-6)
+    for cfg, reliable in ((AssistantConfig(), True),
+                          (AssistantConfig(reliability=strict), False)):
+        a = Assistant(TUM_SIMULATOR, scene=Scene((prim,)), config=cfg)
+        assert a._fit_kw(x)["config"] is cfg.reliability
+        assert Assistant._fit(Shape.CYLINDER, 0, t, x, None, **a._fit_kw(x)).fit.reliable is reliable
+    with pytest.raises(ValueError):
+        AssistantConfig(reliability="strict")

@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from autocomplete3d.autopilot import Autopilot, AutopilotConfig, AutopilotStatus, Trajectory
-from autocomplete3d.geometry.fit import KNOWN_AXIS_PRIOR_RAD
+from autocomplete3d.geometry.fit import KNOWN_AXIS_PRIOR_RAD, ReliabilityConfig
 from autocomplete3d.safety import SafetyChecker, SafetyConfig, SafetyReport, estimated_obstacle
 from autocomplete3d.sim.vehicle import (
     Command,
@@ -231,6 +231,9 @@ class AssistantConfig:
         axis with this sigma (rad), not on the vertical: over a partial turn a tilted axis and
         a climb look alike, and the object says which it is. Radius, centre, climb and phase
         still come from the partial motion. ``None``: the vertical prior, as without a scene.
+    reliability : the fit's thresholds of :attr:`FitResult.reliable
+        <autocomplete3d.geometry.fit.FitResult>`: what is reliable enough to offer (unless
+        ``offer_unreliable``).
     autopilot, safety : settings of those stages.
     """
 
@@ -257,6 +260,7 @@ class AssistantConfig:
     refit_on_accept: bool = False
     keep_standoff_fraction: float = 0.7
     scene_axis_prior_rad: float | None = KNOWN_AXIS_PRIOR_RAD
+    reliability: ReliabilityConfig = field(default_factory=ReliabilityConfig)
     autopilot: AutopilotConfig = field(default_factory=AutopilotConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
 
@@ -284,6 +288,8 @@ class AssistantConfig:
             raise ValueError(f"autopilot must be an AutopilotConfig, got {self.autopilot!r}")
         if not isinstance(self.safety, SafetyConfig):
             raise ValueError(f"safety must be a SafetyConfig, got {self.safety!r}")
+        if not isinstance(self.reliability, ReliabilityConfig):
+            raise ValueError(f"reliability must be a ReliabilityConfig, got {self.reliability!r}")
         object.__setattr__(self, "offer_unreliable", bool(self.offer_unreliable))
         object.__setattr__(self, "offer_round", bool(self.offer_round))
         if self.speed_mode not in SPEED_MODES:
@@ -607,15 +613,17 @@ class Assistant:
             return Assistant._fit_round(what, gen, tt, pp, t_tail, **fit_kw)
         return Assistant._fit(what, gen, tt, pp, t_tail, **fit_kw)
 
-    def _scene_fit_kw(self, pp: np.ndarray) -> dict[str, Any]:
-        """Fit options from the scene for a motion ``pp`` (n, 3): the circled obstacle's axis
-        as the tilt prior's centre (``AssistantConfig.scene_axis_prior_rad``), if known."""
+    def _fit_kw(self, pp: np.ndarray) -> dict[str, Any]:
+        """Fit options for a motion ``pp`` (n, 3): the reliability thresholds and, if the
+        scene knows the circled obstacle, its axis as the tilt prior's centre
+        (``AssistantConfig.scene_axis_prior_rad``)."""
+        kw: dict[str, Any] = dict(config=self.config.reliability)
         sigma = self.config.scene_axis_prior_rad
         target = self.safety.target_index(pp) if sigma is not None and len(pp) else None
-        if target is None:
-            return {}
-        axis = np.asarray(self.scene.primitives[target].pose.rotation, dtype=float)[:, 2]
-        return dict(up=axis, tilt_prior_rad=sigma)
+        if target is not None:
+            axis = np.asarray(self.scene.primitives[target].pose.rotation, dtype=float)[:, 2]
+            kw.update(up=axis, tilt_prior_rad=sigma)
+        return kw
 
     def _tail_start(self) -> float | None:
         """Time of this motion's first change point (a fallback start of its helix)."""
@@ -625,7 +633,7 @@ class Assistant:
     def _fit_now(self, shape: Shape) -> _Fitted:
         """Fit in this step (synchronous)."""
         tt, pp = self._fit_data()
-        return self._fit(shape, self._gen, tt, pp, self._tail_start(), **self._scene_fit_kw(pp))
+        return self._fit(shape, self._gen, tt, pp, self._tail_start(), **self._fit_kw(pp))
 
     def _due_fit(self, t: float, what: Shape | tuple[Shape, ...], interval_s: float
                  ) -> _Fitted | None:
@@ -639,7 +647,7 @@ class Assistant:
             self._fit_t = t
             tt, pp = self._fit_data()
             return self._fit_what(what, self._gen, tt, pp, self._tail_start(),
-                                  **self._scene_fit_kw(pp))
+                                  **self._fit_kw(pp))
         done = None
         fut = self._future
         if fut is not None and fut.done():
@@ -661,7 +669,7 @@ class Assistant:
                                                     thread_name_prefix="autocomplete3d-fit")
             self._future = self._executor.submit(self._fit_what, what, self._gen, tt.copy(),
                                                  pp.copy(), self._tail_start(),
-                                                 **self._scene_fit_kw(pp))
+                                                 **self._fit_kw(pp))
         return done
 
     def _speeds(self, positions: np.ndarray, pilot_speed: float, state: VehicleState

@@ -145,3 +145,17 @@ def test_the_assistant_flies_with_the_studys_offer_settings(small_plan, tiny_cla
     assert seen and all(c.offer_unreliable is offer and c.offer_round is not offer for c in seen)
     assert all((c.scene_axis_prior_rad is None) is offer for c in seen)
     assert rec.completed
+
+
+def test_an_explicit_assistant_config_replaces_the_studys(small_plan, tiny_classifier,
+                                                          monkeypatch):
+    import autocomplete3d.sim.assisted as assisted
+    from autocomplete3d.assistant import AssistantConfig
+
+    real, seen = assisted.fly_assisted, []
+    monkeypatch.setattr(assisted, "fly_assisted",
+                        lambda *a, **kw: seen.append(kw["config"]) or real(*a, **kw))
+    mine = AssistantConfig(revolutions=1.0, min_completion_rev=0.3)
+    spec = small_plan.trials[0]
+    run_trial(spec, small_plan.pilot(spec), small_plan.config, tiny_classifier, mine)
+    assert seen and all(c is mine for c in seen)

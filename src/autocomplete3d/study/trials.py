@@ -259,15 +259,16 @@ def flown_completion_error(task, positions: np.ndarray, auto: np.ndarray) -> flo
 
 
 def _fly_assisted(spec: TrialSpec, pilot, config: StudyConfig, vehicle,
-                  classifier: Any) -> tuple[dict, FlightPath]:
+                  classifier: Any, acfg: Any = None) -> tuple[dict, FlightPath]:
     from autocomplete3d.assistant import AssistantConfig, AssistantState, EventKind
     from autocomplete3d.recognise import Recogniser, RecogniserConfig
     from autocomplete3d.sim.assisted import STATE_CODES, PilotBehaviour, fly_assisted
 
-    acfg = AssistantConfig(completion_speed_mps=config.completion_speed_mps,
-                           offer_round=config.round_offers,
-                           offer_unreliable=config.offer_unreliable,
-                           **({} if config.scene_axis else {"scene_axis_prior_rad": None}))
+    if acfg is None:
+        acfg = AssistantConfig(completion_speed_mps=config.completion_speed_mps,
+                               offer_round=config.round_offers,
+                               offer_unreliable=config.offer_unreliable,
+                               **({} if config.scene_axis else {"scene_axis_prior_rad": None}))
     beh = PilotBehaviour(answer_delay_s=config.answer_delay_s)
     collisions, seed = 0, spec.seeds["assisted"]
     for attempt in range(config.max_attempts):
@@ -301,11 +302,14 @@ def _fly_assisted(spec: TrialSpec, pilot, config: StudyConfig, vehicle,
     return out, _decimate(a.t, a.position, auto, end)
 
 
-def run_trial(spec: TrialSpec, pilot, config: StudyConfig, classifier: Any) -> TrialResult:
+def run_trial(spec: TrialSpec, pilot, config: StudyConfig, classifier: Any,
+              assistant_config: Any = None) -> TrialResult:
     """Fly ``spec`` both ways, in its order, with ``pilot`` (:class:`PilotParams`).
 
     ``classifier`` is what the assistant's recogniser classifies with (a
-    :class:`~autocomplete3d.classify.classifier.MotionClassifier`).
+    :class:`~autocomplete3d.classify.classifier.MotionClassifier`, or anything with its
+    ``predict_proba``). ``assistant_config`` (an :class:`~autocomplete3d.assistant.
+    AssistantConfig`) replaces the one ``config`` gives, for experiments on the assistant.
     """
     import time
 
@@ -323,7 +327,7 @@ def run_trial(spec: TrialSpec, pilot, config: StudyConfig, classifier: Any) -> T
         if condition == "manual":
             out, path = _fly_manual(spec, pilot, config, vehicle)
         else:
-            out, path = _fly_assisted(spec, pilot, config, vehicle, classifier)
+            out, path = _fly_assisted(spec, pilot, config, vehicle, classifier, assistant_config)
         records.append(FlightRecord(condition=condition, position=position, **common, **out))
         paths[condition] = path
     return TrialResult(spec, (records[0], records[1]), paths, time.process_time() - cpu0)
