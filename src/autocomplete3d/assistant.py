@@ -347,8 +347,6 @@ def _wandering(fit: Any) -> bool:
     """Whether a fit's residual is far above what a reliable fit allows."""
     if fit is None:
         return False
-    from autocomplete3d.geometry.fit import ReliabilityConfig
-
     size = max(float(fit.params.size_m), 1e-9)
     return fit.rmse / size > WANDER_SKIP_FACTOR * ReliabilityConfig().max_rmse_ratio
 
@@ -630,10 +628,10 @@ class Assistant:
         cps = getattr(self.recogniser, "change_points", None) or ()
         return float(cps[0].t) if cps else None
 
-    def _fit_now(self, shape: Shape) -> _Fitted:
-        """Fit in this step (synchronous)."""
+    def _fit_now(self, what: Shape | tuple[Shape, ...]) -> _Fitted:
+        """Fit ``what`` (a shape, or the round shapes of a round-orbit offer) in this step."""
         tt, pp = self._fit_data()
-        return self._fit(shape, self._gen, tt, pp, self._tail_start(), **self._fit_kw(pp))
+        return self._fit_what(what, self._gen, tt, pp, self._tail_start(), **self._fit_kw(pp))
 
     def _due_fit(self, t: float, what: Shape | tuple[Shape, ...], interval_s: float
                  ) -> _Fitted | None:
@@ -645,9 +643,7 @@ class Assistant:
             if t - self._fit_t < interval_s:
                 return None
             self._fit_t = t
-            tt, pp = self._fit_data()
-            return self._fit_what(what, self._gen, tt, pp, self._tail_start(),
-                                  **self._fit_kw(pp))
+            return self._fit_now(what)
         done = None
         fut = self._future
         if fut is not None and fut.done():

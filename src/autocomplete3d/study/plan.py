@@ -185,18 +185,11 @@ class StudyConfig:
         if not (math.isfinite(v) and 1.0 / 3.0 < v <= 1.0):
             raise ValueError(f"threshold must be in (1/3, 1], got {self.threshold!r}")
         object.__setattr__(self, "threshold", v)
-        if not isinstance(self.common_noise, bool | np.bool_):
-            raise ValueError(f"common_noise must be True or False, got {self.common_noise!r}")
-        object.__setattr__(self, "common_noise", bool(self.common_noise))
-        if not isinstance(self.round_offers, bool | np.bool_):
-            raise ValueError(f"round_offers must be True or False, got {self.round_offers!r}")
-        object.__setattr__(self, "round_offers", bool(self.round_offers))
-        if not isinstance(self.offer_unreliable, bool | np.bool_):
-            raise ValueError(f"offer_unreliable must be True or False, got {self.offer_unreliable!r}")
-        object.__setattr__(self, "offer_unreliable", bool(self.offer_unreliable))
-        if not isinstance(self.scene_axis, bool | np.bool_):
-            raise ValueError(f"scene_axis must be True or False, got {self.scene_axis!r}")
-        object.__setattr__(self, "scene_axis", bool(self.scene_axis))
+        for name in ("common_noise", "round_offers", "offer_unreliable", "scene_axis"):
+            value = getattr(self, name)
+            if not isinstance(value, bool | np.bool_):
+                raise ValueError(f"{name} must be True or False, got {value!r}")
+            object.__setattr__(self, name, bool(value))
         from autocomplete3d.sim.vehicle import PRESETS
 
         if self.vehicle not in PRESETS:
