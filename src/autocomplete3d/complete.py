@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from autocomplete3d.geometry.fit import DEFAULT_CONE_MODEL, FitResult, check_motion, fit_helix
+from autocomplete3d.geometry.fit import DEFAULT_CONE_MODEL, FitResult, fit_helix
 from autocomplete3d.geometry.helices import TWO_PI, resample_polyline
 from autocomplete3d.types import Shape
 
@@ -147,9 +147,9 @@ def complete_motion(
     the last second (or the fitted orbit speed if the pilot is hovering). ``fit_options`` are
     further keyword arguments of :func:`~autocomplete3d.geometry.fit.fit_helix`.
     """
-    t, x = check_motion(t, positions)
-    fit = fit_helix(t, x, shape, method=method, loss=loss, cone_model=cone_model,
-                    **dict(fit_options or {}))
+    fit = fit_helix(t, positions, shape, method=method, loss=loss, cone_model=cone_model,
+                    **dict(fit_options or {}))  # validates the motion (check_motion)
+    t, x = np.array(t, dtype=float), np.array(positions, dtype=float)
     if speed_mps is None:
         speed_mps = current_speed(t, x)
         if speed_mps < MIN_SPEED_MPS:

@@ -18,6 +18,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.integrate import cumulative_trapezoid
 
 from autocomplete3d.types import check_times
 
@@ -87,5 +88,4 @@ def display_orientation_from_velocities(t: np.ndarray, velocities: np.ndarray) -
     if not np.all(np.isfinite(v)):
         raise ValueError("velocities contain NaN or infinite values")
     t = check_times(t, len(v))
-    steps = 0.5 * (v[1:] + v[:-1]) * np.diff(t)[:, None]
-    return display_orientation(np.vstack([np.zeros(3), np.cumsum(steps, axis=0)]))
+    return display_orientation(cumulative_trapezoid(v, t, axis=0, initial=0.0))
