@@ -13,8 +13,10 @@ from autocomplete3d.assistant import (
     AssistantConfig,
     AssistantState,
     EventKind,
+    _wandering,
 )
 from autocomplete3d.demo import demo_task
+from autocomplete3d.geometry.fit import ReliabilityConfig
 from autocomplete3d.sim.pilots import PilotParams, Skill
 from autocomplete3d.sim.runner import fly
 from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command, Quadrotor, VehicleState
@@ -544,3 +546,15 @@ def test_the_assistants_reliability_thresholds_reach_the_fit():
         assert Assistant._fit(Shape.CYLINDER, 0, t, x, None, **a._fit_kw(x)).fit.reliable is reliable
     with pytest.raises(ValueError):
         AssistantConfig(reliability="strict")
+
+
+def test_wandering_is_judged_by_the_thresholds_the_fit_was_judged_by():
+    """The round-fit skip reads the assistant's reliability thresholds, not the defaults."""
+    from types import SimpleNamespace
+
+    default = ReliabilityConfig().max_rmse_ratio
+    fit = SimpleNamespace(params=SimpleNamespace(size_m=2.0), rmse=2.0 * 2.5 * default)
+    assert _wandering(fit) and _wandering(fit, ReliabilityConfig())
+    relaxed = ReliabilityConfig(max_rmse_ratio=3.0 * default)
+    assert not _wandering(fit, relaxed)
+    assert not _wandering(None, relaxed)

@@ -343,12 +343,13 @@ def _tapered(fit: Any) -> bool:
 WANDER_SKIP_FACTOR = 2.0
 
 
-def _wandering(fit: Any) -> bool:
-    """Whether a fit's residual is far above what a reliable fit allows."""
+def _wandering(fit: Any, config: ReliabilityConfig | None = None) -> bool:
+    """Whether a fit's residual is far above what a reliable fit allows (by ``config``, the
+    thresholds the fit was judged by; the default ones if ``None``)."""
     if fit is None:
         return False
     size = max(float(fit.params.size_m), 1e-9)
-    return fit.rmse / size > WANDER_SKIP_FACTOR * ReliabilityConfig().max_rmse_ratio
+    return fit.rmse / size > WANDER_SKIP_FACTOR * (config or ReliabilityConfig()).max_rmse_ratio
 
 
 def round_choice(fits: dict[Shape, Any]) -> tuple[Shape, Any]:
@@ -595,7 +596,7 @@ class Assistant:
         for s in shapes:
             kw = dict(fit_kw, cone_slope_prior=0.0) if s is Shape.CONE else fit_kw
             fitted[s] = Assistant._fit(s, gen, tt, pp, t_tail, **kw)
-            if _wandering(fitted[s].fit):
+            if _wandering(fitted[s].fit, fit_kw.get("config")):
                 break  # the path strays far from the round orbit: no other model pins it
         shape, fit = round_choice({s: f.fit for s, f in fitted.items()})
         best = fitted[shape] if shape in fitted else None
@@ -943,8 +944,10 @@ class Assistant:
         if fitted.round_of:
             why = (f"round orbit (p(cylinder)+p(cone)={round_probability(probs):.2f}), "
                    f"fitted best as a {shape.value}")
+            what_s = f"a {shape.value} ({why})"
         else:
-            why = f"{shape.value} recognised (p={probs.get(shape.value, float('nan')):.2f})"
+            p_label = f"p={probs.get(shape.value, float('nan')):.2f}"
+            why, what_s = f"{shape.value} recognised ({p_label})", f"a {shape.value} ({p_label})"
         if plan.done:
             self._rearm(t)  # flown by hand to the end: watch for the next motion
             return
@@ -954,8 +957,6 @@ class Assistant:
         self._plan = plan
         self._suggestion = self._suggest_from(plan)
         self._suggested_at = t
-        what_s = (f"a {shape.value} (p={probs.get(shape.value, float('nan')):.2f})"
-                  if not fitted.round_of else f"a {shape.value} ({why})")
         self._event(t, EventKind.SUGGESTED, AssistantState.SUGGESTING,
                     f"suggesting {what_s}: {plan.reason}", events)
 
