@@ -158,6 +158,21 @@ def table(rows: dict[str, list[tuple[Shape, float, float, bool]]]) -> None:
         print(line)
 
 
+def pooled_intervals(r: list[tuple[Shape, float, float, bool]]) -> None:
+    """95 % bootstrap intervals (over flights) of the pooled error's p50 and p90: how far a
+    percentile of a few hundred flights can be trusted."""
+    from scipy.stats import bootstrap
+
+    e = np.array([v[1] for v in r])
+    parts = []
+    for q in (50, 90):
+        ci = bootstrap((e,), lambda x, axis, q=q: np.percentile(x, q, axis=axis), n_resamples=2000,
+                       method="percentile", random_state=0).confidence_interval
+        parts.append(f"p{q} {np.percentile(e, q):.3f} [{ci.low:.3f}, {ci.high:.3f}]")
+    print(f"  all seeds pooled, {len(e)} flights: " + ", ".join(parts)
+          + " (95 % bootstrap intervals over flights, 2000 resamples, seed 0)")
+
+
 def reliability_table(r: list[tuple[Shape, float, float, bool]]) -> None:
     """The 2x2 table of the ``reliable`` flag against completion error > BAD_ERROR."""
     rel = np.array([v[3] for v in r])
@@ -246,6 +261,7 @@ def main() -> None:
         print("Summary, default method: completion error p50/p90 per class and seed")
         pooled = [v for r in summary.values() for v in r]
         table({**{f"seed {s}": r for s, r in summary.items()}, "all seeds pooled": pooled})
+        pooled_intervals(pooled)
         reliability_table(pooled)
 
     cones = [c for c in cases if c[0] is Shape.CONE]
