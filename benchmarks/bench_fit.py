@@ -42,6 +42,7 @@ METHODS = {
     "ours lm linear": dict(loss="linear"),
     "ours no tilt prior": dict(fit_options=dict(tilt_prior_rad=None)),
     "ours, held cone slope 0": dict(fit_options=dict(cone_slope_prior=0.0)),
+    "ours, cone slope kept >2se": dict(fit_options=dict(cone_slope_evidence=2.0)),
     "ours, old FD box jac": dict(box_jac="fd"),
 }
 #: Completion error above which a completion is called bad in the reliability table.

@@ -104,6 +104,27 @@ def test_a_cone_slope_lost_in_the_wander_takes_the_prior_and_keeps_the_climb(cli
     assert held >= 2  # measured: 3 of 4 for either climb
 
 
+def test_a_cone_slope_must_stand_out_more_than_a_climb_to_be_kept():
+    """A slope a little out of the wander (2-6 se) is held at the typical cone's; a clearer
+    one is kept. With the climb's 2 se test (``cone_slope_evidence=2``) more are kept."""
+    kept = {2.0: 0, None: 0}
+    for seed in range(8):
+        t, x = _pilot_like(1.5, 80 + seed, wander_m=0.15, radius_drift=-0.5)
+        sel = t >= -14.0
+        for ev in kept:
+            kw = {} if ev is None else dict(cone_slope_evidence=ev)
+            k = _world_slope(fit_helix(t[sel], x[sel], "cone", **kw).params)
+            kept[ev] += k != pytest.approx(CONE_SLOPE_PRIOR)
+    assert 1 <= kept[None] < kept[2.0]  # measured: 4 of 8 against 8 of 8
+
+
+def test_cone_slope_evidence_must_be_a_non_negative_number():
+    t, x = _pilot_like(1.0, 0, n=100)
+    for bad in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="cone_slope_evidence"):
+            fit_helix(t, x, "cone", cone_slope_evidence=bad)
+
+
 def test_a_clear_taper_is_kept():
     t, x = _pilot_like(2.0, 8, radius_drift=-0.6)  # narrows as it climbs, like a cone
     p = fit_helix(t, x, "cone").params

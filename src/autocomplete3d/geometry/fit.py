@@ -73,6 +73,15 @@ MAX_CONE_SLOPE = 2.0
 #: are the shallower ones. Chosen on ``benchmarks/bench_fit.py`` seeds 0-2 (-0.2 to -0.4
 #: tried), checked on seeds 3 and 4.
 CONE_SLOPE_PRIOR = -0.3
+#: Posterior standard errors by which a cone's radius slope must stand out of the pilot's
+#: wander to be kept rather than held at a non-zero ``cone_slope_prior`` (a climb's test
+#: uses ``evidence``, 2). Over 200-300 deg of a turn the radius a pilot keeps wanders with
+#: the height by chance, and a slope fitted to that did worse than the typical cone's:
+#: on ``benchmarks/bench_fit.py`` seeds 0-4 (150 cone flights) the cones' p50 / p90 went
+#: 0.113 / 0.317 (2 se) -> 0.109 / 0.308 (3) -> 0.107 / 0.287 (6; held always 0.105 /
+#: 0.287), and round steeper cones (slope -0.6 and -1.0, 30 flights each) no worse. A slope
+#: the pilot's path makes plain is still kept.
+CONE_SLOPE_EVIDENCE = 6.0
 #: Evaluations allowed to each start after the first (a probe for a better basin).
 PROBE_NFEV = 8
 #: Fewest samples accepted by the fitters.
@@ -727,6 +736,7 @@ def fit_helix(
     max_points: int = 300,
     tilt_prior_rad: float | None = TILT_PRIOR_RAD,
     cone_slope_prior: float = CONE_SLOPE_PRIOR,
+    cone_slope_evidence: float = CONE_SLOPE_EVIDENCE,
 ) -> FitResult:
     """Fit a partial motion to a placed helix of kind ``shape``.
 
@@ -747,6 +757,9 @@ def fit_helix(
     cone_slope_prior : world ``dr/dz`` (m/m) a linear cone's slope is held at when the data
         do not show one (:data:`CONE_SLOPE_PRIOR`); 0 holds it at a cylinder's constant radius,
         as a test of cone against cylinder wants. Needs ``up``.
+    cone_slope_evidence : standard errors by which a cone's slope must stand out to be kept
+        instead of held at a non-zero ``cone_slope_prior`` (:data:`CONE_SLOPE_EVIDENCE`);
+        with a prior of 0 the slope takes the climb's test (``evidence``).
     """
     sh = parse_shape(shape)
     if method not in ("trf", "lm", "dogbox"):
@@ -757,6 +770,8 @@ def fit_helix(
         raise ValueError(f"cone_model must be 'linear' or 'exponential', got {cone_model!r}")
     if int(n_starts) < 1:
         raise ValueError(f"n_starts must be >= 1, got {n_starts!r}")
+    if not (math.isfinite(cone_slope_evidence) and cone_slope_evidence >= 0):
+        raise ValueError(f"cone_slope_evidence must be finite and >= 0, got {cone_slope_evidence!r}")
     if not (math.isfinite(cone_slope_prior) and abs(cone_slope_prior) <= MAX_CONE_SLOPE):
         raise ValueError(f"cone_slope_prior must be finite and within +-{MAX_CONE_SLOPE}, "
                          f"got {cone_slope_prior!r}")
@@ -921,7 +936,9 @@ def fit_helix(
             # A slope beyond MAX_CONE_SLOPE is a near-zero pitch's radius drift (r + k p s
             # with p -> 0 sends k to infinity), not a cone anyone flies round.
             steep = name == "radius_slope" and abs(r.x[j]) > MAX_CONE_SLOPE
-            if widening_up or steep or not abs(r.x[j]) > evidence * se:
+            need = (cone_slope_evidence if name == "radius_slope" and up is not None
+                    and cone_slope_prior != 0.0 else evidence)
+            if widening_up or steep or not abs(r.x[j]) > need * se:
                 hold[j] = 1e3 * math.sqrt(max(float(r.fun @ r.fun), 1e-12) / max(abs(r.x[j]), 1e-6) ** 2
                                           + 1.0)
                 held += (name,)
