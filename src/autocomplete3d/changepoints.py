@@ -486,16 +486,20 @@ def _ema_scan(x: np.ndarray, keep: np.ndarray) -> np.ndarray:
 
     A Hillis-Steele scan of the affine maps ``y -> keep y + (1 - keep) x``: log2(n) vector
     steps with products of factors in [0, 1] (no division, so no overflow on long gaps).
-    Equal to the sequential loop up to rounding (~1e-15 relative).
+    Equal to the sequential loop up to rounding (~1e-15 relative). ``keep`` is ``(n,)`` or
+    of ``x``'s shape (one factor per column: several filters in one scan, each column's
+    numbers those of its own scan).
     """
-    a = np.array(keep, dtype=float).reshape(len(x), *([1] * (x.ndim - 1)))
+    a = np.array(keep, dtype=float)
+    if a.shape != x.shape:
+        a = a.reshape(len(x), *([1] * (x.ndim - 1)))
     b = (1.0 - a) * x
     a[0] = 0.0
     b[0] = x[0]
     step = 1
     while step < len(x):
-        b[step:] = a[step:] * b[:-step] + b[step:]
-        a[step:] = a[step:] * a[:-step]
+        b[step:] += a[step:] * b[:-step]
+        a[step:] *= a[:-step]  # overlapping operands: NumPy reads a copy
         step *= 2
     return b
 
@@ -503,7 +507,8 @@ def _ema_scan(x: np.ndarray, keep: np.ndarray) -> np.ndarray:
 def _running_median(v: np.ndarray, width: int) -> np.ndarray:
     """Component-wise median of the last ``width`` samples (fewer at the start), as the
     streaming window: the middle of the sorted values, the mean of the two middle ones for
-    an even count."""
+    an even count. Width 5 (the default) by a min/max network over shifted views, which
+    selects the same value as sorting each window, several times faster."""
     n = len(v)
     out = np.empty_like(v)
     head = min(width - 1, n)
@@ -511,7 +516,13 @@ def _running_median(v: np.ndarray, width: int) -> np.ndarray:
         w = np.sort(v[: i + 1], axis=0)
         k = (i + 1) // 2
         out[i] = w[k] if (i + 1) % 2 else 0.5 * (w[k - 1] + w[k])
-    if n > head:
+    if n > head and width == 5:
+        a, b, c, d, e = (v[j:n - 4 + j] for j in range(5))
+        f = np.maximum(np.minimum(a, b), np.minimum(c, d))  # 2nd smallest of a..d or less
+        g = np.minimum(np.maximum(a, b), np.maximum(c, d))  # 2nd largest of a..d or more
+        lo, hi = np.minimum(f, g), np.maximum(f, g)
+        out[head:] = np.maximum(lo, np.minimum(hi, e))  # the median of e, f, g
+    elif n > head:
         windows = np.lib.stride_tricks.sliding_window_view(v, width, axis=0)  # (m, 3, width)
         out[head:] = np.sort(windows, axis=2)[:, :, width // 2]
     return out
@@ -544,9 +555,13 @@ def detect_turns(detector: TurnAngleDetector, t, v) -> list[ChangePoint]:
     dt = np.diff(t, prepend=t[0])
     if d.smoothing_s == 0.0:
         smoothed = filtered
-    else:
-        smoothed = _ema_scan(filtered, np.exp(-dt / d.smoothing_s))
-    typical = _ema_scan(raw_speed, np.exp(-dt / d.typical_speed_s))
+        typical = _ema_scan(raw_speed, np.exp(-dt / d.typical_speed_s))
+    else:  # both filters in one scan: columns vx, vy, vz, then the raw speed
+        keep = np.empty((n, 4))
+        keep[:, :3] = np.exp(-dt / d.smoothing_s)[:, None]
+        keep[:, 3] = np.exp(-dt / d.typical_speed_s)
+        both = _ema_scan(np.column_stack([filtered, raw_speed]), keep)
+        smoothed, typical = both[:, :3], both[:, 3]
     p = perpendicular(smoothed)
     speed = np.linalg.norm(p, axis=1)
     floor = np.maximum(d.min_speed_mps, d.min_speed_fraction * typical)
@@ -556,7 +571,11 @@ def detect_turns(detector: TurnAngleDetector, t, v) -> list[ChangePoint]:
         return []
     heading = p[at] / speed[at, None]
     prev, cur = heading[:-1], heading[1:]
-    dtheta = np.arctan2(np.cross(prev, cur) @ axis, np.einsum("ij,ij->i", prev, cur))
+    cross = np.empty_like(prev)  # np.cross's products, without its generality
+    cross[:, 0] = prev[:, 1] * cur[:, 2] - prev[:, 2] * cur[:, 1]
+    cross[:, 1] = prev[:, 2] * cur[:, 0] - prev[:, 0] * cur[:, 2]
+    cross[:, 2] = prev[:, 0] * cur[:, 1] - prev[:, 1] * cur[:, 0]
+    dtheta = np.arctan2(cross @ axis, np.einsum("ij,ij->i", prev, cur))
     counted = np.abs(dtheta) <= d.max_step_rad
     pos = at[1:][counted]  # samples whose turn counts, and where the rule is checked
     turned = np.cumsum(dtheta[counted])
@@ -564,17 +583,22 @@ def detect_turns(detector: TurnAngleDetector, t, v) -> list[ChangePoint]:
     threshold = d.angle_rad - d.tolerance_rad
     out: list[ChangePoint] = []
     offset, t_last, start = 0.0, float(t[at[0]]), 0
+    window = 64  # the next change point is searched for in windows growing from this
     while start < len(pos):
-        since = turned[start:] - offset
-        hit = (np.abs(since) >= threshold) & (t_pos[start:] - t_last >= d.min_interval_s)
+        stop = min(start + window, len(pos))
+        since = turned[start:stop] - offset
+        hit = (np.abs(since) >= threshold) & (t_pos[start:stop] - t_last >= d.min_interval_s)
         k = int(np.argmax(hit))
         if not hit[k]:
-            break
+            if stop == len(pos):
+                break
+            start, window = stop, 2 * window  # none in this window: the rule carries on
+            continue
         j = start + k
         offset += math.copysign(d.angle_rad, since[k])
         t_last = float(t_pos[j])
         out.append(ChangePoint(index=int(pos[j]), t=t_last, velocity=v[pos[j]]))
-        start = j + 1
+        start, window = j + 1, 64
     return out
 
 
