@@ -533,10 +533,18 @@ def detect_turns(detector: TurnAngleDetector, t, v) -> list[ChangePoint]:
 
     The same change points as streaming the samples through ``detector.step`` (tested on
     simulated flights), at a small fraction of the cost: the filters are vector operations
-    and only the firing rule, which carries state from one change point to the next, loops
-    (once per change point). Indices are positions in ``t``. The samples must be usable
+    and only the firing rule, which carries state from one change point to the next, is a
+    loop (over plain floats). Indices are positions in ``t``. The samples must be usable
     (see :func:`accepted_mask`); ``detector``'s running state is not touched.
     """
+    t = np.asarray(t, dtype=float).reshape(-1)
+    v = np.asarray(v, dtype=float)
+    return [ChangePoint(index=k, t=float(t[k]), velocity=v[k]) for k in turn_positions(detector, t, v)]
+
+
+def turn_positions(detector: TurnAngleDetector, t, v) -> list[int]:
+    """The positions in ``t`` of the change points :func:`detect_turns` finds, without
+    making them (what :func:`recognise.recognise_many` needs)."""
     d = detector
     t = np.asarray(t, dtype=float).reshape(-1)
     v = np.asarray(v, dtype=float)
@@ -579,26 +587,16 @@ def detect_turns(detector: TurnAngleDetector, t, v) -> list[ChangePoint]:
     counted = np.abs(dtheta) <= d.max_step_rad
     pos = at[1:][counted]  # samples whose turn counts, and where the rule is checked
     turned = np.cumsum(dtheta[counted])
-    t_pos = t[pos]
     threshold = d.angle_rad - d.tolerance_rad
-    out: list[ChangePoint] = []
-    offset, t_last, start = 0.0, float(t[at[0]]), 0
-    window = 64  # the next change point is searched for in windows growing from this
-    while start < len(pos):
-        stop = min(start + window, len(pos))
-        since = turned[start:stop] - offset
-        hit = (np.abs(since) >= threshold) & (t_pos[start:stop] - t_last >= d.min_interval_s)
-        k = int(np.argmax(hit))
-        if not hit[k]:
-            if stop == len(pos):
-                break
-            start, window = stop, 2 * window  # none in this window: the rule carries on
-            continue
-        j = start + k
-        offset += math.copysign(d.angle_rad, since[k])
-        t_last = float(t_pos[j])
-        out.append(ChangePoint(index=int(pos[j]), t=t_last, velocity=v[pos[j]]))
-        start, window = j + 1, 64
+    angle, min_interval = d.angle_rad, d.min_interval_s
+    out: list[int] = []
+    offset, t_last = 0.0, float(t[at[0]])
+    for k, turn, tk in zip(pos.tolist(), turned.tolist(), t[pos].tolist(), strict=True):
+        since = turn - offset  # the turn since the last change point
+        if abs(since) >= threshold and tk - t_last >= min_interval:
+            offset += math.copysign(angle, since)
+            t_last = tk
+            out.append(k)
     return out
 
 

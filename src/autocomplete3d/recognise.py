@@ -309,16 +309,21 @@ class _Prepared:
     dropped: int
 
 
-def _prepare(t, v, config: RecogniserConfig) -> _Prepared:
-    from autocomplete3d.changepoints import accepted_mask, detect, detect_turns
+def _prepare(t, v, config: RecogniserConfig, detector=None) -> _Prepared:
+    """``detector``: one of ``config``'s settings, to share between logs (its running state
+    is reset before use, or not used)."""
+    from autocomplete3d.changepoints import accepted_mask, detect, turn_positions
 
     t = np.asarray(t, dtype=float).reshape(-1)
     v = np.asarray(v, dtype=float)
     keep = accepted_mask(t, v, config.max_speed_mps)  # checks v is (n, 3)
     ta, va = t[keep], v[keep]
-    detector = DETECTORS[config.detector](max_speed_mps=config.max_speed_mps)
-    found = detect_turns(detector, ta, va) if config.detector == "turn" else detect(detector, ta, va)
-    at = [cp.index for cp in found]
+    if detector is None:
+        detector = DETECTORS[config.detector](max_speed_mps=config.max_speed_mps)
+    if config.detector == "turn":
+        at = turn_positions(detector, ta, va)
+    else:
+        at = [cp.index for cp in detect(detector, ta, va)]
     return _Prepared(
         index=np.flatnonzero(keep), t=ta, v=va, change_points=at,
         decisions=decision_points(ta, at, config), dropped=int(len(t) - len(ta)),
@@ -361,7 +366,8 @@ def recognise_many(
     cfg = config or RecogniserConfig()
     from autocomplete3d.classify.features import Motions
 
-    logs = [_prepare(t, v, cfg) for t, v in streams]
+    detector = DETECTORS[cfg.detector](max_speed_mps=cfg.max_speed_mps)
+    logs = [_prepare(t, v, cfg, detector) for t, v in streams]
     motions = Motions.of([p.v for p in logs])  # each decision classifies one of its prefixes
     decisions: list[list[Recognition]] = [[] for _ in logs]
     labels: list[Shape | None] = [None] * len(logs)
