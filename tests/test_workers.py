@@ -71,3 +71,21 @@ def test_a_workers_exception_is_raised_in_the_caller():
 
 def test_one_item_runs_in_this_process():
     assert list(map_in_order(lambda _: os.getpid(), [0], workers=4)) == [os.getpid()]
+
+
+def test_keep_heap_asks_glibc_and_leaves_results_alone():
+    import sys
+
+    from autocomplete3d.workers import keep_heap
+
+    kept = keep_heap(16 << 20)
+    assert isinstance(kept, bool)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        try:
+            ctypes.CDLL(None).mallopt  # noqa: B018
+        except AttributeError:  # a libc without mallopt (musl)
+            return
+        assert kept  # glibc takes M_TOP_PAD
+    assert list(map_in_order(abs, [-1, 2, -3], workers=2)) == [1, 2, 3]

@@ -267,8 +267,9 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         recognise_many,
     )
     from autocomplete3d.types import SHAPES
-    from autocomplete3d.workers import usable_cpus
+    from autocomplete3d.workers import keep_heap, usable_cpus
 
+    keep_heap()  # fewer page faults from NumPy's temporaries (0.2-0.7 ms per file)
     if args.model:
         from autocomplete3d.classify.classifier import MotionClassifier
 

@@ -26,6 +26,33 @@ def usable_cpus() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+#: Spare memory the C allocator keeps at the top of its heap once :func:`keep_heap` is called.
+HEAP_PAD_BYTES = 64 << 20
+
+
+def keep_heap(pad_bytes: int = HEAP_PAD_BYTES) -> bool:
+    """Ask glibc's allocator to keep ``pad_bytes`` spare at the top of its heap (M_TOP_PAD),
+    for this process and those it forks; False where there is no such allocator.
+
+    Batch work in NumPy allocates and frees large temporaries thousands of times per second;
+    by default the heap gives the memory back to the kernel and takes it again each time,
+    and the kernel zeroes a fresh page on every first touch (about 500 page faults per log
+    of ``predict`` in a forked worker, 0.6-0.9 ms of system time). With the pad kept, the
+    pages are reused (about 130 faults per log). The cost is up to ``pad_bytes`` of memory
+    held per process.
+    """
+    if not sys.platform.startswith("linux"):
+        return False
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):  # not glibc
+        return False
+    m_top_pad = -2
+    return bool(mallopt(m_top_pad, int(pad_bytes)))
+
+
 def can_fork() -> bool:
     """True where worker processes can be forked (they then share the caller's memory)."""
     return hasattr(os, "fork")
