@@ -554,7 +554,7 @@ def features(
     width = np.maximum(
         2 * np.ceil(n / np.maximum(raw_len, 1)) + 1, _TURN_SMOOTHING * n / DEFAULT_LENGTH
     ).astype(int)
-    for w in np.unique(width):
+    for w in sorted(set(width.tolist())):  # not np.unique: its first call imports numpy.ma (35 ms)
         rows = width == w
         turn[rows] = _smooth_rows(turn[rows], int(w), valid[rows])
     out = [x, hspeed[:, :, None], turn[:, :, None]]
