@@ -119,6 +119,26 @@ def test_fit_is_equivariant_under_rigid_motions(seed, shape):
     assert abs(a.rmse - b.rmse) < 1e-6 or shape is Shape.BOX
 
 
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 10_000), shape=st.sampled_from([Shape.CYLINDER, Shape.CONE]))
+def test_fit_with_a_known_axis_point_is_equivariant_under_rigid_motions(seed, shape):
+    """The prior on the axis line's offset from a known axis point (the circled object's)
+    turns and moves with the data: the fits agree in both frames."""
+    rng = np.random.default_rng(seed)
+    true = random_helix(rng, shape, tilt=False, t_ref_s=5.0)
+    t, x = _partial(true, math.radians(rng.uniform(130, 220)), n=200, noise=0.05, seed=seed)
+    point = true.translation + rng.normal(scale=0.3, size=3)  # an object a little off the orbit's axis
+    rot, shift = random_rotation(rng), rng.uniform(-50, 50, 3)
+    up = np.array([0.0, 0.0, 1.0])
+    a = fit_helix(t, x, shape, up=up, axis_point=point, axis_point_sigma_m=0.2)
+    b = fit_helix(t, x @ rot.T + shift, shape, up=rot @ up, axis_point=rot @ point + shift,
+                  axis_point_sigma_m=0.2)
+    s = np.linspace(-2.0, 2 * math.pi, 100)
+    moved = a.params.points(s) @ rot.T + shift
+    assert np.max(np.linalg.norm(moved - b.params.points(s), axis=1)) < 1e-3 * (1 + a.params.size_m)
+    assert abs(a.rmse - b.rmse) < 1e-6
+
+
 @pytest.mark.parametrize("direction", [1, -1])
 @pytest.mark.parametrize("climb", [0.8, 0.0, -0.8])
 def test_direction_and_pitch_sign_are_recovered(direction, climb):

@@ -249,3 +249,38 @@ def test_tilt_prior_does_not_bias_a_clean_tilted_orbit():
     assert abs(float(p.axis @ true.axis)) > math.cos(math.radians(1.0))
     with pytest.raises(ValueError, match="tilt_prior_rad"):
         fit_helix(t, x, "cylinder", tilt_prior_rad=-1.0)
+
+
+def test_a_known_axis_point_pins_the_centre_of_a_short_wandering_arc():
+    """About 140 deg flown with a 0.25 m standoff wander: the free fit's centre strays (the
+    wander bends the arc), the prior on the axis line's offset from the object's axis (a
+    pilot circles the object) holds it, the more the narrower the prior."""
+    err = {None: [], 0.1: [], 0.01: []}
+    for seed in range(8):
+        t, x = _pilot_like(0.0, seed, wander_m=0.25)
+        sel = t >= -6.0
+        for sigma in err:
+            kw = {} if sigma is None else dict(axis_point=[1.0, 2.0, 0.0], axis_point_sigma_m=sigma)
+            p = fit_helix(t[sel], x[sel], "cylinder", **kw).params
+            err[sigma].append(float(np.hypot(*(p.translation[:2] - [1, 2]))))
+    # measured: free mean 0.41 m (0.08-1.02), sigma 0.1 m 0.14 (0.02-0.28), 0.01 m under 0.02
+    assert np.mean(err[0.1]) < 0.5 * np.mean(err[None])
+    assert max(err[0.01]) < 0.05 < np.mean(err[None])
+
+
+def test_a_known_axis_point_is_checked():
+    t, x = _pilot_like(0.0, 0)
+    ok = dict(axis_point=[1.0, 2.0, 0.0], axis_point_sigma_m=0.1)
+    for bad, match in (
+        (dict(axis_point=[1.0, 2.0, 0.0]), "both or neither"),
+        (dict(axis_point_sigma_m=0.1), "both or neither"),
+        (dict(ok, axis_point=[1.0, 2.0]), "axis_point must be"),
+        (dict(ok, axis_point=[1.0, math.nan, 0.0]), "axis_point must be"),
+        (dict(ok, axis_point="centre"), "axis_point must be"),
+        (dict(ok, axis_point_sigma_m=0.0), "axis_point_sigma_m"),
+        (dict(ok, axis_point_sigma_m=math.inf), "axis_point_sigma_m"),
+        (dict(ok, axis_point_sigma_m=True), "axis_point_sigma_m"),
+        (dict(ok, up=None), "needs up"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            fit_helix(t, x, "cylinder", **bad)

@@ -15,7 +15,8 @@ Over a partial turn a tilted axis and a climb look alike, so the axis gets a Gau
 on its tilt from ``up`` (``tilt_prior_rad``), weighted against the pilot's wander (and a box's
 aspect a weak one, so a side not yet flown does not slide freely); a climb
 (and a cone's taper) is kept only if it stands out of the posterior uncertainty, except a
-cone's climb, which its class implies. ``reliable`` asks for enough arc, a residual small
+cone's climb, which its class implies. When the circled object is known, ``axis_point`` puts
+a Gaussian prior on the fitted axis line's offset from the object's (weighted likewise). ``reliable`` asks for enough arc, a residual small
 against the size and a completion that the parameter covariance pins down
 (:func:`completion_spread`), with thresholds calibrated on simulated flights.
 
@@ -703,6 +704,26 @@ def _tilt_rows(m: _Model, up: np.ndarray, w: float):
     return f, j
 
 
+def _centre_rows(m: _Model, up: np.ndarray, point_c: np.ndarray, w: float):
+    """Rows ``w (I - up up^T) (origin - point_c)`` and their Jacobian: the offset, across the
+    known axis ``up``, of the helix origin (a point on the fitted axis, at the last sample's
+    height) from the known axis line through ``point_c`` (centred frame)."""
+    proj = np.eye(3) - np.outer(up, up)
+    nrot = m.nrot
+    jcols = w * (proj @ m.r0)  # origin = r0 @ x[nrot:nrot + 3]
+
+    def f(p):
+        _, tr = m.frame(p)
+        return w * (proj @ (tr - point_c))
+
+    def j(p):
+        rows = np.zeros((3, len(p)))
+        rows[:, nrot: nrot + 3] = jcols
+        return rows
+
+    return f, j
+
+
 def _aspect_rows(m: _Model, w: float):
     """The row ``w (|a| - |b|)`` (a box's two half sizes) and its Jacobian."""
     ja = m.nrot + 5
@@ -737,6 +758,8 @@ def fit_helix(
     tilt_prior_rad: float | None = TILT_PRIOR_RAD,
     cone_slope_prior: float = CONE_SLOPE_PRIOR,
     cone_slope_evidence: float = CONE_SLOPE_EVIDENCE,
+    axis_point: np.ndarray | None = None,
+    axis_point_sigma_m: float | None = None,
 ) -> FitResult:
     """Fit a partial motion to a placed helix of kind ``shape``.
 
@@ -760,6 +783,11 @@ def fit_helix(
     cone_slope_evidence : standard errors by which a cone's slope must stand out to be kept
         instead of held at a non-zero ``cone_slope_prior`` (:data:`CONE_SLOPE_EVIDENCE`);
         with a prior of 0 the slope takes the climb's test (``evidence``).
+    axis_point, axis_point_sigma_m : a point (3,) m, world frame, on a known axis line along
+        ``up`` (the circled object's, from a scene), and the one-sigma Gaussian prior (m) on the
+        fitted axis line's offset from it, across ``up``, at the last sample's height (a pilot
+        circles the object, so the orbit's axis passes through it); weighted against the
+        pilot's wander like the tilt prior. Both or neither; needs ``up``.
     """
     sh = parse_shape(shape)
     if method not in ("trf", "lm", "dogbox"):
@@ -785,6 +813,21 @@ def fit_helix(
         raise ValueError(f"tilt_prior_rad must be a positive angle or None, got {tilt_prior_rad!r}")
     if int(max_points) < MIN_POINTS:
         raise ValueError(f"max_points must be >= {MIN_POINTS}, got {max_points!r}")
+    if (axis_point is None) != (axis_point_sigma_m is None):
+        raise ValueError("axis_point and axis_point_sigma_m go together: give both or neither")
+    if axis_point is not None:
+        try:
+            axis_point = np.asarray(axis_point, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"axis_point must be a finite (3,) point in m, got {axis_point!r}") from None
+        if axis_point.shape != (3,) or not np.all(np.isfinite(axis_point)):
+            raise ValueError(f"axis_point must be a finite (3,) point in m, got {axis_point!r}")
+        if up is None:
+            raise ValueError("axis_point needs up: the known axis line runs along it")
+        sig = axis_point_sigma_m
+        if isinstance(sig, bool) or not (isinstance(sig, int | float | np.floating | np.integer)
+                                         and math.isfinite(sig) and sig > 0):
+            raise ValueError(f"axis_point_sigma_m must be a positive length in m, got {sig!r}")
     t_all, x_all = check_motion(t, positions)
     origin = x_all.mean(axis=0)
     # Long motions are thinned to ~max_points samples evenly spaced along the path: the
@@ -827,6 +870,7 @@ def fit_helix(
     robust: bool | None = None  # decided once, on the first plain pass
 
     tilt_w = 0.0  # weight of the tilt prior rows, set after the first fit
+    centre_w = 0.0  # weight of the known axis line's rows, likewise
     # The aspect prior's weight, sigma / (prior sigma ASPECT_PRIOR_REL * size): in the first
     # solves a hundredth of the best start's error for sigma, enough to pin a flat direction
     # without pulling the answer (the start's error is far above the fit's); then the fit's.
@@ -836,13 +880,15 @@ def fit_helix(
         aspect_w = 0.01 * err0 / (ASPECT_PRIOR_REL * max(_size_of(sh, x00, m0.nrot), 1e-6))
 
     def extras(m: _Model, fun, jac, hold, nx):
-        rows = []  # after the data: held parameters, the aspect's row, the tilt's 3
+        rows = []  # after the data: held parameters, the aspect's row, the tilt's 3, the centre's 3
         if hold:
             rows.append(_penalty_rows(hold, nx, hold_at))
         if aspect_w > 0:
             rows.append(_aspect_rows(m, aspect_w))
         if tilt_w > 0:
             rows.append(_tilt_rows(m, up, tilt_w))
+        if centre_w > 0:
+            rows.append(_centre_rows(m, up, axis_point - origin, centre_w))
         return _with_rows(fun, jac, rows)
 
     def solve(m: _Model, x0: np.ndarray, hold: dict[int, float] | None = None,
@@ -903,7 +949,9 @@ def fit_helix(
         tilt_w = wander / float(tilt_prior_rad)
     if aspect_w > 0:
         aspect_w = wander / (ASPECT_PRIOR_REL * max(_size_of(sh, r.x, m.nrot), 1e-6))
-    if int(retime) < 1 and (tilt_w > 0 or not r.success):  # the prior, or a probe's budget
+    if axis_point is not None:
+        centre_w = wander / float(axis_point_sigma_m)
+    if int(retime) < 1 and (tilt_w > 0 or centre_w > 0 or not r.success):  # priors, or a probe's budget
         r, ne = solve(m, r.x)
         nfev += ne
     for _ in range(int(retime)):  # sample parameters from the geometry, not the clock
@@ -963,9 +1011,9 @@ def fit_helix(
     if int(retime) > 0:
         m_all = m_all.with_tau(m_all.retimed(r.x, xc_all))
     resid = (m_all.positions(r.x) - xc_all).ravel()
-    # Data rows and the priors' (the aspect's, then the tilt's last 3); held parameters are
-    # fixed (their penalty rows come first after the data's).
-    n_prior = (3 if tilt_w > 0 else 0) + (1 if aspect_w > 0 else 0)
+    # Data rows and the priors' (the aspect's, the tilt's 3, then the centre's last 3); held
+    # parameters are fixed (their penalty rows come first after the data's).
+    n_prior = (3 if tilt_w > 0 else 0) + (1 if aspect_w > 0 else 0) + (3 if centre_w > 0 else 0)
     jac_post = np.vstack([r.jac[:n3], r.jac[len(r.fun) - n_prior:]]) if n_prior else r.jac[:n3]
     res_w = r.fun[:n3].reshape(-1, 3)  # the solver's (weighted) residuals
     if res is None or not np.array_equal(res_w, res):  # else the evidence test's, unchanged
