@@ -231,6 +231,11 @@ class AssistantConfig:
         axis with this sigma (rad), not on the vertical: over a partial turn a tilted axis and
         a climb look alike, and the object says which it is. Radius, centre, climb and phase
         still come from the partial motion. ``None``: the vertical prior, as without a scene.
+    scene_centre_prior_m : with the circled obstacle in the scene, a Gaussian prior with this
+        sigma (m) on the fitted axis line's offset from the obstacle's axis line (a pilot
+        circles the object, so the orbit's axis passes through it; ``fit_helix(axis_point=)``),
+        the tilt prior centred on the obstacle's axis too. ``None`` (default): the centre
+        comes from the partial motion alone.
     reliability : the fit's thresholds of :attr:`FitResult.reliable
         <autocomplete3d.geometry.fit.FitResult>`: what is reliable enough to offer (unless
         ``offer_unreliable``).
@@ -260,6 +265,7 @@ class AssistantConfig:
     refit_on_accept: bool = False
     keep_standoff_fraction: float = 0.7
     scene_axis_prior_rad: float | None = KNOWN_AXIS_PRIOR_RAD
+    scene_centre_prior_m: float | None = None
     reliability: ReliabilityConfig = field(default_factory=ReliabilityConfig)
     autopilot: AutopilotConfig = field(default_factory=AutopilotConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
@@ -299,6 +305,9 @@ class AssistantConfig:
         if self.scene_axis_prior_rad is not None:
             object.__setattr__(self, "scene_axis_prior_rad",
                                _check("scene_axis_prior_rad", self.scene_axis_prior_rad))
+        if self.scene_centre_prior_m is not None:
+            object.__setattr__(self, "scene_centre_prior_m",
+                               _check("scene_centre_prior_m", self.scene_centre_prior_m))
         if self.fit_max_points is not None:
             n = self.fit_max_points
             if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 10:
@@ -615,13 +624,20 @@ class Assistant:
     def _fit_kw(self, pp: np.ndarray) -> dict[str, Any]:
         """Fit options for a motion ``pp`` (n, 3): the reliability thresholds and, if the
         scene knows the circled obstacle, its axis as the tilt prior's centre
-        (``AssistantConfig.scene_axis_prior_rad``)."""
+        (``AssistantConfig.scene_axis_prior_rad``) and its axis line as the centre prior's
+        (``AssistantConfig.scene_centre_prior_m``)."""
         kw: dict[str, Any] = dict(config=self.config.reliability)
-        sigma = self.config.scene_axis_prior_rad
-        target = self.safety.target_index(pp) if sigma is not None and len(pp) else None
+        sigma, centre = self.config.scene_axis_prior_rad, self.config.scene_centre_prior_m
+        known = (sigma is not None or centre is not None) and len(pp)
+        target = self.safety.target_index(pp) if known else None
         if target is not None:
-            axis = np.asarray(self.scene.primitives[target].pose.rotation, dtype=float)[:, 2]
-            kw.update(up=axis, tilt_prior_rad=sigma)
+            pose = self.scene.primitives[target].pose
+            kw["up"] = np.asarray(pose.rotation, dtype=float)[:, 2]
+            if sigma is not None:
+                kw["tilt_prior_rad"] = sigma
+            if centre is not None:  # the local base centre, on the object's axis
+                kw.update(axis_point=np.asarray(pose.position, dtype=float),
+                          axis_point_sigma_m=centre)
         return kw
 
     def _tail_start(self) -> float | None:

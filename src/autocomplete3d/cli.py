@@ -491,6 +491,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0 if res.completed else 1
 
 
+#: Prior sigma (m) of ``study --scene-centre`` given without a value.
+SCENE_CENTRE_SIGMA_M = 0.3
+
+
 def _add_study(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "study",
@@ -538,6 +542,11 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--offer-unreliable", action="store_true",
                    help="also offer completions whose fit is flagged unreliable (an "
                         "ablation: by default they are refused)")
+    p.add_argument("--scene-centre", type=float, nargs="?", const=SCENE_CENTRE_SIGMA_M,
+                   default=None, metavar="SIGMA_M",
+                   help="hold the fit's axis line near the circled object's axis line, "
+                        "which the scene knows (prior sigma in m, default "
+                        f"{SCENE_CENTRE_SIGMA_M:g}); off by default")
     p.add_argument("--participant", default=None, help="participant id (plan)")
     p.add_argument("--index", type=int, default=None, help="participant's 0-based index (plan)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -584,7 +593,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
                          common_noise=not args.independent_noise,
                          round_offers=not args.no_round_offers,
                          offer_unreliable=args.offer_unreliable,
-                         scene_axis=not args.no_scene_axis)
+                         scene_axis=not args.no_scene_axis,
+                         scene_centre_m=args.scene_centre)
     s = simulate_study(config, args.out, workers=args.workers, backend=args.backend,
                        model=args.model, progress=not args.no_progress,
                        ray_address=args.ray_address, command=command(
@@ -599,7 +609,9 @@ def _cmd_study(args: argparse.Namespace) -> int:
                            *(["--independent-noise"] if args.independent_noise else []),
                            *(["--no-round-offers"] if args.no_round_offers else []),
                            *(["--offer-unreliable"] if args.offer_unreliable else []),
-                           *(["--no-scene-axis"] if args.no_scene_axis else [])))
+                           *(["--no-scene-axis"] if args.no_scene_axis else []),
+                           *(["--scene-centre", args.scene_centre]
+                             if args.scene_centre is not None else [])))
     for metric in ("time_s", "distance_m", "smoothness_rad"):
         m = s["metrics"][metric]
         red = m["reduction"]

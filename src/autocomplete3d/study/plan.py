@@ -121,6 +121,10 @@ class StudyConfig:
         (``AssistantConfig.offer_unreliable``; an ablation, off by default).
     scene_axis : the assistant fits about the circled object's axis, which the simulated
         scene knows (``AssistantConfig.scene_axis_prior_rad``); ``False`` for a free axis.
+    scene_centre_m : sigma (m) of a prior on the fitted axis line's offset from the circled
+        object's axis line, which the simulated scene knows
+        (``AssistantConfig.scene_centre_prior_m``); ``None`` (default): the centre comes from
+        the partial motion alone.
     """
 
     n_pilots: int = 14
@@ -143,6 +147,7 @@ class StudyConfig:
     round_offers: bool = True
     offer_unreliable: bool = False
     scene_axis: bool = True
+    scene_centre_m: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("n_pilots", "n_trials", "max_attempts"):
@@ -190,6 +195,13 @@ class StudyConfig:
             if not isinstance(value, bool | np.bool_):
                 raise ValueError(f"{name} must be True or False, got {value!r}")
             object.__setattr__(self, name, bool(value))
+        if self.scene_centre_m is not None:
+            v = self.scene_centre_m
+            if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating) \
+                    or not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"scene_centre_m must be a positive length in m or None, "
+                                 f"got {v!r}")
+            object.__setattr__(self, "scene_centre_m", float(v))
         from autocomplete3d.sim.vehicle import PRESETS
 
         if self.vehicle not in PRESETS:
@@ -211,6 +223,7 @@ class StudyConfig:
             "pilot_style": self.pilot_style, "threshold": self.threshold,
             "common_noise": self.common_noise, "round_offers": self.round_offers,
             "offer_unreliable": self.offer_unreliable, "scene_axis": self.scene_axis,
+            "scene_centre_m": self.scene_centre_m,
         }
 
 

@@ -304,6 +304,12 @@ def render_markdown(summary: Mapping[str, Any], figures: Sequence[str] = ()) -> 
             "climb and phase come from the partial motion." if axis else
             "The assistant fits about a free axis (`--no-scene-axis`): tilt prior on the "
             "vertical, as without a scene."), ""]
+    centre = config.get("scene_centre_m")
+    if not human and centre is not None:
+        L[-1:] = [f"- The fit's axis line is held near the circled object's axis line, which "
+                  f"the simulated scene knows (`--scene-centre {centre:g}`: prior sigma "
+                  f"{centre:g} m on its offset); otherwise the centre comes from the partial "
+                  f"motion alone.", ""]
     if not human and config.get("offer_unreliable"):
         L[-1:] = ["- Unreliable fits offered too (`--offer-unreliable`, an ablation): by "
                   "default a completion whose fit is flagged unreliable is not offered.", ""]
