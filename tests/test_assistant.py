@@ -558,3 +558,35 @@ def test_wandering_is_judged_by_the_thresholds_the_fit_was_judged_by():
     relaxed = ReliabilityConfig(max_rmse_ratio=3.0 * default)
     assert not _wandering(fit, relaxed)
     assert not _wandering(None, relaxed)
+
+
+def test_the_fit_takes_the_circled_objects_axis_line_from_the_scene_when_asked():
+    """An intermittent pilot's weaving half turn leaves the orbit's centre loose (measured:
+    0.5-4 m off); with ``scene_centre_prior_m`` the fit's axis line is held near the
+    object's, which the scene knows (measured: 0.01-1.9 m, most under 0.25)."""
+    from autocomplete3d.sim.orbits import random_task
+    from autocomplete3d.types import Shape
+
+    err = {None: [], 0.1: []}
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        prim = Cylinder(0.7, 6.0, Pose([3.0, -2.0, 0.0], np.eye(3)))
+        task = random_task(rng, prim, revolutions=1.0, standoff_range_m=(1.8, 2.5))
+        f = fly(task, PilotParams.random(rng, Skill.NOVICE, style="intermittent"), seed=seed)
+        i = int(np.searchsorted(f.orbit_angle, math.radians(170.0)))
+        t, x = f.t[: i + 1], f.position[: i + 1]
+        for sigma in err:
+            a = Assistant(TUM_SIMULATOR, scene=Scene((prim,)),
+                          config=AssistantConfig(scene_centre_prior_m=sigma))
+            kw = a._fit_kw(x)
+            assert ("axis_point" in kw) == (sigma is not None)
+            if sigma is not None:
+                assert np.allclose(kw["axis_point"], [3.0, -2.0, 0.0])
+                assert kw["axis_point_sigma_m"] == sigma
+            fit = Assistant._fit(Shape.CYLINDER, 0, t, x, None, **kw).fit
+            err[sigma].append(float(np.hypot(*(fit.params.translation[:2] - [3.0, -2.0]))))
+    assert np.mean(err[0.1]) < 0.4 * np.mean(err[None])
+    assert np.median(err[0.1]) < 0.25 < np.median(err[None])
+    assert "axis_point" not in Assistant(TUM_SIMULATOR)._fit_kw(x)  # no scene, no centre
+    with pytest.raises(ValueError, match="scene_centre_prior_m"):
+        AssistantConfig(scene_centre_prior_m=-0.1)

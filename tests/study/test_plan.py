@@ -80,7 +80,9 @@ def test_spec_round_trip_and_attempt_seeds():
                                  dict(completion_speed_mps=0.0), dict(threshold=0.2),
                                  dict(threshold=float("nan")), dict(pilot_style="wobbly"),
                                  dict(common_noise="yes"), dict(round_offers=1),
-                                 dict(offer_unreliable="no"), dict(scene_axis=None)])
+                                 dict(offer_unreliable="no"), dict(scene_axis=None),
+                                 dict(scene_centre_m=0.0), dict(scene_centre_m=True),
+                                 dict(scene_centre_m="0.1")])
 def test_bad_config_refused(bad):
     with pytest.raises(ValueError):
         StudyConfig(**bad)
