@@ -13,7 +13,11 @@ completed, side by side:
 * a Hyper circle fit of the horizontal positions with a climb linear in the angle (the axis
   taken vertical, as the study's objects stand);
 * the same circle about the obstacle's true centre, at the pilot's mean distance (what knowing
-  the obstacle would give).
+  the obstacle would give);
+* the project's fit told the object's axis (as the assistant is, ``scene_axis_prior_rad``) and
+  also its axis line, with a prior of each ``--centre-sigma`` (m) on the offset
+  (``AssistantConfig.scene_centre_prior_m``); for these, how many fits are flagged reliable
+  (the assistant offers only those) and how many of them are bad (> 0.25).
 
 Errors are :func:`complete.completion_error` against the intended orbit over the rest of the
 revolution, over its radius. Then the project's fit at fixed cuts (140-260° of orbit): median
@@ -48,6 +52,8 @@ def main() -> None:
     ap.add_argument("--pilot-style", default="steady", choices=["steady", "intermittent"])
     ap.add_argument("--seed", type=int, default=0, help="study seed")
     ap.add_argument("--threshold", type=float, default=0.9)
+    ap.add_argument("--centre-sigma", type=float, nargs="*", default=[0.1, 0.3],
+                    help="priors (m) on the axis line's offset from the object's to compare")
     args = ap.parse_args()
 
     from tqdm import tqdm
@@ -73,6 +79,10 @@ def main() -> None:
                                     "the same, told the object's axis": [],
                                     "Hyper circle, vertical axis": [],
                                     "circle about the true centre": []}
+    told = ["the same, told the object's axis"] + [
+        f"the same, and its axis line ({s:g} m)" for s in args.centre_sigma]
+    errs.update({name: [] for name in told[1:]})
+    reliable = {name: [] for name in told}
     arcs = []
     for (spec, f), res in zip(flights, decisions, strict=True):
         hit = next((r for r in res.recognitions if r.probabilities[0] + r.probabilities[1]
@@ -88,10 +98,12 @@ def main() -> None:
         # What the assistant fits when its scene knows the object (scene_axis_prior_rad).
         known = dict(up=spec.task.primitive.pose.rotation[:, 2],
                      tilt_prior_rad=KNOWN_AXIS_PRIOR_RAD)
-        c = complete_motion(t, x, spec.shape, revolutions=rest, fit_options=known)
-        errs["the same, told the object's axis"].append(completion_error(c.positions, intended,
-                                                                         radius))
         centre = spec.task.primitive.pose.world_from_local(np.zeros((1, 3)))[0]
+        for name, sigma in zip(told, [None, *args.centre_sigma], strict=True):
+            line = {} if sigma is None else dict(axis_point=centre, axis_point_sigma_m=sigma)
+            c = complete_motion(t, x, spec.shape, revolutions=rest, fit_options=known | line)
+            errs[name].append(completion_error(c.positions, intended, radius))
+            reliable[name].append(bool(c.fit.reliable))
         for name, circle in (("Hyper circle, vertical axis", circle_fit_hyper(x[:, :2])),
                              ("circle about the true centre", (centre[0], centre[1], float(
                                  np.mean(np.hypot(x[:, 0] - centre[0], x[:, 1] - centre[1])))))):
@@ -102,9 +114,15 @@ def main() -> None:
           f"{args.pilot_style} simulated pilots, {n} manual flights")  # fmt: skip
     print(f"sure of a round orbit or a box (>= {args.threshold}) in {len(arcs)} of {n}, after a "
           f"median {np.median(arcs):.0f}° of orbit")  # fmt: skip
-    print(f"\n{'completion of the rest of the revolution':<34}{'p50':>8}{'p90':>8}")
+    print(f"\n{'completion of the rest of the revolution':<42}{'p50':>8}{'p90':>8}"
+          f"{'reliable':>10}{'bad among reliable':>20}")  # fmt: skip
     for name, e in errs.items():
-        print(f"{name:<34}{np.median(e):>8.3f}{np.percentile(e, 90):>8.3f}")
+        line = f"{name:<42}{np.median(e):>8.3f}{np.percentile(e, 90):>8.3f}"
+        if name in reliable:
+            rel = np.array(reliable[name])
+            bad = int(np.sum(rel & (np.array(e) > 0.25)))
+            line += f"{int(rel.sum()):>10}{bad:>12} ({bad / max(int(rel.sum()), 1):.0%})"
+        print(line)
     print(f"\n{'cut':>5}{'p50':>8}{'p90':>8}{'reliable':>10}{'bad among reliable':>20}")
     for arc in (140, 160, 180, 200, 230, 260):
         e, rel, bad = [], 0, 0
