@@ -563,7 +563,7 @@ def test_wandering_is_judged_by_the_thresholds_the_fit_was_judged_by():
 def test_the_fit_takes_the_circled_objects_axis_line_from_the_scene_when_asked():
     """An intermittent pilot's weaving half turn leaves the orbit's centre loose (measured:
     0.5-4 m off); with ``scene_centre_prior_m`` the fit's axis line is held near the
-    object's, which the scene knows (measured: 0.01-1.9 m, most under 0.25)."""
+    object's, which the scene knows (measured: 0.01-2.1 m, median 0.07)."""
     from autocomplete3d.sim.orbits import random_task
     from autocomplete3d.types import Shape
 

@@ -263,7 +263,7 @@ def test_a_known_axis_point_pins_the_centre_of_a_short_wandering_arc():
             kw = {} if sigma is None else dict(axis_point=[1.0, 2.0, 0.0], axis_point_sigma_m=sigma)
             p = fit_helix(t[sel], x[sel], "cylinder", **kw).params
             err[sigma].append(float(np.hypot(*(p.translation[:2] - [1, 2]))))
-    # measured: free mean 0.41 m (0.08-1.02), sigma 0.1 m 0.14 (0.02-0.28), 0.01 m under 0.02
+    # measured: free mean 0.41 m (0.08-1.02), sigma 0.1 m 0.12 (0.02-0.26), 0.01 m under 0.02
     assert np.mean(err[0.1]) < 0.5 * np.mean(err[None])
     assert max(err[0.01]) < 0.05 < np.mean(err[None])
 

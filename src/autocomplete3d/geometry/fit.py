@@ -859,6 +859,19 @@ def fit_helix(
         return sorted(out, key=lambda e: e[0])
 
     starts = starts_for(axis_candidates(tau, xc), sh)
+    if axis_point is not None:  # the known axis line's start first: the prior's optimum is near it
+        try:
+            guesses = guess_for_axis(tau, xc, up, sh, cone_model, "known", axis_point - origin)
+        except ValueError:
+            guesses = []
+        known = []
+        for g in guesses:
+            m = _Model(sh, cone_model, g, tau)
+            x0 = m.x0(g)
+            err = float(np.sqrt(np.mean(np.sum((m.positions(x0) - xc) ** 2, axis=1))))
+            if math.isfinite(err):
+                known.append((err, m, x0))
+        starts = known + starts
     if not starts:
         raise ValueError("no usable initial guess: the positions do not turn about any axis")
 
@@ -870,7 +883,10 @@ def fit_helix(
     robust: bool | None = None  # decided once, on the first plain pass
 
     tilt_w = 0.0  # weight of the tilt prior rows, set after the first fit
-    centre_w = 0.0  # weight of the known axis line's rows, likewise
+    # The known axis line's weight: until the first fit says how much the pilot wanders, the
+    # best start's rms error stands in for it, so the starts are solved (and ranked) with the
+    # prior rather than settling first in a basin off the object.
+    centre_w = 0.0 if axis_point is None else min(e[0] for e in starts) / float(axis_point_sigma_m)
     # The aspect prior's weight, sigma / (prior sigma ASPECT_PRIOR_REL * size): in the first
     # solves a hundredth of the best start's error for sigma, enough to pin a flat direction
     # without pulling the answer (the start's error is far above the fit's); then the fit's.

@@ -134,11 +134,17 @@ def box_u_from_angle(a: float, b: float, rc: float, angle: np.ndarray) -> np.nda
 
 
 def guess_for_axis(t: np.ndarray, positions: np.ndarray, axis: np.ndarray, shape: Shape,
-                   cone_model: str, source: str) -> list[Guess]:
-    """Guesses for one axis candidate; ``t`` is relative to the last sample (t[-1] = 0)."""
+                   cone_model: str, source: str, point: np.ndarray | None = None) -> list[Guess]:
+    """Guesses for one axis candidate; ``t`` is relative to the last sample (t[-1] = 0).
+    ``point`` (3,), same frame as ``positions``: the axis line passes through it (a known
+    object's); otherwise its place comes from a circle fit."""
     r0 = rotation_from_axis(axis)
     q = positions @ r0
-    cx, cy, rad = circle_fit_hyper(q[:, :2])
+    if point is None:
+        cx, cy, rad = circle_fit_hyper(q[:, :2])
+    else:
+        cx, cy = (np.asarray(point, dtype=float) @ r0)[:2]
+        rad = float(np.median(np.hypot(q[:, 0] - cx, q[:, 1] - cy)))
     dx, dy = q[:, 0] - cx, q[:, 1] - cy
     theta = _unwrap(np.arctan2(dy, dx))
     slope, _ = _line(t, theta)
