@@ -308,8 +308,8 @@ def render_markdown(summary: Mapping[str, Any], figures: Sequence[str] = ()) -> 
     if not human and centre is not None:
         L[-1:] = [f"- The fit's axis line is held near the circled object's axis line, which "
                   f"the simulated scene knows (`--scene-centre {centre:g}`: prior sigma "
-                  f"{centre:g} m on its offset); otherwise the centre comes from the partial "
-                  f"motion alone.", ""]
+                  f"{centre:g} m on its offset); radius, climb and phase still come from the "
+                  f"partial motion.", ""]
     if not human and config.get("offer_unreliable"):
         L[-1:] = ["- Unreliable fits offered too (`--offer-unreliable`, an ablation): by "
                   "default a completion whose fit is flagged unreliable is not offered.", ""]
