@@ -272,20 +272,23 @@ def test_cruise_completion_is_faster_than_the_pilot_within_limits(make_recognise
 def test_completion_keeps_the_pilots_standoff_round_a_known_box(make_recogniser, box_flight):
     """With the box in the scene, the side the pilot has not flown is kept at 0.7 of the
     pilot's median clearance (not just the 0.5 m minimum); with the option off it comes
-    closer."""
+    closer. (Fitted about the box's axis but with its centre free: held near the box's axis
+    line, as by default, the fit itself keeps the unflown side away.)"""
     box = box_flight.task.primitive
     gap = TUM_SIMULATOR.radius_m
     flown = float(np.median(box.signed_distance(box_flight.position))) - gap
     gaps = {}
-    for keep in (0.7, 0.0):
+    for keep, centre in ((0.7, None), (0.0, None), (0.0, 0.1)):
         a = Assistant(TUM_SIMULATOR, scene=Scene((box,)),
-                      config=AssistantConfig(keep_standoff_fraction=keep),
+                      config=AssistantConfig(keep_standoff_fraction=keep,
+                                             scene_centre_prior_m=centre),
                       recogniser=make_recogniser())
         traj = _first_plan(a, box_flight)
-        gaps[keep] = float(np.min(box.signed_distance(traj.positions))) - gap
-    assert gaps[0.7] >= 0.7 * flown - 0.05
-    assert gaps[0.0] < gaps[0.7] - 0.3
-    assert gaps[0.0] >= AssistantConfig().safety.min_clearance_m - 1e-3
+        gaps[keep, centre] = float(np.min(box.signed_distance(traj.positions))) - gap
+    assert gaps[0.7, None] >= 0.7 * flown - 0.05
+    assert gaps[0.0, None] < gaps[0.7, None] - 0.3
+    assert gaps[0.0, None] >= AssistantConfig().safety.min_clearance_m - 1e-3
+    assert gaps[0.0, 0.1] >= 0.7 * flown - 0.05  # measured: 1.77 m, the pilot flew 1.65 m
     with pytest.raises(ValueError, match="keep_standoff_fraction"):
         AssistantConfig(keep_standoff_fraction=1.5)
 

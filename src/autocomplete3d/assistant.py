@@ -40,7 +40,11 @@ from typing import Any
 import numpy as np
 
 from autocomplete3d.autopilot import Autopilot, AutopilotConfig, AutopilotStatus, Trajectory
-from autocomplete3d.geometry.fit import KNOWN_AXIS_PRIOR_RAD, ReliabilityConfig
+from autocomplete3d.geometry.fit import (
+    KNOWN_AXIS_PRIOR_RAD,
+    KNOWN_CENTRE_PRIOR_M,
+    ReliabilityConfig,
+)
 from autocomplete3d.safety import SafetyChecker, SafetyConfig, SafetyReport, estimated_obstacle
 from autocomplete3d.sim.vehicle import (
     Command,
@@ -234,7 +238,9 @@ class AssistantConfig:
     scene_centre_prior_m : with the circled obstacle in the scene, a Gaussian prior with this
         sigma (m) on the fitted axis line's offset from the obstacle's axis line (a pilot
         circles the object, so the orbit's axis passes through it; ``fit_helix(axis_point=)``),
-        the tilt prior centred on the obstacle's axis too. ``None`` (default): the centre
+        with the tilt prior on the obstacle's axis (``scene_axis_prior_rad``, which it needs:
+        the line runs along that axis; default
+        :data:`~autocomplete3d.geometry.fit.KNOWN_CENTRE_PRIOR_M`). ``None``: the centre
         comes from the partial motion alone.
     reliability : the fit's thresholds of :attr:`FitResult.reliable
         <autocomplete3d.geometry.fit.FitResult>`: what is reliable enough to offer (unless
@@ -265,7 +271,7 @@ class AssistantConfig:
     refit_on_accept: bool = False
     keep_standoff_fraction: float = 0.7
     scene_axis_prior_rad: float | None = KNOWN_AXIS_PRIOR_RAD
-    scene_centre_prior_m: float | None = None
+    scene_centre_prior_m: float | None = KNOWN_CENTRE_PRIOR_M
     reliability: ReliabilityConfig = field(default_factory=ReliabilityConfig)
     autopilot: AutopilotConfig = field(default_factory=AutopilotConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
@@ -628,13 +634,10 @@ class Assistant:
         (``AssistantConfig.scene_centre_prior_m``)."""
         kw: dict[str, Any] = dict(config=self.config.reliability)
         sigma, centre = self.config.scene_axis_prior_rad, self.config.scene_centre_prior_m
-        known = (sigma is not None or centre is not None) and len(pp)
-        target = self.safety.target_index(pp) if known else None
+        target = self.safety.target_index(pp) if sigma is not None and len(pp) else None
         if target is not None:
             pose = self.scene.primitives[target].pose
-            kw["up"] = np.asarray(pose.rotation, dtype=float)[:, 2]
-            if sigma is not None:
-                kw["tilt_prior_rad"] = sigma
+            kw.update(up=np.asarray(pose.rotation, dtype=float)[:, 2], tilt_prior_rad=sigma)
             if centre is not None:  # the local base centre, on the object's axis
                 kw.update(axis_point=np.asarray(pose.position, dtype=float),
                           axis_point_sigma_m=centre)

@@ -491,10 +491,6 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0 if res.completed else 1
 
 
-#: Prior sigma (m) of ``study --scene-centre`` given without a value.
-SCENE_CENTRE_SIGMA_M = 0.3
-
-
 def _add_study(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "study",
@@ -537,16 +533,18 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
                    help="no round-orbit offers (the better of the cylinder and cone fits "
                         "while the recogniser cannot tell the two apart)")
     p.add_argument("--no-scene-axis", action="store_true",
-                   help="fit about a free axis (tilt prior on the vertical) even though the "
-                        "scene knows the circled object's axis (an ablation)")
+                   help="fit about a free axis and centre (tilt prior on the vertical) even "
+                        "though the scene knows the circled object (an ablation)")
     p.add_argument("--offer-unreliable", action="store_true",
                    help="also offer completions whose fit is flagged unreliable (an "
                         "ablation: by default they are refused)")
-    p.add_argument("--scene-centre", type=float, nargs="?", const=SCENE_CENTRE_SIGMA_M,
-                   default=None, metavar="SIGMA_M",
-                   help="hold the fit's axis line near the circled object's axis line, "
-                        "which the scene knows (prior sigma in m, default "
-                        f"{SCENE_CENTRE_SIGMA_M:g}); off by default")
+    p.add_argument("--scene-centre", type=float, default=None, metavar="SIGMA_M",
+                   help="prior sigma (m) holding the fit's axis line near the circled object's "
+                        "axis line, which the scene knows (default 0.1, "
+                        "geometry.fit.KNOWN_CENTRE_PRIOR_M)")
+    p.add_argument("--no-scene-centre", action="store_true",
+                   help="the orbit's centre from the partial motion alone, the axis still the "
+                        "object's (an ablation)")
     p.add_argument("--participant", default=None, help="participant id (plan)")
     p.add_argument("--index", type=int, default=None, help="participant's 0-based index (plan)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -594,7 +592,9 @@ def _cmd_study(args: argparse.Namespace) -> int:
                          round_offers=not args.no_round_offers,
                          offer_unreliable=args.offer_unreliable,
                          scene_axis=not args.no_scene_axis,
-                         scene_centre_m=args.scene_centre)
+                         **({"scene_centre_m": None} if args.no_scene_centre else
+                            {} if args.scene_centre is None else
+                            {"scene_centre_m": args.scene_centre}))
     s = simulate_study(config, args.out, workers=args.workers, backend=args.backend,
                        model=args.model, progress=not args.no_progress,
                        ray_address=args.ray_address, command=command(
@@ -610,8 +610,10 @@ def _cmd_study(args: argparse.Namespace) -> int:
                            *(["--no-round-offers"] if args.no_round_offers else []),
                            *(["--offer-unreliable"] if args.offer_unreliable else []),
                            *(["--no-scene-axis"] if args.no_scene_axis else []),
+                           *(["--no-scene-centre"] if args.no_scene_centre else []),
                            *(["--scene-centre", args.scene_centre]
-                             if args.scene_centre is not None else [])))
+                             if args.scene_centre is not None and not args.no_scene_centre
+                             else [])))
     for metric in ("time_s", "distance_m", "smoothness_rad"):
         m = s["metrics"][metric]
         red = m["reduction"]

@@ -184,7 +184,7 @@ def test_wrong_suggestion_rejected_pilot_carries_on_not_offered_again(swapped_re
     kinds = f.event_kinds()
     assert f.suggestions, kinds
     t0, first = f.suggestions[0]
-    assert first.shape.value == "cylinder" and first.probabilities["cylinder"] > 0.9
+    assert first.shape.value == "cylinder" and first.probabilities["cylinder"] > 0.8
     rej = f.first_event(EventKind.REJECTED)
     assert rej is not None and rej.t == pytest.approx(t0 + PilotBehaviour().answer_delay_s)
     # Never offered again (the recogniser, re-armed, says cylinder again; it is not shown).

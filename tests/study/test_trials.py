@@ -139,13 +139,14 @@ def test_the_assistant_flies_with_the_studys_offer_settings(small_plan, tiny_cla
 
     monkeypatch.setattr(assisted, "fly_assisted", spy)
     cfg = dataclasses.replace(small_plan.config, offer_unreliable=offer, round_offers=not offer,
-                              scene_axis=not offer, scene_centre_m=0.2 if offer else None)
+                              scene_axis=not offer, scene_centre_m=0.2)
     spec = small_plan.trials[0]
     rec = run_trial(spec, small_plan.pilot(spec), cfg, tiny_classifier).record("assisted")
     assert seen and all(c.offer_unreliable is offer and c.offer_round is not offer for c in seen)
     assert all((c.scene_axis_prior_rad is None) is offer for c in seen)
-    assert all(c.scene_centre_prior_m == (0.2 if offer else None) for c in seen)
-    assert cfg.to_dict()["scene_centre_m"] == (0.2 if offer else None)
+    # without the scene's axis the assistant knows nothing of its geometry: no centre either
+    assert all(c.scene_centre_prior_m == (None if offer else 0.2) for c in seen)
+    assert cfg.to_dict()["scene_centre_m"] == 0.2
     assert rec.completed
 
 

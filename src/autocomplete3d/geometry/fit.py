@@ -57,6 +57,11 @@ TILT_PRIOR_RAD = 0.15
 #: Sigma (rad) of the tilt prior round an axis that is known (the circled object's, from a
 #: scene or the caller), not guessed: the data can still move it by a degree or two.
 KNOWN_AXIS_PRIOR_RAD = 0.02
+#: Sigma (m) of the prior on the fitted axis line's offset from a known axis line (the
+#: circled object's, from a scene): a pilot circles the object. Against 0.3 m it completed
+#: better on every figure of the steady study (seeds 0 and 1, completions as flown p90
+#: 0.181 / 0.191 -> 0.157 / 0.125).
+KNOWN_CENTRE_PRIOR_M = 0.1
 #: One-sigma prior on a box orbit's aspect, ``(a - b)`` over the mean half size: a side the
 #: partial motion has not flown is otherwise free to slide (with the centre), a flat
 #: direction the solver settles in by rounding (fits then depended on memory alignment), and

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from autocomplete3d.geometry.fit import KNOWN_CENTRE_PRIOR_M
 from autocomplete3d.sim.orbits import OrbitTask, random_task
 from autocomplete3d.sim.pilots import SKILLS, PilotParams, Skill
 from autocomplete3d.sim.world import Box, Cone, Cylinder, Pose, Primitive, primitive_from_dict
@@ -123,8 +124,9 @@ class StudyConfig:
         scene knows (``AssistantConfig.scene_axis_prior_rad``); ``False`` for a free axis.
     scene_centre_m : sigma (m) of a prior on the fitted axis line's offset from the circled
         object's axis line, which the simulated scene knows
-        (``AssistantConfig.scene_centre_prior_m``); ``None`` (default): the centre comes from
-        the partial motion alone.
+        (``AssistantConfig.scene_centre_prior_m``; default 0.1 m); ``None``: the centre comes
+        from the partial motion alone. Only with ``scene_axis``: without it the assistant
+        knows nothing of the scene's geometry.
     """
 
     n_pilots: int = 14
@@ -147,7 +149,7 @@ class StudyConfig:
     round_offers: bool = True
     offer_unreliable: bool = False
     scene_axis: bool = True
-    scene_centre_m: float | None = None
+    scene_centre_m: float | None = KNOWN_CENTRE_PRIOR_M
 
     def __post_init__(self) -> None:
         for name in ("n_pilots", "n_trials", "max_attempts"):

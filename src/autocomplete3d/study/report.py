@@ -297,19 +297,19 @@ def render_markdown(summary: Mapping[str, Any], figures: Sequence[str] = ()) -> 
             "off (`--no-round-offers`): only a label the recogniser committed to is offered."),
             ""]
     axis = config.get("scene_axis")
+    centre = config.get("scene_centre_m") if axis else None
     if not human and axis is not None:
         L[-1:] = ["- " + (
+            "The assistant fits about a free axis (`--no-scene-axis`): tilt prior on the "
+            "vertical, as without a scene." if not axis else
             "The assistant fits about the circled object's axis, which the simulated scene "
             "knows (its tilt prior is centred there, not on the vertical); radius, centre, "
-            "climb and phase come from the partial motion." if axis else
-            "The assistant fits about a free axis (`--no-scene-axis`): tilt prior on the "
-            "vertical, as without a scene."), ""]
-    centre = config.get("scene_centre_m")
-    if not human and centre is not None:
-        L[-1:] = [f"- The fit's axis line is held near the circled object's axis line, which "
-                  f"the simulated scene knows (`--scene-centre {centre:g}`: prior sigma "
-                  f"{centre:g} m on its offset); radius, climb and phase still come from the "
-                  f"partial motion.", ""]
+            "climb and phase come from the partial motion (`--no-scene-centre`)."
+            if centre is None else
+            "The assistant fits about the circled object's axis line, which the simulated "
+            "scene knows: its tilt prior is centred on the object's axis, not on the vertical, "
+            f"and the orbit's axis line held near the object's (prior sigma {centre:g} m on "
+            "its offset); radius, climb and phase come from the partial motion."), ""]
     if not human and config.get("offer_unreliable"):
         L[-1:] = ["- Unreliable fits offered too (`--offer-unreliable`, an ablation): by "
                   "default a completion whose fit is flagged unreliable is not offered.", ""]
