@@ -847,12 +847,14 @@ def fit_helix(
     tr_solver = "lsmr" if method != "lm" else None
     tol = FIT_TOL  # cm accuracy on orbits of metres: tighter only costs evaluations
 
-    def starts_for(axes: list[tuple[str, np.ndarray]], kind: Shape) -> list[tuple[float, _Model, np.ndarray]]:
-        """Starts (initial rms error, model, x0) of ``kind`` on these axes, best first."""
+    def starts_for(axes: list[tuple[str, np.ndarray]], kind: Shape, point: np.ndarray | None = None
+                   ) -> list[tuple[float, _Model, np.ndarray]]:
+        """Starts (initial rms error, model, x0) of ``kind`` on these axes (through ``point``
+        if given, in the centred frame), in the order of the axes and their guesses."""
         out = []
         for src, axis in axes:
             try:
-                guesses = guess_for_axis(tau, xc, axis, kind, cone_model, src)
+                guesses = guess_for_axis(tau, xc, axis, kind, cone_model, src, point)
             except ValueError:
                 continue
             for g in guesses:
@@ -861,22 +863,11 @@ def fit_helix(
                 err = float(np.sqrt(np.mean(np.sum((m.positions(x0) - xc) ** 2, axis=1))))
                 if math.isfinite(err):
                     out.append((err, m, x0))
-        return sorted(out, key=lambda e: e[0])
+        return out
 
-    starts = starts_for(axis_candidates(tau, xc), sh)
+    starts = sorted(starts_for(axis_candidates(tau, xc), sh), key=lambda e: e[0])  # best first
     if axis_point is not None:  # the known axis line's start first: the prior's optimum is near it
-        try:
-            guesses = guess_for_axis(tau, xc, up, sh, cone_model, "known", axis_point - origin)
-        except ValueError:
-            guesses = []
-        known = []
-        for g in guesses:
-            m = _Model(sh, cone_model, g, tau)
-            x0 = m.x0(g)
-            err = float(np.sqrt(np.mean(np.sum((m.positions(x0) - xc) ** 2, axis=1))))
-            if math.isfinite(err):
-                known.append((err, m, x0))
-        starts = known + starts
+        starts = starts_for([("known", up)], sh, axis_point - origin) + starts
     if not starts:
         raise ValueError("no usable initial guess: the positions do not turn about any axis")
 
