@@ -239,7 +239,7 @@ class AssistantConfig:
         sigma (m) on the fitted axis line's offset from the obstacle's axis line (a pilot
         circles the object, so the orbit's axis passes through it; ``fit_helix(axis_point=)``),
         with the tilt prior on the obstacle's axis (``scene_axis_prior_rad``, which it needs:
-        the line runs along that axis; default
+        the line runs along that axis, so without it this is ``None``; default
         :data:`~autocomplete3d.geometry.fit.KNOWN_CENTRE_PRIOR_M`). ``None``: the centre
         comes from the partial motion alone.
     reliability : the fit's thresholds of :attr:`FitResult.reliable
@@ -314,6 +314,8 @@ class AssistantConfig:
         if self.scene_centre_prior_m is not None:
             object.__setattr__(self, "scene_centre_prior_m",
                                _check("scene_centre_prior_m", self.scene_centre_prior_m))
+            if self.scene_axis_prior_rad is None:  # the line runs along the object's axis
+                object.__setattr__(self, "scene_centre_prior_m", None)
         if self.fit_max_points is not None:
             n = self.fit_max_points
             if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 10:

@@ -16,8 +16,8 @@ on its tilt from ``up`` (``tilt_prior_rad``), weighted against the pilot's wande
 aspect a weak one, so a side not yet flown does not slide freely); a climb
 (and a cone's taper) is kept only if it stands out of the posterior uncertainty, except a
 cone's climb, which its class implies. When the circled object is known, ``axis_point`` puts
-a Gaussian prior on the fitted axis line's offset from the object's (weighted likewise). ``reliable`` asks for enough arc, a residual small
-against the size and a completion that the parameter covariance pins down
+a Gaussian prior on the fitted axis line's offset from the object's (weighted likewise).
+``reliable`` asks for enough arc, a residual small against the size and a completion that the parameter covariance pins down
 (:func:`completion_spread`), with thresholds calibrated on simulated flights.
 
 The parameter vector ``x`` is, in a frame ``R0`` fixed by the start: a rotation vector
@@ -985,6 +985,8 @@ def fit_helix(
         cand = ([] if sh is Shape.CONE else ["pitch_m_per_rad"]) + (
             ["radius_slope"] if "radius_slope" in names else [])
         hold = {}
+        # A held cone slope goes to a non-zero prior (a typical cone's), not to 0.
+        to_prior = up is not None and cone_slope_prior != 0.0
         for name in cand:
             j = names.index(name)
             se = std[name] * math.sqrt(corr)
@@ -996,14 +998,13 @@ def fit_helix(
             # A slope beyond MAX_CONE_SLOPE is a near-zero pitch's radius drift (r + k p s
             # with p -> 0 sends k to infinity), not a cone anyone flies round.
             steep = name == "radius_slope" and abs(r.x[j]) > MAX_CONE_SLOPE
-            need = (cone_slope_evidence if name == "radius_slope" and up is not None
-                    and cone_slope_prior != 0.0 else evidence)
+            need = cone_slope_evidence if name == "radius_slope" and to_prior else evidence
             if widening_up or steep or not abs(r.x[j]) > need * se:
                 hold[j] = 1e3 * math.sqrt(max(float(r.fun @ r.fun), 1e-12) / max(abs(r.x[j]), 1e-6) ** 2
                                           + 1.0)
                 held += (name,)
         if hold:
-            if "radius_slope" in held and up is not None and cone_slope_prior != 0.0:
+            if "radius_slope" in held and to_prior:
                 # A held cone slope takes the typical cone's, not a cylinder's 0 (the label
                 # says the radius changes with height). The climb is held where the data put
                 # it: with the slope fixed the radius trend would otherwise drag it.

@@ -268,7 +268,7 @@ def _fly_assisted(spec: TrialSpec, pilot, config: StudyConfig, vehicle,
         acfg = AssistantConfig(completion_speed_mps=config.completion_speed_mps,
                                offer_round=config.round_offers,
                                offer_unreliable=config.offer_unreliable,
-                               scene_centre_prior_m=config.scene_centre_m if config.scene_axis else None,
+                               scene_centre_prior_m=config.scene_centre_m,
                                **({} if config.scene_axis else {"scene_axis_prior_rad": None}))
     beh = PilotBehaviour(answer_delay_s=config.answer_delay_s)
     collisions, seed = 0, spec.seeds["assisted"]
