@@ -587,16 +587,35 @@ def turn_positions(detector: TurnAngleDetector, t, v) -> list[int]:
     counted = np.abs(dtheta) <= d.max_step_rad
     pos = at[1:][counted]  # samples whose turn counts, and where the rule is checked
     turned = np.cumsum(dtheta[counted])
-    threshold = d.angle_rad - d.tolerance_rad
-    angle, min_interval = d.angle_rad, d.min_interval_s
+    return _fire_positions(pos, turned, t[pos], d.angle_rad - d.tolerance_rad, d.angle_rad,
+                           d.min_interval_s, float(t[at[0]]))
+
+
+def _fire_positions(pos, turned, t, threshold: float, angle: float, min_interval: float,
+                    t_start: float, window: int = 256) -> list[int]:
+    """The firing rule of :meth:`TurnAngleDetector.step` over ``turned (m,)``, the turn so
+    far at each counted sample, rad, at times ``t (m,)``: a change point wherever the turn
+    since the last one reaches ``threshold`` at least ``min_interval`` after it, which then
+    moves the reference by ``angle``; returns the ``pos (m,)`` of those samples.
+
+    The rule carries state from one change point to the next, so each next one is searched
+    for in vector steps over windows of ``window`` samples (the same float operations as the
+    sample loop, so the same change points).
+    """
     out: list[int] = []
-    offset, t_last = 0.0, float(t[at[0]])
-    for k, turn, tk in zip(pos.tolist(), turned.tolist(), t[pos].tolist(), strict=True):
-        since = turn - offset  # the turn since the last change point
-        if abs(since) >= threshold and tk - t_last >= min_interval:
-            offset += math.copysign(angle, since)
-            t_last = tk
-            out.append(k)
+    offset, t_last = 0.0, t_start
+    j, m = 0, len(turned)
+    while j < m:
+        since = turned[j:j + window] - offset  # the turn since the last change point
+        hits = np.flatnonzero((np.abs(since) >= threshold) & (t[j:j + window] - t_last >= min_interval))
+        if not len(hits):
+            j += window
+            continue
+        i = j + int(hits[0])
+        offset += math.copysign(angle, float(since[hits[0]]))
+        t_last = float(t[i])
+        out.append(int(pos[i]))
+        j = i + 1
     return out
 
 
