@@ -199,3 +199,23 @@ def test_shipped_model_loads_offline_with_provenance():
 
     size_bytes = sum(p.stat().st_size for p in DEFAULT_MODEL_DIR.glob("model.*"))
     assert size_bytes < 1_000_000
+
+
+def test_shipped_onnx_is_the_shipped_weights_with_2d_convolutions():
+    """model.onnx is the export of model.pt as it is now (no stale file), with the 1-D
+    convolutions as 2-D ones for ONNX Runtime's faster kernels."""
+    import onnx
+
+    from autocomplete3d.classify.classifier import DEFAULT_MODEL_DIR, load_default
+
+    graph = onnx.load(DEFAULT_MODEL_DIR / "model.onnx").graph
+    convs = [n for n in graph.node if n.op_type == "Conv"]
+    assert len(convs) == 4
+    for node in convs:
+        kernel = next(a for a in node.attribute if a.name == "kernel_shape")
+        assert list(kernel.ints)[0] == 1 and len(kernel.ints) == 2
+    clf = load_default()
+    X, _ = dataset(6, 7)
+    np.testing.assert_allclose(
+        clf.predict_proba(X, backend="onnx"), clf.predict_proba(X, backend="torch"), atol=1e-5
+    )

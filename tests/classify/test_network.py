@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from autocomplete3d.classify.network import MotionNet, NetworkConfig, count_parameters
+from autocomplete3d.classify.network import MotionNet, NetworkConfig, conv_as_2d, count_parameters
 
 
 @pytest.mark.parametrize("batch, length, channels", [(1, 200, 3), (7, 200, 5), (2, 64, 5)])
@@ -73,3 +73,32 @@ def test_wrong_input_shape():
 def test_config_rejects_bad_values(kwargs, word):
     with pytest.raises(ValueError, match=word):
         NetworkConfig(**kwargs)
+
+
+def _trained_like(net: MotionNet) -> MotionNet:
+    """``net`` with BatchNorm statistics and affine parameters away from their defaults."""
+    g = torch.Generator().manual_seed(1)
+    for m in net.modules():
+        if isinstance(m, torch.nn.BatchNorm1d):
+            n = m.num_features
+            m.running_mean.copy_(torch.randn(n, generator=g))
+            m.running_var.copy_(torch.rand(n, generator=g) + 0.5)
+            m.weight.data.copy_(torch.randn(n, generator=g))
+            m.bias.data.copy_(torch.randn(n, generator=g))
+    return net.eval()
+
+
+@pytest.mark.parametrize("length", [200, 63])
+def test_conv_as_2d_gives_the_same_logits(length):
+    torch.manual_seed(0)
+    net = _trained_like(MotionNet(NetworkConfig(in_channels=5, conv_channels=8, hidden_size=8)))
+    x = torch.randn(4, length, 5)
+    two_d = conv_as_2d(net)
+    kinds = [type(m).__name__ for m in two_d.conv]
+    assert kinds.count("Conv2d") == 4 and "Conv1d" not in kinds
+    torch.testing.assert_close(two_d(x), net(x), atol=1e-5, rtol=1e-5)
+
+
+def test_conv_as_2d_rejects_other_modules():
+    with pytest.raises(TypeError, match="MotionNet"):
+        conv_as_2d(torch.nn.Linear(2, 2))

@@ -122,10 +122,13 @@ def _have_onnxruntime() -> bool:
 
 
 def export_onnx(net, length: int, channels: int) -> bytes:
-    """ONNX bytes of a :class:`MotionNet` in eval mode, dynamic batch axis, input ``x``."""
+    """ONNX bytes of a :class:`MotionNet` in eval mode, dynamic batch axis, input ``x``
+    (its convolutions exported as 2-D ones: :func:`network.conv_as_2d`)."""
     import torch
 
-    net = net.eval()
+    from autocomplete3d.classify.network import conv_as_2d
+
+    net = conv_as_2d(net)
     buf = io.BytesIO()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
