@@ -538,13 +538,14 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--offer-unreliable", action="store_true",
                    help="also offer completions whose fit is flagged unreliable (an "
                         "ablation: by default they are refused)")
-    p.add_argument("--scene-centre", type=float, default=None, metavar="SIGMA_M",
-                   help="prior sigma (m) holding the fit's axis line near the circled object's "
-                        "axis line, which the scene knows (default 0.1, "
-                        "geometry.fit.KNOWN_CENTRE_PRIOR_M)")
-    p.add_argument("--no-scene-centre", action="store_true",
-                   help="the orbit's centre from the partial motion alone, the axis still the "
-                        "object's (an ablation)")
+    centre = p.add_mutually_exclusive_group()
+    centre.add_argument("--scene-centre", type=float, default=None, metavar="SIGMA_M",
+                        help="prior sigma (m) holding the fit's axis line near the circled "
+                             "object's axis line, which the scene knows (default 0.1, "
+                             "geometry.fit.KNOWN_CENTRE_PRIOR_M)")
+    centre.add_argument("--no-scene-centre", action="store_true",
+                        help="the orbit's centre from the partial motion alone, the axis still "
+                             "the object's (an ablation)")
     p.add_argument("--participant", default=None, help="participant id (plan)")
     p.add_argument("--index", type=int, default=None, help="participant's 0-based index (plan)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -612,8 +613,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
                            *(["--no-scene-axis"] if args.no_scene_axis else []),
                            *(["--no-scene-centre"] if args.no_scene_centre else []),
                            *(["--scene-centre", args.scene_centre]
-                             if args.scene_centre is not None and not args.no_scene_centre
-                             else [])))
+                             if args.scene_centre is not None else [])))
     for metric in ("time_s", "distance_m", "smoothness_rad"):
         m = s["metrics"][metric]
         red = m["reduction"]

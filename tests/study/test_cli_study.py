@@ -28,6 +28,15 @@ def test_errors_are_one_line(tmp_path, capsys):
     assert "participants" in capsys.readouterr().err
 
 
+def test_scene_centre_and_no_scene_centre_are_a_usage_error(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["study", "--out", str(tmp_path / "s"), "--scene-centre", "0.2",
+              "--no-scene-centre"])
+    assert exc.value.code == 2
+    assert "not allowed with" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
+
+
 def test_plan_action_prints_a_participants_trials(tmp_path, capsys):
     assert main(["study", "plan", str(tmp_path), "--participant", "P01", "--index", "0",
                  "--trials", "3"]) == 0
