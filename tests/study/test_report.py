@@ -115,3 +115,23 @@ def test_markdown_says_how_early_the_hand_over_must_come():
     md = render_markdown(s, [])
     assert f"before {100 * need:.0f} % of the revolution" in md
     assert f"{w:.2f} times their intended revolution" in md
+
+
+def test_completions_are_compared_with_the_pilots_own_flying_over_the_same_spans():
+    import dataclasses
+
+    recs = _records()
+    auto = [0.05, 0.10, 0.20, 0.30, 0.08, 0.12, 0.40, 0.02, 0.15]
+    pilot = [0.10, 0.20, 0.10, 0.35, 0.09, 0.30, 0.20, 0.04, None]
+    k = 0
+    for i, r in enumerate(recs):
+        if r.condition == "assisted":
+            recs[i] = dataclasses.replace(r, completion_error=auto[k], pilot_span_error=pilot[k])
+            k += 1
+    vp = analyse(recs)["completion_vs_pilot"]
+    a, p = np.array(auto[:8]), np.array(pilot[:8])  # the last has no yardstick
+    assert vp["n"] == 8 and vp["autopilot_closer"] == int(np.sum(a < p)) == 6
+    assert vp["median_difference"] == pytest.approx(np.median(a - p))
+    assert vp["wilcoxon_p"] == pytest.approx(sps.wilcoxon(a - p).pvalue)
+    assert vp["pilot"]["median"] == pytest.approx(np.median(p))
+    assert "closer in 6 of 8" in render_markdown(analyse(recs))

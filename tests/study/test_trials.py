@@ -116,14 +116,39 @@ def test_flown_completion_error_on_hand_made_paths(small_plan):
     assert flown_completion_error(task, path, np.zeros(len(path), bool)) is None
 
 
+def test_orbit_span_error_measures_only_the_span(small_plan):
+    from autocomplete3d.study.trials import autopilot_span, orbit_span_error
+
+    task = small_plan.trials[0].task
+    phi = np.linspace(0.0, task.total_angle_rad, 400)
+    path = task.intended_path(phi)
+    auto = phi > 0.5 * task.total_angle_rad
+    span = autopilot_span(task, path, auto)
+    assert span is not None and span[0] == pytest.approx(float(np.min(phi[auto])), abs=0.02)
+    assert autopilot_span(task, path, np.zeros(len(path), bool)) is None
+    # A manual flight 10 % of the radius out in the span's half only, far off in the other
+    # half (which the span leaves out): an error of about 0.1.
+    local = task.primitive.pose.local_from_world(path)
+    radius = float(np.mean(np.hypot(local[:, 0], local[:, 1])))
+    r = np.hypot(local[:, 0], local[:, 1])[:, None]
+    out = local.copy()
+    out[:, :2] *= np.where(auto[:, None], 1.0 + 0.1 * radius / r, 1.0 + 0.5 * radius / r)
+    manual = task.primitive.pose.world_from_local(out)
+    assert orbit_span_error(task, manual, span) == pytest.approx(0.1, abs=0.02)
+    assert orbit_span_error(task, path, span) == pytest.approx(0.0, abs=0.01)
+    assert orbit_span_error(task, path[:1], span) is None
+
+
 def test_assisted_record_carries_its_completion_error(trial):
     rec = {r.condition: r for r in trial.records}
     assert rec["manual"].completion_error is None
     a = rec["assisted"]
+    assert rec["manual"].pilot_span_error is None
     if a.accepted:
         assert a.completion_error is not None and 0.0 <= a.completion_error < 1.0
+        assert a.pilot_span_error is not None and 0.0 <= a.pilot_span_error < 1.0
     else:
-        assert a.completion_error is None
+        assert a.completion_error is None and a.pilot_span_error is None
 
 
 @pytest.mark.parametrize("offer", [False, True])

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from autocomplete3d.study.stats import compare
+from autocomplete3d.study.stats import compare, wilcoxon
 from autocomplete3d.study.trials import FlightPath, FlightRecord
 
 __all__ = ["METRICS", "SHAPE_NAMES", "THESIS", "TARGETS", "analyse", "write_trials_csv",
@@ -165,6 +165,7 @@ def analyse(records: Sequence[FlightRecord], tlx: Sequence[Mapping] | None = Non
             "mean_accept_time_s": _mean(r.accept_time_s for r in assisted if r.accepted),
         },
         "completion_error": _spread(r.completion_error for r in assisted),
+        "completion_vs_pilot": _against_pilot(assisted),
         "order": {f"{c}_first": int(sum(r.position == 1 for r in records if r.condition == c))
                   for c in ("manual", "assisted")},
         "calibration": calib,
@@ -426,6 +427,14 @@ def _other_lines(s) -> list[str]:
              f"mean distance over the orbit radius), {ce['n']} flights: median "
              f"{ce['median']:.3f}, 90th percentile {ce['p90']:.3f}, above 0.25 in "
              f"{ce['above_0.25']} ({100 * ce['above_0.25'] / ce['n']:.0f} %)")
+    vp = s.get("completion_vs_pilot") or {"n": 0}
+    if vp["n"] >= 2:
+        flown += (f"; by hand over the same orbit spans (the manual flight of each trial) the "
+                  f"pilots were {vp['pilot']['median']:.3f} / {vp['pilot']['p90']:.3f} "
+                  f"(median / 90th percentile) from the intended orbit: the autopilot was "
+                  f"closer in {vp['autopilot_closer']} of {vp['n']}, median difference "
+                  f"{vp['median_difference']:+.3f} (paired Wilcoxon p "
+                  f"{_p(vp['wilcoxon_p'])})")
     return [
         "## Collisions, completion and suggestions", "",
         f"- collisions (each restarted the flight): manual {s['collisions']['manual']}, "
@@ -441,6 +450,21 @@ def _other_lines(s) -> list[str]:
         flown,
         f"- order (counterbalanced): manual flown first in {s['order']['manual_first']} "
         f"trials, assisted first in {s['order']['assisted_first']}.", ""]
+
+
+def _against_pilot(assisted) -> dict[str, Any]:
+    """The completions as flown against the pilots' own manual flights over the same orbit
+    spans (``pilot_span_error``, same pairs): spreads of both, and the paired Wilcoxon test."""
+    pairs = [(r.completion_error, r.pilot_span_error) for r in assisted
+             if r.completion_error is not None and r.pilot_span_error is not None]
+    out: dict[str, Any] = {"n": len(pairs), "pilot": _spread(p for _, p in pairs)}
+    if len(pairs) >= 2:
+        auto, pilot = (np.array(x, dtype=float) for x in zip(*pairs, strict=True))
+        w = wilcoxon(auto, pilot)
+        out.update(autopilot_closer=int(np.sum(auto < pilot)),
+                   median_difference=float(np.median(auto - pilot)),
+                   wilcoxon_p=None if math.isnan(w.p_value) else w.p_value)
+    return out
 
 
 def _spread(values) -> dict[str, Any]:

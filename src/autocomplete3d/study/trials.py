@@ -17,7 +17,7 @@ fixed arc-length spacing, minimum clearance).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -72,6 +72,9 @@ class FlightRecord:
     height_m : the shape's height, m.  seed : the completed flight's seed.
     completion_error : how far the autopilot flew from the intended orbit (assisted flights
         with an autopilot segment; :func:`flown_completion_error`).
+    pilot_span_error : its yardstick, on the same row: how far the pilot's manual flight of
+        the trial was from the intended orbit over the orbit span the autopilot flew
+        (:func:`orbit_span_error`), i.e. what flying that part by hand gave.
     """
 
     pilot_id: str
@@ -97,6 +100,7 @@ class FlightRecord:
     height_m: float | None = None
     seed: int | None = None
     completion_error: float | None = None
+    pilot_span_error: float | None = None
 
     def __post_init__(self) -> None:
         if self.condition not in CONDITIONS:
@@ -157,6 +161,7 @@ class FlightRecord:
                 size_m=_opt_float(row.get("size_m")), height_m=_opt_float(row.get("height_m")),
                 seed=None if not row.get("seed") else int(row["seed"]),
                 completion_error=_opt_float(row.get("completion_error")),
+                pilot_span_error=_opt_float(row.get("pilot_span_error")),
             )
         except KeyError as exc:
             raise ValueError(f"trials row lacks column {exc.args[0]!r}") from None
@@ -211,7 +216,8 @@ def _size(prim: Any) -> float:
     return float(getattr(prim, "radius", getattr(prim, "base_radius", 0.0)))
 
 
-def _fly_manual(spec: TrialSpec, pilot, config: StudyConfig, vehicle) -> tuple[dict, FlightPath]:
+def _fly_manual(spec: TrialSpec, pilot, config: StudyConfig, vehicle
+                ) -> tuple[dict, FlightPath, np.ndarray]:
     from autocomplete3d.sim.runner import fly
 
     collisions, seed = 0, spec.seeds["manual"]
@@ -226,13 +232,46 @@ def _fly_manual(spec: TrialSpec, pilot, config: StudyConfig, vehicle) -> tuple[d
     out = dict(time_s=m.duration_s, distance_m=m.distance_m, smoothness_rad=m.smoothness_rad,
                min_clearance_m=m.min_clearance_m, collisions=collisions,
                completed=bool(f.completed), seed=seed)
-    return out, _decimate(f.t, f.position, np.zeros(len(f), bool), len(f))
+    return out, _decimate(f.t, f.position, np.zeros(len(f), bool), len(f)), f.position
 
 
 def _scene(spec: TrialSpec):
     from autocomplete3d.sim.world import Scene
 
     return Scene((spec.task.primitive,))
+
+
+def _error_over_span(task, positions: np.ndarray, lo: float, hi: float) -> float:
+    from autocomplete3d.complete import completion_error
+
+    n = max(int(abs(hi - lo) / (2 * math.pi) * 2000), 50)
+    intended = task.intended_path(np.linspace(lo, hi, n))
+    return float(completion_error(positions, intended, task.mean_axis_distance_m(intended)))
+
+
+def autopilot_span(task, positions: np.ndarray, auto: np.ndarray) -> tuple[float, float] | None:
+    """The orbit-angle span ``(lo, hi)`` rad over which the autopilot flew (``auto`` (n,)
+    marks its samples of ``positions`` (n, 3) m); ``None`` without an autopilot segment."""
+    auto = np.asarray(auto, dtype=bool)
+    if auto.sum() < 2:
+        return None
+    span = task.orbit_angle(positions)[auto]
+    return float(span.min()), float(span.max())
+
+
+def orbit_span_error(task, positions: np.ndarray, span: tuple[float, float]) -> float | None:
+    """How far a flight ``positions`` (n, 3) m was from the intended orbit over the orbit-angle
+    ``span`` (lo, hi) rad: its samples within the span against the intended orbit there, as
+    :func:`flown_completion_error` measures the autopilot's. With the manual flight of a trial
+    and the span its assisted flight's autopilot flew, this is the completion's yardstick:
+    how far the pilot flew from the intended orbit there by hand. ``None`` if fewer than 2
+    samples fall in the span."""
+    lo, hi = span
+    angle = task.orbit_angle(positions)
+    inside = (angle >= lo) & (angle <= hi)
+    if inside.sum() < 2:
+        return None
+    return _error_over_span(task, np.asarray(positions)[inside], lo, hi)
 
 
 def flown_completion_error(task, positions: np.ndarray, auto: np.ndarray) -> float | None:
@@ -244,22 +283,15 @@ def flown_completion_error(task, positions: np.ndarray, auto: np.ndarray) -> flo
     distance, divided by the intended orbit's mean radius): the error of the completion as
     flown, safety adjustments and takeovers included. ``None`` without an autopilot segment.
     """
-    from autocomplete3d.complete import completion_error
-
-    auto = np.asarray(auto, dtype=bool)
-    if auto.sum() < 2:
+    span = autopilot_span(task, positions, auto)
+    if span is None:
         return None
-    angle = task.orbit_angle(positions)
-    span = angle[auto]
-    lo, hi = float(span.min()), float(span.max())
-    n = max(int(abs(hi - lo) / (2 * math.pi) * 2000), 50)
-    intended = task.intended_path(np.linspace(lo, hi, n))
-    return float(completion_error(np.asarray(positions)[auto], intended,
-                                  task.mean_axis_distance_m(intended)))
+    return _error_over_span(task, np.asarray(positions)[np.asarray(auto, dtype=bool)], *span)
 
 
 def _fly_assisted(spec: TrialSpec, pilot, config: StudyConfig, vehicle,
-                  classifier: Any, acfg: Any = None) -> tuple[dict, FlightPath]:
+                  classifier: Any, acfg: Any = None
+                  ) -> tuple[dict, FlightPath, tuple[float, float] | None]:
     from autocomplete3d.assistant import AssistantConfig, AssistantState, EventKind
     from autocomplete3d.recognise import Recogniser, RecogniserConfig
     from autocomplete3d.sim.assisted import STATE_CODES, PilotBehaviour, fly_assisted
@@ -300,7 +332,8 @@ def _fly_assisted(spec: TrialSpec, pilot, config: StudyConfig, vehicle,
                accepted=acc is not None, accept_time_s=accept_time, hand_fraction=hand)
     auto = a.state == STATE_CODES[AssistantState.AUTOPILOT]
     out["completion_error"] = flown_completion_error(spec.task, a.position[:end], auto[:end])
-    return out, _decimate(a.t, a.position, auto, end)
+    return (out, _decimate(a.t, a.position, auto, end),
+            autopilot_span(spec.task, a.position[:end], auto[:end]))
 
 
 def run_trial(spec: TrialSpec, pilot, config: StudyConfig, classifier: Any,
@@ -323,12 +356,17 @@ def run_trial(spec: TrialSpec, pilot, config: StudyConfig, classifier: Any,
                   shape=spec.shape.value, intended_length_m=spec.task.path_length_m(),
                   intended_turning_rad=smoothness_rad(spec.task.sample_path(0.05)),
                   size_m=_size(prim), height_m=float(prim.height))
-    records, paths = [], {}
+    records, paths, span, manual = {}, {}, None, None
     for position, condition in enumerate(spec.order, start=1):
         if condition == "manual":
-            out, path = _fly_manual(spec, pilot, config, vehicle)
+            out, path, manual = _fly_manual(spec, pilot, config, vehicle)
         else:
-            out, path = _fly_assisted(spec, pilot, config, vehicle, classifier, assistant_config)
-        records.append(FlightRecord(condition=condition, position=position, **common, **out))
+            out, path, span = _fly_assisted(spec, pilot, config, vehicle, classifier,
+                                            assistant_config)
+        records[condition] = FlightRecord(condition=condition, position=position, **common, **out)
         paths[condition] = path
-    return TrialResult(spec, (records[0], records[1]), paths, time.process_time() - cpu0)
+    if span is not None:
+        records["assisted"] = replace(records["assisted"],
+                                      pilot_span_error=orbit_span_error(spec.task, manual, span))
+    first, second = (records[c] for c in spec.order)
+    return TrialResult(spec, (first, second), paths, time.process_time() - cpu0)
