@@ -533,8 +533,9 @@ def detect_turns(detector: TurnAngleDetector, t, v) -> list[ChangePoint]:
 
     The same change points as streaming the samples through ``detector.step`` (tested on
     simulated flights), at a small fraction of the cost: the filters are vector operations
-    and only the firing rule, which carries state from one change point to the next, is a
-    loop (over plain floats). Indices are positions in ``t``. The samples must be usable
+    and only the firing rule, which carries state from one change point to the next, is
+    searched change point by change point (:func:`_fire_positions`). Indices are positions
+    in ``t``. The samples must be usable
     (see :func:`accepted_mask`); ``detector``'s running state is not touched.
     """
     t = np.asarray(t, dtype=float).reshape(-1)

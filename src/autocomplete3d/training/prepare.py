@@ -148,9 +148,12 @@ class Examples:
 
 
 def _detect_indices(detector_names: tuple[str, ...], t: np.ndarray, v: np.ndarray):
-    from autocomplete3d.changepoints import DETECTORS, detect
+    """The change points a streaming recogniser with each detector finds (stream indices;
+    the turn detector in its array form, 20x faster than stepping it)."""
+    from autocomplete3d.recognise import RecogniserConfig, change_points_of
 
-    return [[cp.index for cp in detect(DETECTORS[name](), t, v)] for name in detector_names]
+    return [list(change_points_of(t, v, RecogniserConfig(detector=name)))
+            for name in detector_names]
 
 
 def _detect_job(args):
