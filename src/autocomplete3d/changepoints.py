@@ -535,8 +535,8 @@ def detect_turns(detector: TurnAngleDetector, t, v) -> list[ChangePoint]:
     simulated flights), at a small fraction of the cost: the filters are vector operations
     and only the firing rule, which carries state from one change point to the next, is
     searched change point by change point (:func:`_fire_positions`). Indices are positions
-    in ``t``. The samples must be usable
-    (see :func:`accepted_mask`); ``detector``'s running state is not touched.
+    in ``t``. The samples must be usable (see :func:`accepted_mask`); ``detector``'s running
+    state is not touched.
     """
     t = np.asarray(t, dtype=float).reshape(-1)
     v = np.asarray(v, dtype=float)
