@@ -15,6 +15,7 @@ from autocomplete3d.recognise import (
     decision_points,
     first_commit,
     label_from_positions,
+    moving_span,
     recognise,
     recognise_many,
     velocities_from_positions,
@@ -150,7 +151,49 @@ def test_whole_and_positions(flights, classifier):
         classify_whole(np.full((5, 3), np.nan), classifier)
 
 
+def _with_hover(f, seconds: float = 4.0, seed: int = 0):
+    """A flight's commands after ``seconds`` of hover (sticks near rest) at its sample rate."""
+    rng = np.random.default_rng(seed)
+    dt = float(np.median(np.diff(f.t)))
+    k = int(seconds / dt)
+    t = np.concatenate([f.t[0] - dt * np.arange(k, 0, -1), f.t])
+    v = np.vstack([rng.normal(0.0, 0.01, (k, 3)), f.command_world])
+    return t, v, k
+
+
+def test_a_hover_before_the_motion_is_not_part_of_it(flights, classifier):
+    cfg = RecogniserConfig(threshold=0.999)
+    for f in flights[:2]:
+        t, v, k = _with_hover(f)
+        alone = recognise(f.t, f.command_world, classifier, cfg)
+        for got in (recognise(t, v, classifier, cfg), recognise_many([(t, v)], classifier, cfg)[0]):
+            assert got.change_points == tuple(i + k for i in alone.change_points)
+            assert [r.index for r in got.recognitions] == [r.index + k for r in alone.recognitions]
+            assert got.label == alone.label and got.dropped == 0
+            for a, b in zip(got.recognitions, alone.recognitions, strict=True):
+                np.testing.assert_allclose(a.probabilities, b.probabilities, atol=1e-9)
+        np.testing.assert_allclose(classify_whole(v, classifier, t=t),
+                                   classify_whole(f.command_world, classifier, t=f.t), atol=1e-9)
+        # Without the rule the hover is part of the motion, and the classifier sees it.
+        off = recognise(t, v, classifier, RecogniserConfig(threshold=0.999, idle_speed_mps=0.0))
+        assert off.recognitions and not np.allclose(
+            off.recognitions[0].probabilities, alone.recognitions[0].probabilities, atol=1e-6)
+
+
+def test_moving_span():
+    v = np.zeros((6, 3))
+    assert moving_span(v) == (6, 6)
+    assert moving_span(v, 0.0) == (0, 6)
+    v[2] = [0.3, 0.0, 0.0]
+    v[4] = [0.0, 0.0, -0.05]  # exactly the threshold counts as moving
+    assert moving_span(v, 0.05) == (2, 5)
+
+
 def test_config_validation():
+    with pytest.raises(ValueError, match="idle_speed_mps"):
+        RecogniserConfig(idle_speed_mps=-0.1)
+    with pytest.raises(ValueError, match="idle_speed_mps"):
+        RecogniserConfig(idle_speed_mps=float("nan"))
     with pytest.raises(ValueError, match="detector"):
         RecogniserConfig(detector="magic")
     with pytest.raises(ValueError, match="threshold"):
@@ -195,6 +238,7 @@ def _same(a, b) -> None:
 def test_recognise_many_equals_streaming(flights, classifier, config):
     streams = [(f.t, f.command_world) for f in flights]
     streams += [_with_bad_samples(f, seed) for seed, f in enumerate(flights[:3])]
+    streams += [_with_hover(flights[0])[:2]]
     many = recognise_many(streams, classifier, config)
     assert len(many) == len(streams)
     for (t, v), fast in zip(streams, many, strict=True):

@@ -7,6 +7,8 @@ Output: a :class:`Recognition` at every decision point (every change point from 
 probability of the best class reaches ``threshold``; before that it abstains
 (``label is None``) rather than suggest the wrong motion.
 
+A motion begins with the first sample at least ``idle_speed_mps`` fast: the samples before it
+(a hover before the orbit, or after :meth:`Recogniser.rearm`) are not part of it.
 A bad sample (wrong shape, NaN/inf, absurd speed, time not increasing) never raises: it is
 dropped and counted in ``dropped``. Indices are those of the caller's stream (every sample
 given to :meth:`Recogniser.step` counts, dropped ones included), so they index rows of a log.
@@ -28,6 +30,10 @@ from autocomplete3d.changepoints import DETECTORS, MAX_SPEED_MPS, ChangePoint, a
 from autocomplete3d.types import SHAPES, Shape, check_times
 
 _DEFAULT_CLASSIFIER = None
+
+#: Commands slower than this before a motion (m/s) are a pilot not yet flying it: a hover,
+#: sticks at rest. Simulated pilots start at 0.2-2 m/s; an idle stick is 0 (dead zone).
+IDLE_SPEED_MPS = 0.05
 
 
 def default_classifier():
@@ -58,6 +64,10 @@ class RecogniserConfig:
         (0 disables time-based decisions: change points only).
     max_speed_mps : float
         Faster samples are dropped as invalid.
+    idle_speed_mps : float
+        A motion begins with the first sample at least this fast (m/s); slower ones before
+        it are left out of it (not dropped: they are valid, and keep the clock). 0: every
+        sample belongs to the motion.
     """
 
     detector: str = "turn"
@@ -65,6 +75,7 @@ class RecogniserConfig:
     threshold: float = 0.9
     decision_interval_s: float = 1.0
     max_speed_mps: float = MAX_SPEED_MPS
+    idle_speed_mps: float = IDLE_SPEED_MPS
 
     def __post_init__(self) -> None:
         if self.detector not in DETECTORS:
@@ -79,6 +90,10 @@ class RecogniserConfig:
             raise ValueError(f"decision_interval_s must be >= 0; got {self.decision_interval_s}")
         if not (math.isfinite(self.max_speed_mps) and self.max_speed_mps > 0):
             raise ValueError(f"max_speed_mps must be > 0; got {self.max_speed_mps}")
+        if not (math.isfinite(self.idle_speed_mps) and 0 <= self.idle_speed_mps < self.max_speed_mps):
+            raise ValueError(
+                f"idle_speed_mps must be >= 0 and below max_speed_mps; got {self.idle_speed_mps}"
+            )
 
 
 @dataclass(frozen=True, eq=False)
@@ -177,6 +192,8 @@ class Recogniser:
             return None
         t, vv = sample
         self._last_t = t
+        if not self._t and not _moving(vv, self.config.idle_speed_mps):
+            return None  # the pilot is not flying a motion yet
         self._t.append(t)
         self._v.append(vv)
         self._index.append(index)
@@ -262,6 +279,24 @@ def run(recogniser: Recogniser, t, v) -> RecognitionResult:
     )
 
 
+def moving_span(v, idle_speed_mps: float = IDLE_SPEED_MPS) -> tuple[int, int]:
+    """``(start, stop)``: the first sample of ``v`` (n, 3) m/s at least ``idle_speed_mps``
+    fast, and one past the last; ``(n, n)`` if none is (and ``(0, n)`` for a threshold of 0).
+    What lies outside is idle stick (a hover before or after the motion)."""
+    v = np.asarray(v, dtype=float)
+    n = len(v)
+    if idle_speed_mps <= 0:
+        return 0, n
+    moving = np.flatnonzero(_moving(v.T, idle_speed_mps))
+    return (n, n) if not len(moving) else (int(moving[0]), int(moving[-1]) + 1)
+
+
+def _moving(v, idle_speed_mps: float):
+    """Whether velocity ``v`` (3, ...) is at least ``idle_speed_mps``: one formula for a
+    sample and for arrays, so streaming and batch agree at the boundary."""
+    return v[0] * v[0] + v[1] * v[1] + v[2] * v[2] >= idle_speed_mps * idle_speed_mps
+
+
 def decision_points(t, change_points, config: RecogniserConfig) -> list[int]:
     """Positions in ``t`` (usable samples) at which a recogniser that never commits decides.
 
@@ -317,7 +352,10 @@ def _prepare(t, v, config: RecogniserConfig, detector=None) -> _Prepared:
     t = np.asarray(t, dtype=float).reshape(-1)
     v = np.asarray(v, dtype=float)
     keep = accepted_mask(t, v, config.max_speed_mps)  # checks v is (n, 3)
-    ta, va = t[keep], v[keep]
+    index = np.flatnonzero(keep)
+    start, _ = moving_span(v[index], config.idle_speed_mps)  # the motion's first sample
+    index = index[start:]
+    ta, va = t[index], v[index]
     if detector is None:
         detector = DETECTORS[config.detector](max_speed_mps=config.max_speed_mps)
     if config.detector == "turn":
@@ -325,8 +363,8 @@ def _prepare(t, v, config: RecogniserConfig, detector=None) -> _Prepared:
     else:
         at = [cp.index for cp in detect(detector, ta, va)]
     return _Prepared(
-        index=np.flatnonzero(keep), t=ta, v=va, change_points=at,
-        decisions=decision_points(ta, at, config), dropped=int(len(t) - len(ta)),
+        index=index, t=ta, v=va, change_points=at,
+        decisions=decision_points(ta, at, config), dropped=int(len(t) - int(keep.sum())),
     )
 
 
@@ -428,7 +466,8 @@ def first_commit(recognitions, threshold: float) -> Recognition | None:
 
 
 def classify_whole(v, classifier=None, t=None) -> np.ndarray:
-    """Calibrated probabilities (3,) of an entire motion ``v (n, 3)`` classified at once.
+    """Calibrated probabilities (3,) of an entire motion ``v (n, 3)`` classified at once
+    (from its first sample faster than idle stick, as streaming: :func:`moving_span`).
 
     With the sample times ``t`` (n,) s and a classifier that has a geometric-evidence
     combiner (:mod:`autocomplete3d.classify.evidence`), the network's probabilities are
@@ -441,11 +480,16 @@ def classify_whole(v, classifier=None, t=None) -> np.ndarray:
         raise ValueError(f"motion must be (n >= 2, 3); got {v.shape}")
     if not np.all(np.isfinite(v)):
         raise ValueError("motion contains NaN or inf")
+    if t is not None:
+        t = check_times(t, len(v))
+    start, _ = moving_span(v)
+    if len(v) - start >= 2:  # idle stick before the motion is not part of it
+        v = v[start:]
+        t = None if t is None else t[start:]
     probs = np.asarray(clf.predict_proba([v]), dtype=float).reshape(-1)
     combiner = getattr(clf, "evidence_", None)
     if t is None or combiner is None:
         return probs
-    t = check_times(t, len(v))
     from autocomplete3d.classify.evidence import geometric_features
 
     try:
