@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -115,6 +117,32 @@ def test_augment_without_perturbation_is_identity():
     np.testing.assert_allclose(augment(v, np.random.default_rng(0), cfg), v)
 
 
+def test_augment_lead_in_is_a_straight_approach_before_the_motion():
+    cfg = AugmentConfig(
+        yaw=False, mirror=False, tilt_max_rad=0.0, speed_scale=(1.0, 1.0),
+        time_stretch=(1.0, 1.0), speed_wobble=0.0, noise=0.0, lead_in=1.0, lead_in_fraction=0.2,
+    )  # fmt: skip
+    v = helix()
+    speed = float(np.mean(np.linalg.norm(v, axis=1)))
+    lengths = set()
+    for seed in range(20):
+        a = augment(v, np.random.default_rng(seed), cfg)
+        k = len(a) - len(v)
+        lengths.add(k)
+        assert 0 <= k <= 0.2 * len(v)
+        np.testing.assert_allclose(a[k:], v)  # the motion itself is untouched
+        if k:
+            lead = a[:k]
+            np.testing.assert_allclose(lead, np.tile(lead[0], (k, 1)))  # straight, steady
+            assert np.linalg.norm(lead[0]) == pytest.approx(speed)
+            first = v[0] / np.linalg.norm(v[0])
+            assert lead[0] @ first >= -1e-9  # within 90 degrees of the first command
+    assert len(lengths) > 5
+    # Off (the default): no lead-in.
+    off = replace(cfg, lead_in=0.0)
+    np.testing.assert_allclose(augment(v, np.random.default_rng(3), off), v)
+
+
 def test_augment_tilt_stays_within_bound():
     v = np.tile([1.0, 0.0, 0.0], (50, 1))
     cfg = AugmentConfig(yaw=False, mirror=False, speed_scale=(1, 1), time_stretch=(1, 1),
@@ -149,7 +177,8 @@ def test_feature_config_rejects_bad_values(kwargs, word):
 @pytest.mark.parametrize(
     "kwargs, word",
     [({"tilt_max_rad": -1}, "tilt_max_rad"), ({"speed_scale": (2, 1)}, "speed_scale"),
-     ({"noise": -0.1}, "noise"), ({"speed_wobble": 1.5}, "speed_wobble")],
+     ({"noise": -0.1}, "noise"), ({"speed_wobble": 1.5}, "speed_wobble"),
+     ({"lead_in": 1.5}, "lead_in"), ({"lead_in_fraction": -0.1}, "lead_in_fraction")],
 )  # fmt: skip
 def test_augment_config_rejects_bad_values(kwargs, word):
     with pytest.raises(ValueError, match=word):

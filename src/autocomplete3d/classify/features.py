@@ -127,6 +127,12 @@ class AugmentConfig:
         is exactly the signal that tells a cone's shrinking orbit from a cylinder's.
     noise : float
         Standard deviation of white noise, as a fraction of the mean speed.
+    lead_in : float
+        Probability of a straight lead-in: flight at the motion's mean speed along its first
+        command turned by up to 90 degrees about z (an approach to the orbit), over up to
+        ``lead_in_fraction`` of its samples, put before it. 0 (default) draws nothing.
+    lead_in_fraction : float
+        Longest lead-in, as a fraction of the motion's samples.
     """
 
     yaw: bool = True
@@ -136,6 +142,8 @@ class AugmentConfig:
     time_stretch: tuple[float, float] = (0.5, 2.0)
     speed_wobble: float = 0.0
     noise: float = 0.05
+    lead_in: float = 0.0
+    lead_in_fraction: float = 0.15
 
     def __post_init__(self) -> None:
         if not np.isfinite(self.tilt_max_rad) or not 0.0 <= self.tilt_max_rad <= np.pi / 2:
@@ -151,6 +159,10 @@ class AugmentConfig:
             raise ValueError(f"speed_wobble must be in [0, 1), got {self.speed_wobble!r}")
         if not np.isfinite(self.noise) or self.noise < 0.0:
             raise ValueError(f"noise must be >= 0, got {self.noise!r}")
+        for name in ("lead_in", "lead_in_fraction"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or not 0.0 <= value <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {value!r}")
 
 
 def check_motion(v, name: str = "motion") -> np.ndarray:
@@ -318,6 +330,12 @@ def augment(v, rng: np.random.Generator, config: AugmentConfig | None = None) ->
     """
     cfg = config or AugmentConfig()
     x = check_motion(v)
+    if cfg.lead_in > 0.0 and rng.random() < cfg.lead_in:
+        k = int(rng.uniform(0.0, cfg.lead_in_fraction) * len(x))
+        first = x[0] / max(float(np.linalg.norm(x[0])), 1e-9)
+        speed = float(np.mean(np.linalg.norm(x, axis=1)))
+        heading = _rot_z(rng.uniform(-0.5 * np.pi, 0.5 * np.pi)) @ first
+        x = np.vstack([np.tile(speed * heading, (k, 1)), x])
     rot = np.eye(3)
     if cfg.yaw:
         rot = _rot_z(rng.uniform(0.0, 2.0 * np.pi)) @ rot

@@ -29,6 +29,9 @@ CANDIDATES: dict[str, Callable[[], TrainConfig]] = {
     "axis": lambda: TrainConfig(channels="axis"),
     "axis-early": lambda: TrainConfig(channels="axis", prefixes=EARLY_PREFIXES),
     "axis-smooth": lambda: TrainConfig(channels="axis", smoothing=25),
+    # Straight approaches before a fifth of the examples: the shipped axis model calls many
+    # cylinders cones after one (benchmarks/bench_robustness.py).
+    "axis-lead-in": lambda: TrainConfig(channels="axis", lead_in=0.2),
 }
 
 

@@ -45,6 +45,9 @@ class TrainConfig:
         Seeds the split, the random prefixes, weights, shuffling, dropout and augmentation.
     augment : bool
         Train-time augmentation (yaw, mirror, tilt, speed, time stretch, wobble, noise).
+    lead_in : float
+        Probability of a straight lead-in before an example (an approach to the orbit;
+        :class:`~autocomplete3d.classify.features.AugmentConfig`); 0: none.
     normalise : bool
         Speed / heading / turning-direction normalisation of the inputs.
     resampling : {"interpolate", "paa"}
@@ -80,6 +83,7 @@ class TrainConfig:
     patience: int = 5
     seed: int = 0
     augment: bool = True
+    lead_in: float = 0.0
     normalise: bool = True
     resampling: str = "interpolate"
     channels: str = "geometric"
@@ -115,6 +119,9 @@ class TrainConfig:
         if not isinstance(self.prefixes, PrefixConfig):
             raise ValueError(f"prefixes must be a PrefixConfig, got {type(self.prefixes).__name__}")
         self.feature_config()  # validates resampling / channels / length
+        from autocomplete3d.classify.features import AugmentConfig
+
+        AugmentConfig(lead_in=self.lead_in)  # validates lead_in
 
     @classmethod
     def quick(cls, **overrides: Any) -> TrainConfig:
@@ -194,10 +201,12 @@ class TrainResult:
 def make_classifier(config: TrainConfig):
     """An unfitted :class:`MotionClassifier` with the settings of ``config``."""
     from autocomplete3d.classify.classifier import MotionClassifier
+    from autocomplete3d.classify.features import AugmentConfig
 
     return MotionClassifier(
         feature_config=config.feature_config(),
         augment=config.augment,
+        augmentation=AugmentConfig(lead_in=config.lead_in),
         conv_channels=config.conv_channels,
         kernel_size=config.kernel_size,
         hidden_size=config.hidden_size,
