@@ -77,15 +77,13 @@ def main() -> None:
     from tqdm import tqdm
 
     from autocomplete3d.classify.classifier import MotionClassifier, load_default
-    from autocomplete3d.dataset.io import load_dataset, split_by_pilot
+    from autocomplete3d.dataset.io import load_dataset
     from autocomplete3d.recognise import classify_whole, recognise_many
-    from autocomplete3d.training.evidence import _style
+    from autocomplete3d.training.evidence import held_out_motions
     from autocomplete3d.types import SHAPES
 
     clf = MotionClassifier.load(args.model) if args.model else load_default()
-    _, _, test = split_by_pilot(load_dataset(args.data).motions, fractions=(0.7, 0.15, 0.15),
-                                seed=0)
-    test = [m for m in test if _style(m) == "steady"]
+    test = held_out_motions(load_dataset(args.data).motions, "steady")
     y = np.array([SHAPES.index(m.shape) for m in test])
     rows = []
     for name, change in tqdm(variants(np.random.default_rng(args.seed)).items(), desc="variants"):

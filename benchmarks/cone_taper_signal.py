@@ -31,14 +31,14 @@ def _rows(data: str, clf, progress: bool) -> list[tuple[float, bool, bool]]:
     from scipy.spatial import cKDTree
     from tqdm import tqdm
 
-    from autocomplete3d.dataset.io import load_dataset, split_by_pilot
+    from autocomplete3d.dataset.io import load_dataset
     from autocomplete3d.geometry.fit import fit_helix
     from autocomplete3d.recognise import classify_whole
-    from autocomplete3d.training.evidence import _style
+    from autocomplete3d.training.evidence import held_out_motions
     from autocomplete3d.types import SHAPES, Shape
 
-    _, _, test = split_by_pilot(load_dataset(data).motions, fractions=(0.7, 0.15, 0.15), seed=0)
-    cones = [m for m in test if m.shape == Shape.CONE and _style(m) == "steady"]
+    steady = held_out_motions(load_dataset(data).motions, "steady")
+    cones = [m for m in steady if m.shape == Shape.CONE]
     out = []
     for m in tqdm(cones, desc=f"cones of {data}", unit="motion", disable=not progress):
         task = m.task()

@@ -52,3 +52,20 @@ def test_refuses_a_split_that_is_not_the_models(trained, capsys):
         train_evidence(data, model, seed=4, progress=False)
     assert main(["--data", str(data), "--model", str(model), "--seed", "4"]) == 1
     assert "error:" in capsys.readouterr().err
+
+
+def test_held_out_motions_are_the_test_pilots_of_the_style_asked():
+    from types import SimpleNamespace
+
+    from autocomplete3d.training.evidence import held_out_motions, pilot_style
+    from autocomplete3d.types import SHAPES
+
+    motions = [SimpleNamespace(pilot_id=f"p{k % 10}", id=k, shape=SHAPES[k % 3],
+                               truth={"pilot": {"intermittent_s": 0.8 if k % 10 < 4 else 0.0}})
+               for k in range(60)]
+    test = split_by_pilot(motions, fractions=(0.7, 0.15, 0.15), seed=0)[2]
+    assert [m.id for m in held_out_motions(motions)] == [m.id for m in test]
+    steady = held_out_motions(motions, "steady")
+    assert [m.id for m in steady] == [m.id for m in test if pilot_style(m) == "steady"]
+    assert all(int(m.pilot_id[1:]) >= 4 for m in steady)
+    assert pilot_style(SimpleNamespace(truth=None)) == "steady"

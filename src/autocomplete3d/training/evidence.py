@@ -23,9 +23,21 @@ from autocomplete3d.classify.evidence import EVIDENCE_FILE, fit_combiner, geomet
 from autocomplete3d.types import SHAPES
 
 
-def _style(motion) -> str:
+def pilot_style(motion) -> str:
+    """``"intermittent"`` or ``"steady"``: the style of the simulated pilot who flew ``motion``
+    (from its truth; ``"steady"`` without one)."""
     pilot = motion.truth.get("pilot", {}) if isinstance(motion.truth, dict) else {}
     return "intermittent" if float(pilot.get("intermittent_s", 0.0) or 0.0) > 0 else "steady"
+
+
+def held_out_motions(motions, style: str | None = None, seed: int = 0,
+                     fractions: tuple[float, float, float] = (0.7, 0.15, 0.15)) -> list:
+    """The motions of the test pilots of a split by pilot as :func:`train_evidence` (and the
+    shipped model's training) makes it, of pilots of ``style`` only if given."""
+    from autocomplete3d.dataset.io import split_by_pilot
+
+    _, _, test = split_by_pilot(motions, fractions=fractions, seed=seed)
+    return [m for m in test if style is None or pilot_style(m) == style]
 
 
 def _table(motions, classifier, desc: str, progress: bool):
@@ -34,7 +46,7 @@ def _table(motions, classifier, desc: str, progress: bool):
         probs.append(classifier.predict_proba([m.velocity])[0])
         feats.append(geometric_features(m.t, m.velocity))
         labels.append(SHAPES.index(m.shape))
-        styles.append(_style(m))
+        styles.append(pilot_style(m))
     return np.array(probs), np.array(feats), np.array(labels), np.array(styles)
 
 
