@@ -11,7 +11,8 @@ generated into a temporary directory with ``--seed``. Printed side by side, in o
   (``--workers 1``, as before worker processes) and as by default (one worker per usable
   CPU), the runs interleaved, with the CPU time of each (all its processes), how many
   cores other processes kept busy meanwhile, and a check that both print the same bytes;
-* in process, per file: reading, then recognition by :func:`recognise.recognise` (the
+* in process, per file: reading (Arrow's CSV reader, by :func:`logs.read_velocity_log`,
+  against NumPy's ``loadtxt``, with a check that both give the same doubles), then recognition by :func:`recognise.recognise` (the
   definition: a loop over ``Recogniser.step``, as live) against
   :func:`recognise.recognise_many` (what the command runs), with the ratio, and a check
   that both give the same labels, decisions and change points.
@@ -111,9 +112,17 @@ def main() -> None:
                 runs[name].append((_run(paths[:1], options), _run(paths, options)))
 
         clf = default_classifier()
+        read_velocity_log(paths[0])  # warm up: the reader's imports
         t0 = time.perf_counter()
         logs = [read_velocity_log(p) for p in paths]
         t_read = time.perf_counter() - t0
+        t0 = time.perf_counter()  # the baseline: NumPy's reader, as read_velocity_log was
+        plain = [np.loadtxt(p, delimiter=",", skiprows=1, usecols=(0, 1, 2, 3)) for p in paths]
+        t_numpy = time.perf_counter() - t0
+        exact = sum(
+            np.array_equal(a[:, 0], lg.t) and np.array_equal(a[:, 1:], lg.values)
+            for a, lg in zip(plain, logs, strict=True)
+        )
         recognise_many([(lg.t, lg.values) for lg in logs[:2]], clf)  # warm up
         t0 = time.perf_counter()
         streamed = [recognise(lg.t, lg.values, clf) for lg in logs]
@@ -148,6 +157,8 @@ def main() -> None:
           f"cores other processes used during the {n}-file runs (median)")  # fmt: skip
     print(f"\n{'in process, per file':<34}{'streaming (step loop)':>22}{'batched':>10}{'ratio':>8}")
     print(f"{'reading the CSV':<34}{t_read * per:>19.1f} ms{t_read * per:>7.1f} ms")
+    print(f"{'  NumPy loadtxt instead':<34}{t_numpy * per:>19.1f} ms{'':>10}"
+          f"{t_numpy / t_read:>7.1f}x  (the same doubles for {exact} of {n})")
     print(f"{'recognition':<34}{t_stream * per:>19.1f} ms{t_many * per:>7.1f} ms"
           f"{t_stream / t_many:>7.1f}x")  # fmt: skip
     print(f"same label, decision and change points: {same} of {n}")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from autocomplete3d.logs import LogError, read_position_log, read_velocity_log, write_log
 
@@ -67,3 +69,34 @@ def test_position_round_trip(tmp_path):
 def test_write_log_checks_shape(tmp_path):
     with pytest.raises(ValueError, match="shape"):
         write_log(tmp_path / "x.csv", np.arange(3.0), np.zeros((2, 3)), ("t", "x", "y", "z"))
+
+
+finite = st.floats(min_value=-99.0, max_value=99.0, allow_nan=False, allow_infinity=False)
+spellings = st.sampled_from([repr, lambda x: f"{x:.6f}", lambda x: f"{x:e}", lambda x: f"{x:+.17g}"])
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(finite, finite, finite), min_size=2, max_size=40), spellings)
+def test_numbers_read_as_python_reads_them(tmp_path_factory, rows, spell):
+    """Every cell is the double Python's ``float`` gives for its text, in every spelling."""
+    path = tmp_path_factory.mktemp("log") / "v.csv"
+    cells = [[spell(float(i)), *(spell(x) for x in row)] for i, row in enumerate(rows)]
+    path.write_text("t,vx,vy,vz\n" + "\n".join(",".join(c) for c in cells) + "\n")
+    log = read_velocity_log(path)
+    expected = np.array([[float(c) for c in row] for row in cells])
+    assert np.array_equal(log.t, expected[:, 0]) and np.array_equal(log.values, expected[:, 1:])
+
+
+@pytest.mark.parametrize("text", [
+    "\ufeffT, VX ,vy,vz\r\n0,1.5,2,3\r\n0.5,4,5,6\r\n",  # BOM, case, spaces, CRLF
+    "\n\nt,vx,vy,vz\n0,1.5,2,3\n\n0.5,4,5,6\n\n",  # blank lines
+    't,vx,vy,vz\n"0","1.5",2,3\n0.5,4,"5",6\n',  # quoted cells
+    "t,vx,vy,vz\n 0, 1.5,2 ,3\n0.5,4,5,6\n",  # spaces around cells: the careful pass
+    "t,vx,vy,vz,note\n0,1.5,2,3,a\n0.5,4,5,6,\n",  # a text column, an empty cell in it
+])
+def test_unusual_but_valid_files(tmp_path, text):
+    path = tmp_path / "v.csv"
+    path.write_text(text, encoding="utf-8")
+    log = read_velocity_log(path)
+    np.testing.assert_array_equal(log.t, [0.0, 0.5])
+    np.testing.assert_array_equal(log.values, [[1.5, 2, 3], [4, 5, 6]])
