@@ -42,6 +42,9 @@ def path_from_velocity(u: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """Integrated path ``(b, n, 3)`` of resampled velocities, starting at 0, held after
     ``valid`` (the padding adds no distance). Units: velocity x one sample interval."""
     b, n, _ = u.shape
+    valid = np.asarray(valid, dtype=np.int64)
+    if np.all(valid >= n):  # nothing to mask (interpolated motions)
+        return np.cumsum(u, axis=1)
     mask = (np.arange(n)[None, :] < valid[:, None])[:, :, None]
     return np.cumsum(u * mask, axis=1)
 
@@ -67,38 +70,42 @@ def axis_channels(u: np.ndarray, valid: np.ndarray, ridge: float = AXIS_RIDGE) -
     b, n, _ = u.shape
     valid = np.asarray(valid, dtype=np.int64)
     w = (np.arange(n)[None, :] < valid[:, None]).astype(float)
+    full = bool(np.all(valid >= n))
     cnt = np.maximum(w.sum(axis=1), 1.0)
     p = path_from_velocity(u, valid)
-    q = p - ((p * w[:, :, None]).sum(axis=1) / cnt[:, None])[:, None, :]
-    q *= w[:, :, None]
-    r2 = q[:, :, 0] ** 2 + q[:, :, 1] ** 2
+    # One (b, n) array per coordinate from here: NumPy broadcasts a (b, n, 1) operand over
+    # a trailing axis of 3 several times slower than it works on whole (b, n) arrays.
+    mean = np.matmul(w[:, None, :], p)[:, 0] / cnt[:, None]
+    x, y, z = (p[:, :, k] - mean[:, k:k + 1] for k in range(3))
+    if not full:
+        x, y, z = x * w, y * w, z * w
+    r2 = x * x + y * y
     s = np.sqrt(r2.sum(axis=1) / cnt)
     flat = s < 1e-12
-    inv = 1.0 / np.where(flat, 1.0, s)
-    q *= inv[:, None, None]
-    r2 *= (inv * inv)[:, None]
-    x, y, z = q[:, :, 0], q[:, :, 1], q[:, :, 2]
-    cols = np.empty((b, n, 7))
-    cols[:, :, 0] = x
-    cols[:, :, 1] = y
-    cols[:, :, 2] = w
-    cols[:, :, 3] = x * z
-    cols[:, :, 4] = y * z
-    cols[:, :, 5] = z
-    cols[:, :, 6] = z * z
-    ct = cols.transpose(0, 2, 1)
-    ata = ct @ cols
-    atb = ct @ r2[:, :, None]  # padding rows of cols are zero: they add nothing
+    inv = (1.0 / np.where(flat, 1.0, s))[:, None]
+    x, y, z = x * inv, y * inv, z * inv
+    r2 *= inv * inv
+    cols = np.empty((b, 7, n))  # the design matrix, transposed
+    cols[:, 0] = x
+    cols[:, 1] = y
+    cols[:, 2] = w
+    cols[:, 3] = x * z
+    cols[:, 4] = y * z
+    cols[:, 5] = z
+    cols[:, 6] = z * z
+    ata = cols @ cols.transpose(0, 2, 1)
+    atb = cols @ r2[:, :, None]  # padding rows of cols are zero: they add nothing
     diag = np.arange(7)
     ata[:, diag, diag] += _PENALTY[None, :] * (ridge**2 * cnt[:, None]) + 1e-9
     sol = np.linalg.solve(ata, atb)[:, :, 0]
-    d = np.hypot(x - 0.5 * (sol[:, 0:1] + sol[:, 3:4] * z), y - 0.5 * (sol[:, 1:2] + sol[:, 4:5] * z))
+    dx = x - 0.5 * (sol[:, 0:1] + sol[:, 3:4] * z)
+    dy = y - 0.5 * (sol[:, 1:2] + sol[:, 4:5] * z)
+    d = np.sqrt(dx * dx + dy * dy)  # not np.hypot: no overflow here, and np.hypot is slow
     mean_d = (d * w).sum(axis=1) / cnt
     ok = ~flat & (mean_d > 1e-9)
     scale = 1.0 / np.where(ok, mean_d, 1.0)[:, None]
-    keep = (w * ok[:, None])[:, :, None]
+    keep = w * ok[:, None]
     out = np.empty((b, n, 2))
-    out[:, :, 0] = np.clip(d * scale - 1.0, -_DISTANCE_CLIP, _DISTANCE_CLIP)
-    out[:, :, 1] = np.clip((z - z[:, :1]) * scale, -_HEIGHT_CLIP, _HEIGHT_CLIP)
-    out *= keep
+    out[:, :, 0] = np.clip(d * scale - 1.0, -_DISTANCE_CLIP, _DISTANCE_CLIP) * keep
+    out[:, :, 1] = np.clip((z - z[:, :1]) * scale, -_HEIGHT_CLIP, _HEIGHT_CLIP) * keep
     return out

@@ -395,9 +395,13 @@ def resample_batch(
     x = np.empty((b, n, 3))
     long = m > 2 * n
     smooth, plain = np.flatnonzero(long), np.flatnonzero(~long)
+    # The weights are (b, n) and multiply each coordinate in turn: NumPy broadcasts a
+    # (b, n, 1) operand over a trailing axis of 3 several times slower.
     if len(plain):  # interpolated as they are (the long ones are smoothed below)
-        fp, start = frac[plain][:, :, None], start[plain]
-        x[plain] = (1.0 - fp) * flat[start + lo[plain]] + fp * flat[start + hi[plain]]
+        fp, start = frac[plain], start[plain]
+        # np.take: rows gathered several times faster than by fancy indexing
+        a, c = np.take(flat, start + lo[plain], axis=0), np.take(flat, start + hi[plain], axis=0)
+        x[plain] = np.stack([(1.0 - fp) * a[:, :, k] + fp * c[:, :, k] for k in range(3)], axis=2)
     if len(smooth):
         ms = m[smooth][:, None]
         if prefixes:  # a prefix's running sums are the first ones of its motion's
@@ -410,12 +414,17 @@ def resample_batch(
             )
             c0 = _starts(ms[:, 0] + 1)[:, None]
 
-        def averaged(idx: np.ndarray) -> np.ndarray:
+        def window(idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            """Sums (b, n, 3) and lengths (b, n) of the averaging windows centred on ``idx``."""
             half = np.minimum(np.minimum((ms // n) // 2, idx), ms - 1 - idx)
-            return (sums[c0 + idx + half + 1] - sums[c0 + idx - half]) / (2 * half + 1)[:, :, None]
+            ends = np.take(sums, c0 + idx + half + 1, axis=0)
+            return ends - np.take(sums, c0 + idx - half, axis=0), 2 * half + 1
 
-        f = frac[smooth][:, :, None]
-        x[smooth] = (1.0 - f) * averaged(lo[smooth]) + f * averaged(hi[smooth])
+        f = frac[smooth]
+        (a, na), (c, nc) = window(lo[smooth]), window(hi[smooth])
+        x[smooth] = np.stack(
+            [(1.0 - f) * (a[:, :, k] / na) + f * (c[:, :, k] / nc) for k in range(3)], axis=2
+        )
     return x, np.full(b, n, dtype=np.int64)
 
 
@@ -455,7 +464,7 @@ def normalise_batch(x: np.ndarray, valid: np.ndarray) -> np.ndarray:
     moving = mask & (h >= 0.3 * typical[:, None]) & (h > 1e-9)
     rank = np.cumsum(moving, axis=1)
     first = moving & (rank <= _HEADING_SAMPLES)
-    head = (u[:, :, :2] * first[:, :, None]).sum(axis=1)
+    head = np.stack([(u[:, :, k] * first).sum(axis=1) for k in range(2)], axis=1)
     angle = np.where(_norm(head) > 1e-12, np.arctan2(head[:, 1], head[:, 0]), 0.0)
     c, s = np.cos(-angle)[:, None], np.sin(-angle)[:, None]
     out = np.empty_like(u)
@@ -486,9 +495,12 @@ def _prefix_median(a: np.ndarray, valid: np.ndarray) -> np.ndarray:
     path (a third of the feature time of one motion)."""
     b, n = a.shape
     k = np.clip(np.asarray(valid, dtype=np.int64), 0, n)
+    lo, hi = np.maximum((k - 1) // 2, 0), np.minimum(k // 2, n - 1)
+    if b and np.all(k == k[0]) and k[0] > 0:  # rows alike (interpolated): select, not sort
+        s = np.partition(a[:, : k[0]], sorted({int(lo[0]), int(hi[0])}), axis=1)
+        return 0.5 * (s[:, lo[0]] + s[:, hi[0]])
     s = np.sort(np.where(np.arange(n)[None, :] < k[:, None], a, np.inf), axis=1)
     rows = np.arange(b)
-    lo, hi = np.maximum((k - 1) // 2, 0), np.minimum(k // 2, n - 1)
     return np.where(k > 0, 0.5 * (s[rows, lo] + s[rows, hi]), 0.0)
 
 
@@ -508,7 +520,10 @@ def _smooth_rows(a: np.ndarray, width: int, valid: np.ndarray) -> np.ndarray:
     idx = np.arange(n)
     lo = np.clip(idx - width // 2, 0, n)
     hi = np.clip(idx - width // 2 + width, 0, n)
-    out = (c[:, hi] - c[:, lo]) / np.maximum(cnt[:, hi] - cnt[:, lo], 1)
+    take = np.take  # several times faster than fancy indexing
+    out = (take(c, hi, axis=1) - take(c, lo, axis=1)) / np.maximum(
+        take(cnt, hi, axis=1) - take(cnt, lo, axis=1), 1
+    )
     return out * mask
 
 
@@ -575,12 +590,15 @@ def features(
     for w in sorted(set(width.tolist())):  # not np.unique: its first call imports numpy.ma (35 ms)
         rows = width == w
         turn[rows] = _smooth_rows(turn[rows], int(w), valid[rows])
-    out = [x, hspeed[:, :, None], turn[:, :, None]]
+    out = np.empty((len(x), n, cfg.n_channels), dtype=np.float32)
+    out[:, :, :3] = x
+    out[:, :, 3] = hspeed
+    out[:, :, 4] = turn
     if cfg.channels in ("geometric", "axis"):
-        out.append(_relative_curvature(turn, hspeed, valid)[:, :, None])
+        out[:, :, 5] = _relative_curvature(turn, hspeed, valid)
     if cfg.channels == "axis":
-        out.append(axis_channels(u, valid))
-    return np.concatenate(out, axis=2).astype(np.float32)
+        out[:, :, 6:] = axis_channels(u, valid)
+    return out
 
 
 def _relative_curvature(turn: np.ndarray, hspeed: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -595,9 +613,9 @@ def _relative_curvature(turn: np.ndarray, hspeed: np.ndarray, valid: np.ndarray)
     mean_h = (hspeed * mask).sum(axis=1) / np.maximum(mask.sum(axis=1), 1)
     slow = hspeed < 0.3 * mean_h[:, None]
     kappa = turn / np.maximum(hspeed, 1e-6) ** 3
-    kappa = np.where(mask & ~slow, kappa, np.nan)
-    with np.errstate(all="ignore"):
-        mean_k = np.nanmean(kappa, axis=1)
+    good = mask & ~slow & np.isfinite(kappa)
+    with np.errstate(all="ignore"):  # the mean over the good samples (np.nanmean's numbers)
+        mean_k = np.where(good, kappa, 0.0).sum(axis=1) / good.sum(axis=1)
     mean_k = np.where(np.isfinite(mean_k) & (np.abs(mean_k) > 1e-9), mean_k, 1.0)
-    rel = np.where(np.isfinite(kappa), kappa / mean_k[:, None], 1.0)
+    rel = np.where(good, kappa / mean_k[:, None], 1.0)
     return np.clip(rel, -3.0, 3.0) * mask
