@@ -100,3 +100,11 @@ def test_unusual_but_valid_files(tmp_path, text):
     log = read_velocity_log(path)
     np.testing.assert_array_equal(log.t, [0.0, 0.5])
     np.testing.assert_array_equal(log.values, [[1.5, 2, 3], [4, 5, 6]])
+
+
+@pytest.mark.parametrize("data", [b"t,vx,vy,vz\n0,1,0,0\n1,\xff,0,0\n", b"t,v\xffx,vy,vz\n0,1,0,0\n"])
+def test_not_utf8(tmp_path, data):
+    path = tmp_path / "v.csv"
+    path.write_bytes(data)
+    with pytest.raises(LogError, match="cannot be read"):
+        read_velocity_log(path)

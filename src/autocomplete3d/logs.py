@@ -7,6 +7,7 @@ be unusable is reported as a :class:`LogError` whose message is one line naming 
 
 from __future__ import annotations
 
+import codecs
 import csv
 import math
 from dataclasses import dataclass
@@ -51,13 +52,14 @@ def read_log(path: str | Path, columns: tuple[str, ...] = VELOCITY_COLUMNS) -> L
     if p.is_dir():
         raise LogError(f"{path}: is a directory, not a log file")
     try:
-        text = p.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
+        data = p.read_bytes()  # bytes: the data rows go to Arrow as they are, not decoded
+    except OSError as exc:
         raise LogError(f"{path}: cannot be read ({exc.__class__.__name__})") from None
-    if not text.strip():
+    data = data.removeprefix(codecs.BOM_UTF8)
+    if not data.strip():
         raise LogError(f"{path}: file is empty")
-    head, _, body = text.lstrip().partition("\n")  # the header is the first non-blank line
-    header = [h.strip().lower() for h in next(csv.reader([head]))]
+    head, _, body = data.lstrip().partition(b"\n")  # the header is the first non-blank line
+    header = [h.strip().lower() for h in next(csv.reader([_text(path, head)]))]
     missing = [c for c in columns if c not in header]
     if missing:
         raise LogError(
@@ -67,12 +69,12 @@ def read_log(path: str | Path, columns: tuple[str, ...] = VELOCITY_COLUMNS) -> L
     idx = [header.index(c) for c in columns]
     out = _parse_fast(body, len(header), idx, columns)
     if out is None:  # something is wrong: the csv and cell-by-cell passes name it
-        data = [r for r in csv.reader(body.splitlines()) if any(c.strip() for c in r)]
-        if not data:
+        rows = [r for r in csv.reader(_text(path, body).splitlines()) if any(c.strip() for c in r)]
+        if not rows:
             raise LogError(f"{path}: header only, no data rows")
-        if len(data) < 2:
-            raise LogError(f"{path}: only {len(data)} data row; need at least 2")
-        out = _parse_cells(path, data, idx, columns)
+        if len(rows) < 2:
+            raise LogError(f"{path}: only {len(rows)} data row; need at least 2")
+        out = _parse_cells(path, rows, idx, columns)
     t = out[:, 0]
     dt = np.diff(t)
     if np.any(dt <= 0):
@@ -103,7 +105,14 @@ def write_log(path: str | Path, t: np.ndarray, values: np.ndarray, columns: tupl
             f.write(f"{ti:.6f}," + ",".join(f"{v:.6f}" for v in row) + "\n")
 
 
-def _parse_fast(body: str, width: int, idx: list[int], columns: tuple[str, ...]) -> np.ndarray | None:
+def _text(path, data: bytes) -> str:
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise LogError(f"{path}: cannot be read (UnicodeDecodeError)") from None
+
+
+def _parse_fast(body: bytes, width: int, idx: list[int], columns: tuple[str, ...]) -> np.ndarray | None:
     """The data lines (``width`` cells each) parsed by Arrow's CSV reader, or ``None`` if anything is unusual (fewer
     than 2 rows, a row of another length, a cell that is not a number, a value not finite or
     implausibly large): the careful pass then names the problem.
@@ -119,7 +128,7 @@ def _parse_fast(body: str, width: int, idx: list[int], columns: tuple[str, ...])
     wanted = [names[k] for k in idx]
     try:
         table = pacsv.read_csv(
-            pa.py_buffer(body.encode("utf-8")),
+            pa.py_buffer(body),
             read_options=pacsv.ReadOptions(column_names=names, use_threads=False),
             parse_options=pacsv.ParseOptions(invalid_row_handler=None),
             convert_options=pacsv.ConvertOptions(
