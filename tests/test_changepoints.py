@@ -16,6 +16,7 @@ from autocomplete3d.changepoints import (
     accepted_mask,
     detect,
     detect_turns,
+    turn_track,
 )
 
 DT = 0.05  # s, 20 Hz
@@ -373,6 +374,27 @@ def test_detect_turns_equals_streaming(seed, settings):
     streamed = detect(TurnAngleDetector(**settings), ta, va)
     assert len(streamed) >= 3  # the comparison is not vacuous
     assert detect_turns(TurnAngleDetector(**settings), ta, va) == streamed
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_turn_track_is_the_streamed_turn(seed):
+    """The array form's turn so far is what the streaming detector holds (up to rounding:
+    the heading's products are summed in another order), where it holds it."""
+    t, v = _bad_stream(seed)
+    keep = accepted_mask(t, v)
+    ta, va = t[keep], v[keep]
+    d = TurnAngleDetector()
+    held = []
+    for ti, vi in zip(ta, va, strict=True):
+        d.step(ti, vi)
+        held.append(d.turned_rad)
+    track = turn_track(TurnAngleDetector(), ta, va)
+    assert len(track.pos) > 100 and track.first >= 0
+    held = np.array(held)
+    np.testing.assert_allclose(track.turned, held[track.pos], rtol=0, atol=1e-12)
+    changed = np.flatnonzero(np.diff(held, prepend=0.0) != 0.0)  # where the turn counted
+    assert set(changed.tolist()) <= set(track.pos.tolist())
+    assert turn_track(TurnAngleDetector(), ta[:1], va[:1]).first == -1
 
 
 def test_detect_turns_on_golden_shapes_and_short_input():

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from autocomplete3d.changepoints import TurnAngleDetector, turn_track
 from autocomplete3d.recognise import (
     Recogniser,
     RecogniserConfig,
@@ -15,6 +16,7 @@ from autocomplete3d.recognise import (
     decision_points,
     first_commit,
     label_from_positions,
+    lead_in_cut,
     moving_span,
     recognise,
     recognise_many,
@@ -180,6 +182,44 @@ def test_a_hover_before_the_motion_is_not_part_of_it(flights, classifier):
             off.recognitions[0].probabilities, alone.recognitions[0].probabilities, atol=1e-6)
 
 
+def _with_approach(f, seconds: float = 4.0):
+    """A flight's commands after ``seconds`` of straight flight along its first command (the
+    flight to the object before circling it)."""
+    dt = float(np.median(np.diff(f.t)))
+    k = int(seconds / dt)
+    t = np.concatenate([f.t[0] - dt * np.arange(k, 0, -1), f.t])
+    return t, np.vstack([np.tile(f.command_world[0], (k, 1)), f.command_world]), k
+
+
+def test_a_straight_lead_in_is_not_classified(flights, classifier):
+    cfg = RecogniserConfig(threshold=0.999)
+    for f in flights[:2]:  # a cylinder and a cone: round orbits, turning from the start
+        assert lead_in_cut(f.t, turn_track(TurnAngleDetector(), f.t, f.command_world), cfg) is None
+        t, v, k = _with_approach(f)
+        lead = lead_in_cut(t, turn_track(TurnAngleDetector(), t, v), cfg)
+        assert lead is not None
+        start, after = lead
+        assert t[k] - 3.0 <= t[start] <= t[k] + 1.0 and after > start  # about the orbit's start
+        rec = Recogniser(classifier, cfg)
+        for ti, vi in zip(t, v, strict=True):
+            rec.step(ti, vi)
+        assert rec.classified_from == start  # streaming cuts where the arrays do
+        # What is classified is the motion from there: the same numbers as classifying it alone.
+        got = recognise(t, v, classifier, cfg)
+        first = got.recognitions[0]
+        alone = classifier.predict_proba([v[start:first.index + 1]])[0]
+        np.testing.assert_allclose(first.probabilities, alone, atol=1e-9)
+        np.testing.assert_allclose(classify_whole(v, classifier, t=t),
+                                   classify_whole(v[start:], classifier, t=t[start:]), atol=1e-9)
+        # Without the rule (or with Algorithm 1) the lead-in is classified.
+        for off in (RecogniserConfig(threshold=0.999, lead_in_turn_rad=0.0),
+                    RecogniserConfig(threshold=0.999, detector="thesis")):
+            rec = Recogniser(classifier, off)
+            for ti, vi in zip(t, v, strict=True):
+                rec.step(ti, vi)
+            assert rec.classified_from == 0 and not off.cuts_lead_in
+
+
 def test_moving_span():
     v = np.zeros((6, 3))
     assert moving_span(v) == (6, 6)
@@ -200,6 +240,10 @@ def test_config_validation():
         RecogniserConfig(threshold=0.2)
     with pytest.raises(ValueError, match="min_change_points"):
         RecogniserConfig(min_change_points=0)
+    with pytest.raises(ValueError, match="lead_in_turn_rad"):
+        RecogniserConfig(lead_in_turn_rad=2.0)
+    with pytest.raises(ValueError, match="lead_in_keep_s"):
+        RecogniserConfig(lead_in_keep_s=-1.0)
 
 
 def _with_bad_samples(f, seed: int):
@@ -231,14 +275,16 @@ def _same(a, b) -> None:
     [RecogniserConfig(), RecogniserConfig(threshold=0.999), RecogniserConfig(threshold=0.5),
      RecogniserConfig(detector="thesis", threshold=0.999),
      RecogniserConfig(decision_interval_s=0.0, threshold=0.999),
-     RecogniserConfig(min_change_points=3, decision_interval_s=0.37, threshold=0.999)],
+     RecogniserConfig(min_change_points=3, decision_interval_s=0.37, threshold=0.999),
+     RecogniserConfig(min_change_points=1, lead_in_turn_rad=1.2, threshold=0.999)],
     ids=["default", "never-commits", "commits-early", "thesis", "change-points-only",
-         "third-change-point"],
+         "third-change-point", "lead-in-cut-after-decisions"],
 )
 def test_recognise_many_equals_streaming(flights, classifier, config):
     streams = [(f.t, f.command_world) for f in flights]
     streams += [_with_bad_samples(f, seed) for seed, f in enumerate(flights[:3])]
-    streams += [_with_hover(flights[0])[:2]]
+    streams += [_with_hover(flights[0])[:2], _with_approach(flights[0])[:2],
+                _with_approach(flights[1], 1.0)[:2]]
     many = recognise_many(streams, classifier, config)
     assert len(many) == len(streams)
     for (t, v), fast in zip(streams, many, strict=True):

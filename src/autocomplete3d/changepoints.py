@@ -546,14 +546,54 @@ def detect_turns(detector: TurnAngleDetector, t, v) -> list[ChangePoint]:
 def turn_positions(detector: TurnAngleDetector, t, v) -> list[int]:
     """The positions in ``t`` of the change points :func:`detect_turns` finds, without
     making them (what :func:`recognise.recognise_many` needs)."""
+    t = np.asarray(t, dtype=float).reshape(-1)
+    return track_positions(detector, t, turn_track(detector, t, v))
+
+
+def track_positions(detector: TurnAngleDetector, t, track: TurnTrack) -> list[int]:
+    """The change points' positions in ``t`` (n,) s given the detector's ``track`` of them."""
+    d = detector
+    if track.first < 0:
+        return []
+    t = np.asarray(t, dtype=float).reshape(-1)
+    return _fire_positions(track.pos, track.turned, t[track.pos], d.angle_rad - d.tolerance_rad,
+                           d.angle_rad, d.min_interval_s, float(t[track.first]))
+
+
+@dataclass(frozen=True, eq=False)
+class TurnTrack:
+    """How the heading turned over a log, as :class:`TurnAngleDetector` counts it.
+
+    Attributes
+    ----------
+    first : int
+        Position of the first sample with a heading (the reference of the first turn), -1 if
+        fewer than two samples have one.
+    pos : np.ndarray
+        ``(m,)`` int positions of the samples whose turn counts.
+    turned : np.ndarray
+        ``(m,)`` rad, the turn so far after each of them, signed (counter-clockwise about
+        the detector's axis positive): the values :attr:`TurnAngleDetector.turned_rad` takes
+        when the samples are streamed, up to rounding (~1e-15 rad; tested).
+    """
+
+    first: int
+    pos: np.ndarray
+    turned: np.ndarray
+
+
+def turn_track(detector: TurnAngleDetector, t, v) -> TurnTrack:
+    """The array form of :class:`TurnAngleDetector`'s heading and turn over usable samples
+    ``t (n,)``, ``v (n, 3)`` (see :func:`detect_turns`); ``detector``'s state is not touched."""
     d = detector
     t = np.asarray(t, dtype=float).reshape(-1)
     v = np.asarray(v, dtype=float)
     n = len(t)
     if v.shape != (n, 3):
         raise ValueError(f"v must be (n, 3) with n = len(t) = {n}; got {v.shape}")
+    none = TurnTrack(first=-1, pos=np.empty(0, dtype=np.int64), turned=np.empty(0))
     if n == 0:
-        return []
+        return none
     axis = d.axis
 
     def perpendicular(x: np.ndarray) -> np.ndarray:
@@ -577,7 +617,7 @@ def turn_positions(detector: TurnAngleDetector, t, v) -> list[int]:
     moving = (t - t[0] >= d.warmup_s) & (speed >= floor) & (speed != 0.0)
     at = np.flatnonzero(moving)
     if len(at) < 2:
-        return []
+        return none
     heading = p[at] / speed[at, None]
     prev, cur = heading[:-1], heading[1:]
     cross = np.empty_like(prev)  # np.cross's products, without its generality
@@ -587,9 +627,7 @@ def turn_positions(detector: TurnAngleDetector, t, v) -> list[int]:
     dtheta = np.arctan2(cross @ axis, np.einsum("ij,ij->i", prev, cur))
     counted = np.abs(dtheta) <= d.max_step_rad
     pos = at[1:][counted]  # samples whose turn counts, and where the rule is checked
-    turned = np.cumsum(dtheta[counted])
-    return _fire_positions(pos, turned, t[pos], d.angle_rad - d.tolerance_rad, d.angle_rad,
-                           d.min_interval_s, float(t[at[0]]))
+    return TurnTrack(first=int(at[0]), pos=pos, turned=np.cumsum(dtheta[counted]))
 
 
 def _fire_positions(pos, turned, t, threshold: float, angle: float, min_interval: float,

@@ -282,7 +282,7 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         return {s.value: round(float(p), 6) for s, p in zip(SHAPES, probs, strict=True)}
 
     def whole(log) -> dict:
-        probs = classify_whole(log.values, classifier, t=log.t)
+        probs = classify_whole(log.values, classifier, t=log.t, config=config)
         return {
             "label": SHAPES[int(probs.argmax())].value,
             "probabilities": as_dict(probs),

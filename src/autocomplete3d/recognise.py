@@ -8,7 +8,11 @@ probability of the best class reaches ``threshold``; before that it abstains
 (``label is None``) rather than suggest the wrong motion.
 
 A motion begins with the first sample at least ``idle_speed_mps`` fast: the samples before it
-(a hover before the orbit, or after :meth:`Recogniser.rearm`) are not part of it.
+(a hover before the orbit, or after :meth:`Recogniser.rearm`) are not part of it. A straight
+lead-in (the flight to the object before circling it) is not classified either: once the
+heading has turned enough, the classified part begins shortly before it first turned
+(:func:`lead_in_cut`; the classifier learnt orbits flown from their first sample, and takes a
+straight approach into a circle for a shrinking cone).
 A bad sample (wrong shape, NaN/inf, absurd speed, time not increasing) never raises: it is
 dropped and counted in ``dropped``. Indices are those of the caller's stream (every sample
 given to :meth:`Recogniser.step` counts, dropped ones included), so they index rows of a log.
@@ -34,6 +38,9 @@ _DEFAULT_CLASSIFIER = None
 #: Commands slower than this before a motion (m/s) are a pilot not yet flying it: a hover,
 #: sticks at rest. Simulated pilots start at 0.2-2 m/s; an idle stick is 0 (dead zone).
 IDLE_SPEED_MPS = 0.05
+#: Turn of the heading (rad) that ends a straight lead-in, and how much of it (s) is kept.
+LEAD_IN_TURN_RAD = math.radians(15.0)
+LEAD_IN_KEEP_S = 1.5
 
 
 def default_classifier():
@@ -68,6 +75,12 @@ class RecogniserConfig:
         A motion begins with the first sample at least this fast (m/s); slower ones before
         it are left out of it (not dropped: they are valid, and keep the clock). 0: every
         sample belongs to the motion.
+    lead_in_turn_rad, lead_in_keep_s : float
+        Straight lead-ins left out of what is classified (turn-angle detector only; see
+        :func:`lead_in_cut`): once the heading has turned twice ``lead_in_turn_rad``, the
+        classified part begins ``lead_in_keep_s`` before the turn began (extrapolated from
+        when it had turned once and twice ``lead_in_turn_rad``). 0 rad: every sample of the
+        motion is classified.
     """
 
     detector: str = "turn"
@@ -76,6 +89,8 @@ class RecogniserConfig:
     decision_interval_s: float = 1.0
     max_speed_mps: float = MAX_SPEED_MPS
     idle_speed_mps: float = IDLE_SPEED_MPS
+    lead_in_turn_rad: float = LEAD_IN_TURN_RAD
+    lead_in_keep_s: float = LEAD_IN_KEEP_S
 
     def __post_init__(self) -> None:
         if self.detector not in DETECTORS:
@@ -94,6 +109,15 @@ class RecogniserConfig:
             raise ValueError(
                 f"idle_speed_mps must be >= 0 and below max_speed_mps; got {self.idle_speed_mps}"
             )
+        if not (math.isfinite(self.lead_in_turn_rad) and 0 <= self.lead_in_turn_rad <= math.pi / 2):
+            raise ValueError(f"lead_in_turn_rad must be in [0, pi/2]; got {self.lead_in_turn_rad}")
+        if not (math.isfinite(self.lead_in_keep_s) and self.lead_in_keep_s >= 0):
+            raise ValueError(f"lead_in_keep_s must be >= 0; got {self.lead_in_keep_s}")
+
+    @property
+    def cuts_lead_in(self) -> bool:
+        """Whether straight lead-ins are left out of what is classified."""
+        return self.detector == "turn" and self.lead_in_turn_rad > 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,6 +191,8 @@ class Recogniser:
         self.decided_at: int | None = None
         self.probabilities: np.ndarray | None = None
         self._last_decision_t = -math.inf
+        self._turn_at: list[int] = []  # positions where the heading had turned once, twice
+        self.classified_from = 0  # position in samples where the classified part begins
 
     @property
     def samples(self) -> tuple[np.ndarray, np.ndarray]:
@@ -198,6 +224,8 @@ class Recogniser:
         self._v.append(vv)
         self._index.append(index)
         cp = self._detector.step(t, vv)
+        if len(self._turn_at) < 2 and self.config.cuts_lead_in:
+            self._watch_turn()
         if cp is not None:
             # The detector sees only accepted samples: map its index back to the stream.
             cp = ChangePoint(index=self._index[cp.index], t=cp.t, velocity=cp.velocity)
@@ -212,10 +240,19 @@ class Recogniser:
             return None
         return self._decide(index, t)
 
+    def _watch_turn(self) -> None:
+        """Note where the heading first turned ``lead_in_turn_rad`` and twice that."""
+        turned = abs(self._detector.turned_rad)
+        while len(self._turn_at) < 2 and turned >= (len(self._turn_at) + 1) * self.config.lead_in_turn_rad:
+            self._turn_at.append(len(self._t) - 1)
+        if len(self._turn_at) == 2:
+            self.classified_from = _cut_start(self._t, *self._turn_at, self.config.lead_in_keep_s)
+
     def _decide(self, index: int, t: float) -> Recognition:
         self._last_decision_t = t
         probs = np.asarray(
-            self.classifier.predict_proba([np.asarray(self._v)]), dtype=float
+            self.classifier.predict_proba([np.asarray(self._v[self.classified_from:])]),
+            dtype=float,
         ).reshape(-1)
         self.probabilities = probs
         best = int(np.argmax(probs))
@@ -297,6 +334,38 @@ def _moving(v, idle_speed_mps: float):
     return v[0] * v[0] + v[1] * v[1] + v[2] * v[2] >= idle_speed_mps * idle_speed_mps
 
 
+def lead_in_cut(t, track, config: RecogniserConfig) -> tuple[int, int] | None:
+    """``(start, after)``: a motion's straight lead-in, left out of what is classified from
+    position ``after`` on; ``None`` if it has none (or ``config`` cuts none).
+
+    ``t`` (n,) s are the motion's samples and ``track`` the turn-angle detector's
+    :class:`~autocomplete3d.changepoints.TurnTrack` of them. ``after`` is where the heading
+    has first turned ``2 * lead_in_turn_rad`` (either way), at ``t2``, having turned
+    ``lead_in_turn_rad`` at ``t1``: the turn began about ``t1 - (t2 - t1)`` (at the same
+    rate; this also takes out the heading filter's lag), and the classified part begins
+    ``lead_in_keep_s`` before that, at ``start``. An orbit flown from its first sample turns
+    at once and keeps every sample; a box keeps ``lead_in_keep_s`` of the side before its
+    first corner (the classifier learnt boxes begun anywhere on a side). The classifier
+    takes more than a second or two of straight flight into a circle for a shrinking cone.
+    """
+    if not config.cuts_lead_in or not len(track.pos):
+        return None
+    turned = np.abs(track.turned)
+    at = [np.flatnonzero(turned >= k * config.lead_in_turn_rad)[:1] for k in (1, 2)]
+    if not len(at[1]):
+        return None
+    first, after = int(track.pos[at[0][0]]), int(track.pos[at[1][0]])
+    start = _cut_start(t, first, after, config.lead_in_keep_s)
+    return (start, after) if start > 0 else None
+
+
+def _cut_start(t, first: int, after: int, keep_s: float) -> int:
+    """Position in ``t`` of the first sample at most ``keep_s`` before ``2 t[first] -
+    t[after]`` (:func:`lead_in_cut`): one formula for streaming and arrays."""
+    t1, t2 = float(t[first]), float(t[after])
+    return int(bisect.bisect_left(t, t1 - (t2 - t1) - keep_s, 0, first + 1))
+
+
 def decision_points(t, change_points, config: RecogniserConfig) -> list[int]:
     """Positions in ``t`` (usable samples) at which a recogniser that never commits decides.
 
@@ -342,12 +411,13 @@ class _Prepared:
     change_points: list[int]  # positions in t
     decisions: list[int]  # positions in t, as if never committing
     dropped: int
+    lead_in: tuple[int, int] | None  # (start, after): see lead_in_cut
 
 
 def _prepare(t, v, config: RecogniserConfig, detector=None) -> _Prepared:
     """``detector``: one of ``config``'s settings, to share between logs (its running state
     is reset before use, or not used)."""
-    from autocomplete3d.changepoints import accepted_mask, detect, turn_positions
+    from autocomplete3d.changepoints import accepted_mask, detect, track_positions, turn_track
 
     t = np.asarray(t, dtype=float).reshape(-1)
     v = np.asarray(v, dtype=float)
@@ -358,13 +428,17 @@ def _prepare(t, v, config: RecogniserConfig, detector=None) -> _Prepared:
     ta, va = t[index], v[index]
     if detector is None:
         detector = DETECTORS[config.detector](max_speed_mps=config.max_speed_mps)
+    lead = None
     if config.detector == "turn":
-        at = turn_positions(detector, ta, va)
+        track = turn_track(detector, ta, va)
+        at = track_positions(detector, ta, track)
+        lead = lead_in_cut(ta, track, config)
     else:
         at = [cp.index for cp in detect(detector, ta, va)]
     return _Prepared(
         index=index, t=ta, v=va, change_points=at,
         decisions=decision_points(ta, at, config), dropped=int(len(t) - int(keep.sum())),
+        lead_in=lead,
     )
 
 
@@ -406,7 +480,20 @@ def recognise_many(
 
     detector = DETECTORS[cfg.detector](max_speed_mps=cfg.max_speed_mps)
     logs = [_prepare(t, v, cfg, detector) for t, v in streams]
-    motions = Motions.of([p.v for p in logs])  # each decision classifies one of its prefixes
+    # Each decision classifies a prefix of its motion, or of the motion without its lead-in
+    # from where that is known (both are motions of the batch source, when both are used).
+    sources: list[np.ndarray] = []
+    whole: list[int] = []  # source of each log's motion as flown
+    cut: list[int] = []  # source without the lead-in (as flown, if none)
+    for p in logs:
+        lead = p.lead_in
+        whole.append(len(sources))
+        if lead is None or (p.decisions and p.decisions[0] < lead[1]):
+            sources.append(p.v)
+        cut.append(len(sources) - 1 if lead is None else len(sources))
+        if lead is not None:
+            sources.append(p.v[lead[0]:])
+    motions = Motions.of(sources)
     decisions: list[list[Recognition]] = [[] for _ in logs]
     labels: list[Shape | None] = [None] * len(logs)
     while True:
@@ -421,7 +508,13 @@ def recognise_many(
             (i, k) for i in todo
             for k in logs[i].decisions[len(decisions[i]):len(decisions[i]) + ahead]
         ]  # fmt: skip
-        prefixes = motions.prefixes([i for i, _ in batch], [k + 1 for _, k in batch])
+        which, lengths = [], []
+        for i, k in batch:
+            lead = logs[i].lead_in
+            after = lead is not None and k >= lead[1]
+            which.append(cut[i] if after else whole[i])
+            lengths.append(k + 1 - lead[0] if after else k + 1)
+        prefixes = motions.prefixes(which, lengths)
         probs = np.asarray(clf.predict_proba(prefixes), dtype=float)
         best = np.argmax(probs, axis=1)
         commits = (probs[np.arange(len(probs)), best] >= cfg.threshold).tolist()
@@ -465,9 +558,11 @@ def first_commit(recognitions, threshold: float) -> Recognition | None:
     return None
 
 
-def classify_whole(v, classifier=None, t=None) -> np.ndarray:
+def classify_whole(v, classifier=None, t=None, config: RecogniserConfig | None = None) -> np.ndarray:
     """Calibrated probabilities (3,) of an entire motion ``v (n, 3)`` classified at once
-    (from its first sample faster than idle stick, as streaming: :func:`moving_span`).
+    (from its first sample faster than idle stick, as streaming: :func:`moving_span`; with
+    ``t``, without a straight lead-in, as streaming: :func:`lead_in_cut`; ``config``'s
+    settings of both, the defaults when omitted).
 
     With the sample times ``t`` (n,) s and a classifier that has a geometric-evidence
     combiner (:mod:`autocomplete3d.classify.evidence`), the network's probabilities are
@@ -482,10 +577,17 @@ def classify_whole(v, classifier=None, t=None) -> np.ndarray:
         raise ValueError("motion contains NaN or inf")
     if t is not None:
         t = check_times(t, len(v))
-    start, _ = moving_span(v)
+    cfg = config or RecogniserConfig()
+    start, _ = moving_span(v, cfg.idle_speed_mps)
     if len(v) - start >= 2:  # idle stick before the motion is not part of it
         v = v[start:]
         t = None if t is None else t[start:]
+    if t is not None and cfg.cuts_lead_in:
+        from autocomplete3d.changepoints import TurnAngleDetector, turn_track
+
+        lead = lead_in_cut(t, turn_track(TurnAngleDetector(max_speed_mps=cfg.max_speed_mps), t, v), cfg)
+        if lead is not None and len(v) - lead[0] >= 2:
+            v, t = v[lead[0]:], t[lead[0]:]
     probs = np.asarray(clf.predict_proba([v]), dtype=float).reshape(-1)
     combiner = getattr(clf, "evidence_", None)
     if t is None or combiner is None:
