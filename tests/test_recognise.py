@@ -347,3 +347,32 @@ def test_recognise_many_batching_does_not_change_results(flights, classifier, co
 def test_recognise_many_rejects_bad_min_batch(classifier):
     with pytest.raises(ValueError, match="min_batch"):
         recognise_many([], classifier, min_batch=0)
+
+
+def test_whole_motions_flown_round_more_than_once(flights, classifier):
+    """The network classifies a whole motion's first 1.6 revolutions round its centre; the
+    helix evidence all of it."""
+    from autocomplete3d.recognise import WHOLE_SWEEP_RAD, sweep_end
+
+    f = flights[0]  # one revolution: the window does not bind
+    assert sweep_end(f.t, f.command_world) == len(f.t)
+    dt = float(np.median(np.diff(f.t)))
+    v = np.vstack([f.command_world] * 3)  # flown round three times
+    t = f.t[0] + dt * np.arange(len(v))
+    end = sweep_end(t, v)
+    assert len(f.t) < end < 2 * len(f.t)
+    end_half = sweep_end(t, v, WHOLE_SWEEP_RAD / 2)
+    assert end_half < end
+    plain = RecogniserConfig(lead_in_turn_rad=0.0)
+    np.testing.assert_allclose(classify_whole(v, classifier, t=t, config=plain),
+                               classifier.predict_proba([v[:end]])[0], atol=1e-9)
+    # without times there is no path to measure the sweep on: the whole motion is classified
+    np.testing.assert_allclose(classify_whole(v, classifier), classifier.predict_proba([v])[0],
+                               atol=1e-9)
+    from autocomplete3d.classify.evidence import geometric_features
+    from autocomplete3d.recognise import default_classifier
+
+    shipped = default_classifier()
+    expected = shipped.evidence_.probabilities(shipped.predict_proba([v[:end]])[0],
+                                               geometric_features(t, v)).reshape(-1)
+    np.testing.assert_allclose(classify_whole(v, shipped, t=t, config=plain), expected, atol=1e-9)

@@ -29,14 +29,19 @@ def _add_dataset(sub: argparse._SubParsersAction) -> None:
         help="class balance: equal, or the thesis's 295 cylinder / 217 cone / 279 box",
     )
     g.add_argument("--workers", type=int, default=1)
+    g.add_argument(
+        "--revolutions", type=float, nargs=2, metavar=("LOW", "HIGH"), default=(1.0, 1.25),
+        help="range of revolutions each motion covers (default 1 1.25)",
+    )
     g.set_defaults(func=_cmd_dataset_generate)
 
 
 def _cmd_dataset_generate(args: argparse.Namespace) -> int:
-    from autocomplete3d.dataset.generate import generate_dataset
+    from autocomplete3d.dataset.generate import GenerationConfig, generate_dataset
 
     generate_dataset(
-        n=args.n, seed=args.seed, out=args.out, balance=args.balance, workers=args.workers
+        n=args.n, seed=args.seed, out=args.out, balance=args.balance, workers=args.workers,
+        config=GenerationConfig(balance=args.balance, revolutions=tuple(args.revolutions)),
     )
     return 0
 

@@ -41,6 +41,9 @@ IDLE_SPEED_MPS = 0.05
 #: Turn of the heading (rad) that ends a straight lead-in, and how much of it (s) is kept.
 LEAD_IN_TURN_RAD = math.radians(15.0)
 LEAD_IN_KEEP_S = 1.5
+#: The most of a whole motion's sweep round its centre (rad) the network classifies: it learnt
+#: motions of 1-1.25 revolutions (up to about 1.6 by this measure, which weaving inflates).
+WHOLE_SWEEP_RAD = 1.6 * 2.0 * math.pi
 
 
 def default_classifier():
@@ -567,7 +570,10 @@ def classify_whole(v, classifier=None, t=None, config: RecogniserConfig | None =
     With the sample times ``t`` (n,) s and a classifier that has a geometric-evidence
     combiner (:mod:`autocomplete3d.classify.evidence`), the network's probabilities are
     combined with how well each helix fits the integrated path (three fits: tens of ms).
-    A path no helix can be fitted to (a straight line) keeps the network's answer.
+    A path no helix can be fitted to (a straight line) keeps the network's answer. With
+    ``t``, the network sees at most the motion's first :data:`WHOLE_SWEEP_RAD` of sweep
+    round the centre of its integrated path (:func:`sweep_end`; the helix fits see all of
+    it): a motion flown round two or more times is otherwise unlike the ones it learnt.
     """
     clf = classifier if classifier is not None else default_classifier()
     v = np.asarray(v, dtype=float)
@@ -588,7 +594,8 @@ def classify_whole(v, classifier=None, t=None, config: RecogniserConfig | None =
         lead = lead_in_cut(t, turn_track(TurnAngleDetector(max_speed_mps=cfg.max_speed_mps), t, v), cfg)
         if lead is not None and len(v) - lead[0] >= 2:
             v, t = v[lead[0]:], t[lead[0]:]
-    probs = np.asarray(clf.predict_proba([v]), dtype=float).reshape(-1)
+    end = len(v) if t is None else max(2, sweep_end(t, v))
+    probs = np.asarray(clf.predict_proba([v[:end]]), dtype=float).reshape(-1)
     combiner = getattr(clf, "evidence_", None)
     if t is None or combiner is None:
         return probs
@@ -599,6 +606,20 @@ def classify_whole(v, classifier=None, t=None, config: RecogniserConfig | None =
     except ValueError:
         return probs
     return combiner.probabilities(probs, feats).reshape(-1)
+
+
+def sweep_end(t, v, sweep_rad: float = WHOLE_SWEEP_RAD) -> int:
+    """How many leading samples of a motion ``t`` (n,) s, ``v`` (n, 3) m/s sweep less than
+    ``sweep_rad`` round the horizontal centroid of the path integrated from them (the first
+    sample that reaches it included); ``n`` if none does. The sweep of the position round
+    the centre, not the heading's turn, which a weaving pilot turns back and forth."""
+    from autocomplete3d.classify.evidence import path_from_velocity
+
+    q = path_from_velocity(t, v)[:, :2]
+    q = q - q.mean(axis=0)
+    a = np.unwrap(np.arctan2(q[:, 1], q[:, 0]))
+    hit = np.flatnonzero(np.abs(a - a[0]) >= sweep_rad)
+    return int(hit[0]) + 1 if len(hit) else len(v)
 
 
 def velocities_from_positions(t, positions) -> np.ndarray:

@@ -256,3 +256,13 @@ def test_cli_generates_a_loadable_dataset(tmp_path, capsys):
     assert ds.manifest["created_by_command"].startswith("autocomplete3d dataset generate --n 1")
     assert main(["dataset", "generate", "--n", "1", "--out", str(out)]) == 2  # not empty
     assert "already exists" in capsys.readouterr().err
+    twice = tmp_path / "twice"
+    assert main(["dataset", "generate", "--n", "1", "--out", str(twice),
+                 "--revolutions", "2", "2.5"]) == 0
+    ds = load_dataset(twice)
+    assert ds.manifest["config"]["revolutions"] == [2.0, 2.5]
+    assert 2.0 <= ds[0].truth["revolutions"] <= 2.5
+    assert ds.manifest["created_by_command"].endswith("--balance balanced --revolutions 2 2.5")
+    assert main(["dataset", "generate", "--n", "1", "--out", str(tmp_path / "bad"),
+                 "--revolutions", "3", "2"]) == 2
+    assert "revolutions" in capsys.readouterr().err

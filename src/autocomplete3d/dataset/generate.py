@@ -261,9 +261,12 @@ def generate_dataset(
 
     # The command that regenerates this dataset (custom cohorts or configs cannot be).
     command = None
-    if config is None and (pilots is None):
+    plain = GenerationConfig(balance=cfg.balance, revolutions=cfg.revolutions)
+    if (config is None or config == plain) and pilots is None:  # what the command can set
         command = (f"autocomplete3d dataset generate --n {int(n)} --seed {int(seed)} "
                    f"--out {shlex.quote(str(out))} --balance {cfg.balance}")
+        if cfg.revolutions != GenerationConfig().revolutions:
+            command += " --revolutions {:g} {:g}".format(*cfg.revolutions)
     init_dataset(out, seed=int(seed), n=int(n), balance=cfg.balance,
                  class_counts={s.value: counts[s] for s in SHAPES}, complete=False,
                  source="sim", created_by_command=command,
