@@ -113,13 +113,13 @@ def _text(path, data: bytes) -> str:
 
 
 def _parse_fast(body: bytes, width: int, idx: list[int], columns: tuple[str, ...]) -> np.ndarray | None:
-    """The data lines (``width`` cells each) parsed by Arrow's CSV reader, or ``None`` if anything is unusual (fewer
-    than 2 rows, a row of another length, a cell that is not a number, a value not finite or
-    implausibly large): the careful pass then names the problem.
+    """The data lines (``width`` cells each) parsed by Arrow's CSV reader, or ``None`` if
+    anything is unusual (fewer than 2 rows, a row of another length, a cell that is not a
+    number, a value not finite or implausibly large): the careful pass then names the problem.
 
-    Arrow converts decimals exactly as Python's ``float`` does (to the nearest double), about
-    four times faster than NumPy's reader, which calls the same slow correctly-rounding routine
-    as ``float`` once per cell (most of a log's reading time for 17-digit numbers).
+    Arrow converts decimals exactly as Python's ``float`` does (to the nearest double); NumPy's
+    reader, which calls the same slow correctly-rounding routine as ``float`` once per cell,
+    took 2.4 times as long on logs of 17-digit numbers (``benchmarks/bench_predict.py``).
     """
     import pyarrow as pa
     import pyarrow.csv as pacsv
@@ -130,7 +130,6 @@ def _parse_fast(body: bytes, width: int, idx: list[int], columns: tuple[str, ...
         table = pacsv.read_csv(
             pa.py_buffer(body),
             read_options=pacsv.ReadOptions(column_names=names, use_threads=False),
-            parse_options=pacsv.ParseOptions(invalid_row_handler=None),
             convert_options=pacsv.ConvertOptions(
                 include_columns=wanted, column_types={c: pa.float64() for c in wanted},
                 null_values=[], strings_can_be_null=False, quoted_strings_can_be_null=False,

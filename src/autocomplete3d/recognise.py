@@ -42,7 +42,8 @@ IDLE_SPEED_MPS = 0.05
 LEAD_IN_TURN_RAD = math.radians(15.0)
 LEAD_IN_KEEP_S = 1.5
 #: The most of a whole motion's sweep round its centre (rad) the network classifies: it learnt
-#: motions of 1-1.25 revolutions (up to about 1.6 by this measure, which weaving inflates).
+#: motions of 1-1.25 revolutions (99 % of such motions below 1.5 by this measure, which
+#: weaving inflates).
 WHOLE_SWEEP_RAD = 1.6 * 2.0 * math.pi
 
 
@@ -483,19 +484,17 @@ def recognise_many(
 
     detector = DETECTORS[cfg.detector](max_speed_mps=cfg.max_speed_mps)
     logs = [_prepare(t, v, cfg, detector) for t, v in streams]
-    # Each decision classifies a prefix of its motion, or of the motion without its lead-in
-    # from where that is known (both are motions of the batch source, when both are used).
+    # Each decision classifies a prefix of its motion as flown, or past a lead-in one of the
+    # motion without it: both are motions of the batch source.
     sources: list[np.ndarray] = []
     whole: list[int] = []  # source of each log's motion as flown
-    cut: list[int] = []  # source without the lead-in (as flown, if none)
+    cut: list[int] = []  # source of it without its lead-in (as flown, if it has none)
     for p in logs:
-        lead = p.lead_in
         whole.append(len(sources))
-        if lead is None or (p.decisions and p.decisions[0] < lead[1]):
-            sources.append(p.v)
-        cut.append(len(sources) - 1 if lead is None else len(sources))
-        if lead is not None:
-            sources.append(p.v[lead[0]:])
+        sources.append(p.v)
+        if p.lead_in is not None:
+            sources.append(p.v[p.lead_in[0]:])
+        cut.append(len(sources) - 1)
     motions = Motions.of(sources)
     decisions: list[list[Recognition]] = [[] for _ in logs]
     labels: list[Shape | None] = [None] * len(logs)
