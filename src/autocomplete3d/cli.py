@@ -59,6 +59,10 @@ def _add_fly(sub: argparse._SubParsersAction) -> None:
             "report."))
     p.add_argument("--port", type=int, default=8765, help="port on 127.0.0.1")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    p.add_argument("--allow-origin", action="append", default=[], metavar="ORIGIN",
+                   help="also accept the page from ORIGIN (e.g. http://10.0.0.5:8765 for a "
+                        "headset over port forwarding); repeatable. Without it only the "
+                        "server's own page may connect")
     p.add_argument("--seed", type=int, default=0, help="seed of the scene")
     p.add_argument("--primitives", type=int, default=3, help="primitives in the scene")
     p.add_argument("--sim-rate-hz", type=float, default=60.0, help="fixed simulation rate")
@@ -105,14 +109,16 @@ def _cmd_fly(args: argparse.Namespace) -> int:
         for name in ("study_trials", "study_seed"):
             if getattr(args, name) is not None:
                 raise ValueError(f"--{name.replace('_', '-')} needs --study DIR")
-        serve(FlySession(config), port=args.port, open_browser=not args.no_browser)
+        serve(FlySession(config), port=args.port, open_browser=not args.no_browser,
+              allowed_origins=tuple(args.allow_origin))
         return 0
     from autocomplete3d.ui.study import StudyConfig, StudySession
 
     session = StudySession(StudyConfig(study_dir=args.study, seed=args.study_seed,
                                        n_trials=args.study_trials,
                                        revolutions=args.study_revolutions, session=config))
-    serve(session, port=args.port, open_browser=not args.no_browser)
+    serve(session, port=args.port, open_browser=not args.no_browser,
+          allowed_origins=tuple(args.allow_origin))
     return 0
 
 

@@ -6,6 +6,14 @@ One asyncio task runs the :class:`~autocomplete3d.ui.session.FlySession` at its 
 session. A bad message is dropped, counted and answered with an ``error`` message; a slow
 client loses old ``state`` messages rather than stalling the loop.
 
+Only the page itself may drive the drone: HTTP requests must name one of the server's own host
+names (``127.0.0.1``, ``localhost``, ``[::1]``, or what ``--allow-origin`` names) in their
+``Host`` header, which stops DNS rebinding, and a WebSocket is accepted only from the server's
+own origin or one named by ``--allow-origin`` (e.g. a headset reaching it over port forwarding),
+so a script on another site the pilot has open cannot connect. A refused request gets HTTP 403
+(a WebSocket is refused in its handshake, or closed with 1008 once open) and is logged once per
+origin or host.
+
 Routes: ``/`` the page, ``/static/*`` its files, ``/protocol.json`` the message schema,
 ``/api/state`` the latest state as JSON, ``/api/study`` where a study is (``fly --study``;
 404 otherwise), ``/ws`` the WebSocket. The session is a
@@ -22,6 +30,7 @@ from collections import deque
 from collections.abc import AsyncIterator
 from pathlib import Path
 from typing import Any
+from urllib.parse import urlsplit
 
 import numpy as np
 from fastapi import FastAPI, WebSocket, WebSocketDisconnect
@@ -38,6 +47,89 @@ CLIENT_QUEUE = 64
 
 #: Wake-up lateness samples kept for the jitter statistics.
 JITTER_WINDOW = 600
+
+
+#: Host names the server always answers to (a loopback server's own names).
+LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
+
+
+def _host_name(value: str) -> str:
+    """The host name of a ``Host`` header or an origin, lower case, without port or brackets."""
+    netloc = urlsplit(value).netloc if "://" in value else value
+    host = netloc.rsplit("@", 1)[-1]
+    if host.startswith("["):  # IPv6 literal
+        return host[1:host.find("]")].lower() if "]" in host else ""
+    return host.split(":", 1)[0].lower()
+
+
+def _origin(value: str) -> str:
+    """An origin in canonical form: ``scheme://host[:port]``, lower case, no trailing slash."""
+    parts = urlsplit(value.strip().lower())
+    if parts.scheme not in ("http", "https") or not parts.hostname:
+        raise ValueError(f"not an http(s) origin: {value!r} (expected e.g. http://10.0.0.5:8765)")
+    return f"{parts.scheme}://{parts.netloc}"
+
+
+class LocalOnly:
+    """ASGI middleware refusing requests from elsewhere (see the module docstring).
+
+    ``port`` is the server's own port: its own origins are ``http://<local host>:<port>``;
+    ``allowed_origins`` are further origins accepted deliberately, whose host names are then
+    accepted in ``Host`` headers too.
+    """
+
+    def __init__(self, app, port: int, allowed_origins: tuple[str, ...] = ()) -> None:
+        self.app = app
+        self.allowed_origins = frozenset(_origin(o) for o in allowed_origins)
+        self.hosts = frozenset(LOCAL_HOSTS) | {_host_name(o) for o in self.allowed_origins}
+        own = {f"http://{h}:{port}" for h in ("127.0.0.1", "localhost", "[::1]")}
+        self.origins = frozenset(own) | self.allowed_origins
+        self.refused: set[str] = set()
+
+    def _headers(self, scope) -> dict[str, str]:
+        return {k.decode("latin-1").lower(): v.decode("latin-1")
+                for k, v in scope.get("headers", [])}
+
+    def why_refused(self, scope) -> str | None:
+        """The reason ``scope`` is refused, or None when it may go on."""
+        headers = self._headers(scope)
+        host = headers.get("host", "")
+        if _host_name(host) not in self.hosts:
+            return f"host {host!r}"
+        origin = headers.get("origin")
+        if scope["type"] == "websocket" and origin is not None:
+            try:
+                if _origin(origin) not in self.origins:
+                    return f"origin {origin!r}"
+            except ValueError:
+                return f"origin {origin!r}"
+        return None
+
+    def _log_once(self, what: str) -> None:
+        if what not in self.refused:
+            self.refused.add(what)
+            print(f"autocomplete3d fly: refused a connection from {what} (not this server's "
+                  "own page; `fly --allow-origin ORIGIN` accepts another deliberately)",
+                  flush=True)
+
+    async def __call__(self, scope, receive, send) -> None:
+        if scope["type"] not in ("http", "websocket"):
+            await self.app(scope, receive, send)
+            return
+        why = self.why_refused(scope)
+        if why is None:
+            await self.app(scope, receive, send)
+            return
+        self._log_once(why)
+        if scope["type"] == "websocket":
+            await receive()  # websocket.connect
+            await send({"type": "websocket.close", "code": 1008})
+            return
+        body = b"refused: this server answers only its own page\n"
+        await send({"type": "http.response.start", "status": 403,
+                    "headers": [(b"content-type", b"text/plain; charset=utf-8"),
+                                (b"content-length", str(len(body)).encode())]})
+        await send({"type": "http.response.body", "body": body})
 
 
 class LoopStats:
@@ -193,8 +285,13 @@ class Hub:
             self.clients.discard(client)
 
 
-def create_app(session: FlySession) -> FastAPI:
-    """The FastAPI app serving ``session``; its loop runs while the app is up."""
+def create_app(session: FlySession, port: int = 8765,
+               allowed_origins: tuple[str, ...] = ()) -> FastAPI:
+    """The FastAPI app serving ``session`` on ``port``; its loop runs while the app is up.
+
+    Requests from elsewhere than the server's own page (or ``allowed_origins``) are refused
+    (:class:`LocalOnly`).
+    """
     hub = Hub(session)
 
     @contextlib.asynccontextmanager
@@ -231,19 +328,21 @@ def create_app(session: FlySession) -> FastAPI:
         await hub.serve(ws)
 
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+    app.add_middleware(LocalOnly, port=port, allowed_origins=tuple(allowed_origins))
     return app
 
 
 def serve(session: FlySession, host: str = "127.0.0.1", port: int = 8765,
-          open_browser: bool = True) -> None:
-    """Run the server until interrupted (blocking)."""
+          open_browser: bool = True, allowed_origins: tuple[str, ...] = ()) -> None:
+    """Run the server until interrupted (blocking); ``allowed_origins`` as in create_app."""
     import threading
     import webbrowser
 
     import uvicorn
 
     url = f"http://{host}:{port}/"
-    config = uvicorn.Config(create_app(session), host=host, port=port, log_level="warning",
+    app = create_app(session, port=port, allowed_origins=allowed_origins)
+    config = uvicorn.Config(app, host=host, port=port, log_level="warning",
                             ws_max_size=m.MAX_CLIENT_MESSAGE_BYTES * 4)
     server = uvicorn.Server(config)
     print(f"autocomplete3d fly: serving {url} (scene seed {session.config.seed}; "
