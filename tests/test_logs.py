@@ -14,6 +14,8 @@ BAD_CASES = {
     "blank_lines": ("\n\n  \n", "empty"),
     "header_only": ("t,vx,vy,vz\n", "header only"),
     "one_row": ("t,vx,vy,vz\n0,1,0,0\n", "only 1 data row"),
+    "one_row_letters": ("t,vx,vy,vz\n0,1,x2,0\n", "line 2: non-numeric value 'x2' in column vy"),
+    "letters_row": ("t,vx,vy,vz\nlog of flight 3\n", "line 2: non-numeric value 'log of flight 3'"),
     "missing_column": ("t,vx,vy\n0,1,0\n1,1,0\n", "missing column(s) vz"),
     "non_numeric": ("t,vx,vy,vz\n0,1,0,0\n1,abc,0,0\n", "non-numeric value 'abc' in column vx"),
     "nan": ("t,vx,vy,vz\n0,1,0,0\n1,nan,0,0\n", "not finite"),

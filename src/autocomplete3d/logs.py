@@ -43,8 +43,8 @@ def read_log(path: str | Path, columns: tuple[str, ...] = VELOCITY_COLUMNS) -> L
     """Read a CSV log with (at least) ``columns``; raise :class:`LogError` on any problem.
 
     Checks, in order: file exists and is readable, not empty, has a header with the columns,
-    has at least 2 data rows, every cell numeric and finite, magnitudes plausible, and time
-    strictly increasing.
+    every cell numeric and finite (the first bad one named by line, column and value),
+    magnitudes plausible, at least 2 data rows, and time strictly increasing.
     """
     p = Path(path)
     if not p.exists():
@@ -72,9 +72,9 @@ def read_log(path: str | Path, columns: tuple[str, ...] = VELOCITY_COLUMNS) -> L
         rows = [r for r in csv.reader(_text(path, body).splitlines()) if any(c.strip() for c in r)]
         if not rows:
             raise LogError(f"{path}: header only, no data rows")
+        out = _parse_cells(path, rows, idx, columns)  # a bad cell is named before the count
         if len(rows) < 2:
             raise LogError(f"{path}: only {len(rows)} data row; need at least 2")
-        out = _parse_cells(path, rows, idx, columns)
     t = out[:, 0]
     dt = np.diff(t)
     if np.any(dt <= 0):
