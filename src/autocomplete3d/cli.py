@@ -241,11 +241,15 @@ def _add_predict(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--detector", default="turn", choices=["turn", "thesis"], help="change-point detector"
     )
+    p.add_argument("--topic", default=None, help=_TOPIC_HELP)
     p.add_argument("--workers", type=_positive_int, default=None, metavar="N", help=(
         "processes to spread the files over (default: one per usable CPU, when there are "
         f"at least {_PREDICT_LEAST} files per process; 1: all in this process)"))
     p.set_defaults(func=_cmd_predict)
 
+
+_TOPIC_HELP = ("the topic to read in ULog, bag and MCAP files that hold several (e.g. "
+               "/mavros/local_position/odom, vehicle_local_position:1); ignored for CSV")
 
 #: Fewest files a ``predict`` worker process is given: a pool costs about 30 ms to start,
 #: and chunks of fewer files about 10 % more CPU per file (smaller batches of decisions).
@@ -263,6 +267,8 @@ def _positive_int(text: str) -> int:
 
 
 def _cmd_predict(args: argparse.Namespace) -> int:
+    from functools import partial
+
     from autocomplete3d.logs import read_velocity_log
     from autocomplete3d.recognise import (
         RecogniserConfig,
@@ -326,7 +332,8 @@ def _cmd_predict(args: argparse.Namespace) -> int:
     )
     workers = args.workers or usable_cpus()
     return _per_chunk(
-        args.files, read_velocity_log, handle_many, args.json, row, header,
+        args.files, partial(read_velocity_log, topic=args.topic), handle_many, args.json, row,
+        header,
         workers=workers, least=_PREDICT_LEAST,
     )  # fmt: skip
 
@@ -340,6 +347,7 @@ def _add_complete(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--shape", choices=["cylinder", "cone", "box"], default=None,
                    help="motion type (default: the recogniser's label)")
     p.add_argument("--revolutions", type=float, default=1.0, help="revolutions to complete")
+    p.add_argument("--topic", default=None, help=_TOPIC_HELP)
     p.add_argument("--axis", type=_axis_vector, default=None, metavar="X,Y,Z", help=(
         "the circled object's axis, if known (e.g. 0,0,1 for an upright tower): the fit's "
         "tilt prior is centred on it, tightly, instead of loosely on the vertical"))
@@ -365,7 +373,7 @@ def _cmd_complete(args: argparse.Namespace) -> int:
     from autocomplete3d.types import parse_shape
 
     def handle(path: str) -> dict:
-        log = read_position_log(path)
+        log = read_position_log(path, topic=args.topic)
         if args.shape is not None:
             shape = parse_shape(args.shape)
         else:

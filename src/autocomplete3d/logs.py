@@ -1,8 +1,10 @@
 """Reading velocity and position logs.
 
 Velocity logs are CSV with header ``t,vx,vy,vz`` (s; m/s; world frame ENU, z up); position
-logs are CSV with header ``t,x,y,z`` (s; m). Extra columns are ignored. Every way a file can
-be unusable is reported as a :class:`LogError` whose message is one line naming the problem.
+logs are CSV with header ``t,x,y,z`` (s; m). Extra columns are ignored. PX4 ULog, ROS bags
+and MCAP files are read too (:mod:`autocomplete3d.logformats`, told apart by their first
+bytes). Every way a file can be unusable is reported as a :class:`LogError` whose message is
+one line naming the problem.
 """
 
 from __future__ import annotations
@@ -83,14 +85,40 @@ def read_log(path: str | Path, columns: tuple[str, ...] = VELOCITY_COLUMNS) -> L
     return Log(path=str(path), columns=tuple(columns), t=t.copy(), values=out[:, 1:].copy())
 
 
-def read_velocity_log(path: str | Path) -> Log:
-    """Read a velocity log ``t,vx,vy,vz``."""
-    return read_log(path, VELOCITY_COLUMNS)
+def read_velocity_log(path: str | Path, topic: str | None = None) -> Log:
+    """Read a velocity log: CSV ``t,vx,vy,vz``, or a ULog, bag or MCAP file's ``topic``
+    (:mod:`autocomplete3d.logformats`; velocities derived from positions where the topic
+    holds only those). ``topic`` is ignored for CSV."""
+    return _read_any(path, topic, VELOCITY_COLUMNS)
 
 
-def read_position_log(path: str | Path) -> Log:
-    """Read a position log ``t,x,y,z``."""
-    return read_log(path, POSITION_COLUMNS)
+def read_position_log(path: str | Path, topic: str | None = None) -> Log:
+    """Read a position log: CSV ``t,x,y,z``, or a ULog, bag or MCAP file's ``topic``
+    (positions integrated from velocities, from the origin, where the topic holds only
+    those). ``topic`` is ignored for CSV."""
+    return _read_any(path, topic, POSITION_COLUMNS)
+
+
+def _read_any(path: str | Path, topic: str | None, columns: tuple[str, ...]) -> Log:
+    from autocomplete3d import logformats
+
+    if logformats.detect_format(path) is logformats.LogFormat.CSV:
+        return read_log(path, columns)
+    track = logformats.read_track(path, topic)
+    of = logformats.velocities_of if columns == VELOCITY_COLUMNS else logformats.positions_of
+    t, values = of(track)
+    if len(t) < 2:
+        raise LogError(f"{path}: {len(t)} usable sample(s) on {track.source}; need at least 2")
+    for j, col in enumerate(columns[1:]):
+        big = np.abs(values[:, j]) > MAX_ABS_VALUE[col]
+        if np.any(big):
+            i = int(np.argmax(big))
+            raise LogError(f"{path}: sample {i} of {track.source}: {col}={values[i, j]:g} is "
+                           f"implausibly large (|{col}| > {MAX_ABS_VALUE[col]:g})")
+    if t[-1] > MAX_ABS_VALUE["t"]:
+        raise LogError(f"{path}: {track.source} lasts {t[-1]:g} s (more than "
+                       f"{MAX_ABS_VALUE['t']:g} s)")
+    return Log(path=str(path), columns=tuple(columns), t=t, values=values)
 
 
 def write_log(path: str | Path, t: np.ndarray, values: np.ndarray, columns: tuple[str, ...]) -> None:
