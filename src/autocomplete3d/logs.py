@@ -108,7 +108,8 @@ def _read_any(path: str | Path, topic: str | None, columns: tuple[str, ...]) -> 
     of = logformats.velocities_of if columns == VELOCITY_COLUMNS else logformats.positions_of
     t, values = of(track)
     if len(t) < 2:
-        raise LogError(f"{path}: {len(t)} usable sample(s) on {track.source}; need at least 2")
+        raise LogError(f"{path}: {len(t)} usable sample(s) on {track.source}; need at least 2 "
+                       "(samples flagged invalid or not finite are left out)")
     for j, col in enumerate(columns[1:]):
         big = np.abs(values[:, j]) > MAX_ABS_VALUE[col]
         if np.any(big):
