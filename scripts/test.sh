@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 [ -x .venv/bin/python ] || python3 -m venv .venv
-.venv/bin/python -m pip install -q --disable-pip-version-check -e '.[test,crosscheck]'
+.venv/bin/python -m pip install -q --disable-pip-version-check -e '.[test,train,ui,study,crosscheck]'
 
 if [ ! -x /usr/bin/chromium ]; then
   echo "installing Debian chromium for the browser tests" >&2

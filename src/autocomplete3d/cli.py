@@ -665,6 +665,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Optional dependencies by top-level module: the extra of pyproject.toml that installs each.
+EXTRAS = {"torch": "train", "onnx": "train", "fastapi": "ui", "uvicorn": "ui",
+          "starlette": "ui", "pydantic": "ui", "ray": "study"}
+
+
+def _missing_extra(exc: ModuleNotFoundError) -> str | None:
+    """The one-line message for a missing optional dependency, or None if it is not one."""
+    top = (exc.name or "").split(".")[0]
+    extra = EXTRAS.get(top)
+    if extra is None:
+        return None
+    return (f"this command needs {top}, which the core install leaves out: "
+            f"pip install -e '.[{extra}]' (or `bash scripts/test.sh`, which installs every extra)")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -683,6 +698,12 @@ def main(argv: list[str] | None = None) -> int:
         return 141  # 128 + SIGPIPE, as a shell reports a process the pipe killed
     except ValueError as exc:  # bad user input: one line, no traceback
         print(f"autocomplete3d: error: {exc}", file=sys.stderr)
+        return 2
+    except ModuleNotFoundError as exc:  # an optional extra not installed: say which
+        message = _missing_extra(exc)
+        if message is None:
+            raise
+        print(f"autocomplete3d: error: {message}", file=sys.stderr)
         return 2
 
 
