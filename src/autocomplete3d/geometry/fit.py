@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -46,7 +45,46 @@ from autocomplete3d.geometry.helices import (
     rounded_rectangle_parts,
 )
 from autocomplete3d.geometry.init import Guess, axis_candidates, box_u_from_angle, guess_for_axis
-from autocomplete3d.types import Shape, check_times, parse_shape
+from autocomplete3d.geometry.options import MAX_ABS_COORD_M, MIN_POINTS, check_motion
+from autocomplete3d.geometry.reliability import (
+    FitResult,
+    ReliabilityConfig,
+    assess,
+    completion_spread,
+    correlation_length,
+    finish,
+    param_std_from_jacobian,
+)
+from autocomplete3d.geometry.thesis import fit_thesis
+from autocomplete3d.types import Shape, parse_shape
+
+__all__ = [
+    "ASPECT_PRIOR_REL",
+    "CONE_SLOPE_EVIDENCE",
+    "CONE_SLOPE_PRIOR",
+    "DEFAULT_CONE_MODEL",
+    "FIT_TOL",
+    "KNOWN_AXIS_PRIOR_RAD",
+    "KNOWN_CENTRE_PRIOR_M",
+    "MAX_ABS_COORD_M",
+    "MAX_CONE_SLOPE",
+    "MIN_POINTS",
+    "OUTLIER_RATIO",
+    "PROBE_NFEV",
+    "TILT_PRIOR_RAD",
+    "FitResult",
+    "ReliabilityConfig",
+    "assess",
+    "check_motion",
+    "completion_spread",
+    "correlation_length",
+    "finish",
+    "fit_helix",
+    "fit_helix_thesis",
+    "param_std_from_jacobian",
+    "parameter_names",
+    "subsample_by_arc_length",
+]
 
 #: Cone radius model used when none is given; chosen by benchmarks/bench_fit.py (--cone-models).
 DEFAULT_CONE_MODEL = "linear"
@@ -90,10 +128,6 @@ CONE_SLOPE_PRIOR = -0.3
 CONE_SLOPE_EVIDENCE = 6.0
 #: Evaluations allowed to each start after the first (a probe for a better basin).
 PROBE_NFEV = 8
-#: Fewest samples accepted by the fitters.
-MIN_POINTS = 8
-#: Coordinates beyond this (m) are a unit or parsing mistake, not a flight.
-MAX_ABS_COORD_M = 1e7
 
 _PREFIX = {
     Shape.CYLINDER: ("rot_x_rad", "rot_y_rad"),
@@ -115,92 +149,6 @@ def parameter_names(shape: Shape | str, cone_model: str = "linear") -> tuple[str
     if sh is Shape.CONE and cone_model == "exponential":
         names = names[:-1] + ("taper_per_rad",)
     return names
-
-
-@dataclass(frozen=True)
-class ReliabilityConfig:
-    """Thresholds of :attr:`FitResult.reliable` (SI units).
-
-    ``max_completion_std_rel`` (spread of the completion from the parameter covariance, see
-    :func:`completion_spread`) and ``max_rmse_ratio`` (rms residual over the size: the
-    pilot's wander, which the fit cannot tell from the orbit) were calibrated together on 90
-    simulated flights (``benchmarks/bench_fit.py --n 30 --seed 0``, cut after 200-300 deg):
-    of the pairs on a grid whose reliable flights exceed a completion error of 0.25 at most
-    2 % of the time (a margin for other pilots), the one keeping most good fits reliable
-    (there 1 of 68 reliable flights is bad, 67 of 81 good fits are reliable). Held-out
-    seeds 1 and 2: 5 of 64 and 0 of 59 reliable flights bad.
-    """
-
-    min_arc_rad: float = math.radians(120.0)
-    max_rmse_ratio: float = 0.05
-    max_size_rel_std: float = 0.25
-    max_axis_std_rad: float = math.radians(15.0)
-    max_completion_std_rel: float = 0.08
-    min_size_m: float = 0.3
-    max_size_m: float = 100.0
-
-    def __post_init__(self) -> None:
-        for name in self.__dataclass_fields__:
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a positive finite number, got {v!r}")
-        if self.min_size_m >= self.max_size_m:
-            raise ValueError(f"min_size_m ({self.min_size_m}) must be < max_size_m ({self.max_size_m})")
-
-
-@dataclass(frozen=True, eq=False)
-class FitResult:
-    """Outcome of a helix fit (SciPy ``OptimizeResult`` names).
-
-    ``rmse`` is the root mean square 3D distance (m) between samples and model positions;
-    ``residual_m`` (n,) those distances; ``arc_rad`` the angle the data cover about the fitted
-    axis; ``param_std`` one-sigma uncertainties from the Jacobian, ``(J^T J)^-1 sigma^2``, keyed
-    by :func:`parameter_names` plus derived ``axis_rad`` (tilt of the axis) and ``size_rel``.
-    ``reason`` is ``""`` when ``reliable``, otherwise sentences saying why not.
-    ``completion_std_rel`` is the one-sigma spread, across the path and over the fitted size,
-    of the next revolution implied by the parameter covariance (:func:`completion_spread`):
-    how far the completion may stray because the partial motion leaves the orbit uncertain.
-    """
-
-    params: HelixParams
-    x: np.ndarray
-    cost: float
-    rmse: float
-    success: bool
-    message: str
-    nfev: int
-    param_std: dict[str, float]
-    reliable: bool
-    reason: str
-    arc_rad: float
-    residual_m: np.ndarray
-    method: str
-    loss: str
-    completion_std_rel: float = math.nan
-
-
-# -- input checks -------------------------------------------------------------------------------
-def check_motion(t: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Validate a partial motion; return float copies of ``t`` (n,) s and ``positions`` (n, 3) m."""
-    x = np.asarray(positions, dtype=float)
-    if x.ndim != 2 or x.shape[1] != 3:
-        raise ValueError(f"positions must have shape (n, 3), got {x.shape}")
-    if len(x) < MIN_POINTS:
-        raise ValueError(f"need at least {MIN_POINTS} samples to fit a helix, got {len(x)}")
-    t = check_times(t, len(x)).copy()
-    if not np.all(np.isfinite(x)):
-        bad = int(np.argmax(~np.all(np.isfinite(x), axis=1)))
-        raise ValueError(f"positions contain NaN or infinite values (first at sample {bad})")
-    big = float(np.max(np.abs(x)))
-    if big > MAX_ABS_COORD_M:
-        raise ValueError(f"positions are implausibly large (|coordinate| = {big:.3g} m > {MAX_ABS_COORD_M:g} m)")
-    c = x - x.mean(axis=0)
-    sv = np.linalg.svd(c, compute_uv=False)
-    if sv[0] < 1e-6 * math.sqrt(len(x)):
-        raise ValueError("the positions are all (nearly) the same point: there is no motion to fit")
-    if sv[1] < 1e-6 * sv[0]:
-        raise ValueError("the positions are collinear: a straight line is not an orbit")
-    return t.copy(), x.copy()
 
 
 # -- model --------------------------------------------------------------------------------------
@@ -431,125 +379,6 @@ def _params_from_x(model: _Model, x: np.ndarray, origin: np.ndarray, t_ref: floa
     return p.canonical()
 
 
-# -- uncertainty and reliability ---------------------------------------------------------------
-def param_std_from_jacobian(jac: np.ndarray, fun: np.ndarray, names: tuple[str, ...]) -> dict[str, float]:
-    """One-sigma parameter std ``sqrt(diag((J^T J)^+ sigma^2))``, sigma^2 = |fun|^2 / (m - n)."""
-    m, n = jac.shape
-    dof = max(m - n, 1)
-    sigma2 = float(fun @ fun) / dof
-    # Eigen-decomposition of the small (n, n) normal matrix: cheaper than an SVD of J.
-    lam, vec = np.linalg.eigh(jac.T @ jac)
-    tol = max(float(lam[-1]), 0.0) * max(m, n) * 1e-12
-    inv = np.where(lam > tol, 1.0 / np.maximum(lam, tol), 0.0)  # pseudo-inverse
-    with np.errstate(invalid="ignore"):
-        var = np.nan_to_num((vec**2) @ inv, nan=np.inf) * sigma2
-    with np.errstate(invalid="ignore"):
-        std = np.sqrt(np.where(np.isfinite(var), var, np.inf))
-    return {name: float(v) for name, v in zip(names, std, strict=True)}
-
-
-def _data_arc(params: HelixParams, positions: np.ndarray) -> float:
-    q = (positions - params.translation) @ params.rotation
-    return float(abs(np.unwrap(np.arctan2(q[:, 1], q[:, 0]))[[0, -1]] @ [-1, 1]))
-
-
-def assess(params: HelixParams, rmse: float, arc_rad: float, std: dict[str, float],
-           success: bool, config: ReliabilityConfig, completion_std_rel: float = math.nan) -> str:
-    """Reasons (``""`` if none) why a fit should not be trusted."""
-    reasons = []
-    size = params.size_m
-    if not success:
-        reasons.append("the least-squares solver did not converge")
-    if arc_rad < config.min_arc_rad:
-        reasons.append(f"the motion covers only {math.degrees(arc_rad):.0f} deg of the orbit "
-                       f"(need {math.degrees(config.min_arc_rad):.0f})")
-    if rmse > config.max_rmse_ratio * size:
-        reasons.append(f"the motion deviates from the fitted {params.shape.value} helix by "
-                       f"{rmse:.2f} m rms ({100 * rmse / size:.0f}% of its size)")
-    if not config.min_size_m <= size <= config.max_size_m:
-        reasons.append(f"the fitted size {size:.2f} m is implausible "
-                       f"(expected {config.min_size_m:g} to {config.max_size_m:g} m)")
-    if std.get("size_rel", 0.0) > config.max_size_rel_std:
-        reasons.append(f"the fitted size is uncertain ({100 * std['size_rel']:.0f}% std)")
-    if std.get("axis_rad", 0.0) > config.max_axis_std_rad:
-        reasons.append(f"the fitted axis is uncertain ({math.degrees(std['axis_rad']):.0f} deg std)")
-    if not completion_std_rel <= config.max_completion_std_rel and math.isfinite(completion_std_rel):
-        reasons.append(f"the completion is uncertain ({100 * completion_std_rel:.0f}% of the size, "
-                       f"one sigma; allowed {100 * config.max_completion_std_rel:.0f}%)")
-    return "; ".join(reasons)
-
-
-def _derived_std(shape: Shape, std: dict[str, float], params: HelixParams) -> dict[str, float]:
-    out = dict(std)
-    out["axis_rad"] = math.hypot(std["rot_x_rad"], std["rot_y_rad"])
-    if shape is Shape.BOX:
-        out["size_rel"] = math.hypot(std["half_size_a_m"], std["half_size_b_m"]) / (2 * params.size_m)
-    else:
-        out["size_rel"] = std["radius_m"] / params.radius_m
-    return out
-
-
-def finish(shape: Shape, params: HelixParams, x: np.ndarray, fun: np.ndarray, jac: np.ndarray,
-           positions: np.ndarray, cost: float, success: bool, message: str, nfev: int,
-           names: tuple[str, ...], method: str, loss: str, config: ReliabilityConfig,
-           fun_w: np.ndarray | None = None, completion_std_rel: float = math.nan) -> FitResult:
-    """Assemble a :class:`FitResult` (shared with the thesis baseline).
-
-    ``fun`` (3n,) are the plain residuals (model - data); ``jac`` and ``fun_w`` the Jacobian
-    and residuals the solver saw (robustly weighted, if so), used for ``param_std``.
-    """
-    res3 = fun.reshape(-1, 3)
-    dist = np.sqrt(np.sum(res3**2, axis=1))
-    rmse = float(np.sqrt(np.mean(dist**2)))
-    std = param_std_from_jacobian(jac, fun if fun_w is None else fun_w, names)
-    if shape is not None and "rot_x_rad" in std:
-        std = _derived_std(shape, std, params)
-    arc = _data_arc(params, positions)
-    reason = assess(params, rmse, arc, std, success, config, completion_std_rel)
-    return FitResult(params=params, x=np.asarray(x, dtype=float).copy(), cost=float(cost),
-                     rmse=rmse, success=bool(success), message=str(message), nfev=int(nfev),
-                     param_std=std, reliable=not reason, reason=reason, arc_rad=arc,
-                     residual_m=dist, method=method, loss=loss,
-                     completion_std_rel=float(completion_std_rel))
-
-
-def completion_spread(model: _Model, x: np.ndarray, jac: np.ndarray, fun_data: np.ndarray,
-                      corr: float, size_m: float, fixed: tuple[int, ...] = (),
-                      n_points: int = 48) -> float:
-    """One-sigma spread (fraction of ``size_m``) of the next revolution across its path.
-
-    The parameter covariance ``(J^T J)^+ sigma^2 corr`` (``jac`` the solver's, prior rows
-    included; ``corr`` the residuals' correlation length: a pilot's wander is not white) is
-    pushed through the model's Jacobian at travelled angles ``s`` in ``[0, 2 pi]`` (fixed ``s``:
-    the rate does not move the path), keeping the part across the path (along it the
-    completion is only early or late). Parameters ``fixed`` (held by a decision) have no
-    spread. The rms over the revolution, over ``size_m``.
-    """
-    k = model.nrot + 3
-    omega = float(x[k + 1])
-    if not (abs(omega) > 1e-9 and size_m > 0):
-        return math.inf
-    free = np.array([j for j in range(jac.shape[1]) if j not in fixed], dtype=int)  # sorted
-    jac = jac[:, free]
-    m, n = jac.shape
-    sigma2 = float(fun_data @ fun_data) / max(len(fun_data) - n, 1)
-    lam, vec = np.linalg.eigh(jac.T @ jac)
-    tol = max(float(lam[-1]), 0.0) * max(m, n) * 1e-12
-    inv = np.where(lam > tol, 1.0 / np.maximum(lam, tol), 0.0)
-    cov = (vec * inv) @ vec.T * (sigma2 * corr)
-    s = np.linspace(0.0, TWO_PI, n_points)
-    mf = model.with_tau(s / omega)
-    jf = mf.jac(x).reshape(n_points, 3, -1)
-    jf[:, :, k + 1] = 0.0
-    jf = jf[:, :, free]
-    pts = mf.positions(x)
-    tan = np.gradient(pts, axis=0)
-    tan /= np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-12)
-    jn = jf - tan[:, :, None] * np.einsum("ni,nij->nj", tan, jf)[:, None, :]  # across the path
-    var = np.einsum("nij,jk,nik->n", jn, cov, jn)
-    return float(math.sqrt(max(float(np.mean(var)), 0.0)) / size_m)
-
-
 # -- robust loss per point ---------------------------------------------------------------------
 def _loss_weight(loss: str, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``w2 = rho(z) / z`` and ``d w2 / dz`` for SciPy's loss functions ``rho``, stable at 0."""
@@ -620,25 +449,6 @@ def subsample_by_arc_length(positions: np.ndarray, max_points: int) -> np.ndarra
 
 
 # -- evidence for drift-prone parameters --------------------------------------------------------
-def correlation_length(res: np.ndarray) -> float:
-    """Integrated autocorrelation length (samples, >= 1) of residual vectors (n, 3).
-
-    A pilot's errors wander slowly, so neighbouring residuals are not independent: the
-    Jacobian's standard errors shrink like ``1/sqrt(n)`` although the information grows only
-    like ``n / correlation_length``. Sums the autocorrelation up to its first negative lag.
-    """
-    r = res - res.mean(axis=0)
-    n = len(r)
-    f = np.fft.rfft(r, 2 * n, axis=0)
-    ac = np.fft.irfft(f.real**2 + f.imag**2, 2 * n, axis=0)[:n].sum(axis=1)
-    if not ac[0] > 0:
-        return 1.0
-    ac = ac / ac[0]
-    neg = np.flatnonzero(ac < 0)
-    k = int(neg[0]) if len(neg) else n
-    return float(min(max(1.0 + 2.0 * ac[1:k].sum(), 1.0), n))
-
-
 def _with_rows(fun, jac, extra: list):
     """``fun``/``jac`` with the rows of each ``(f_rows, j_rows)`` in ``extra`` appended, in
     order (one concatenation per call, however many priors)."""
@@ -1039,6 +849,4 @@ def fit_helix(
 
 def fit_helix_thesis(t: np.ndarray, positions: np.ndarray, shape: Shape | str) -> FitResult:
     """The thesis's plain method (see :mod:`autocomplete3d.geometry.thesis`): the baseline."""
-    from autocomplete3d.geometry.thesis import fit_thesis
-
     return fit_thesis(t, positions, shape)

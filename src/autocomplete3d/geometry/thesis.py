@@ -21,9 +21,10 @@ import math
 import numpy as np
 from scipy.optimize import least_squares
 
-from autocomplete3d.geometry.fit import FitResult, ReliabilityConfig, check_motion, finish
 from autocomplete3d.geometry.frames import euler_from_rotation, rotation_from_euler
 from autocomplete3d.geometry.helices import TWO_PI, HelixParams, rounded_rectangle
+from autocomplete3d.geometry.options import check_motion
+from autocomplete3d.geometry.reliability import FitResult, ReliabilityConfig, finish
 from autocomplete3d.types import Shape, parse_shape
 
 _NAMES = {
@@ -51,7 +52,7 @@ def thesis_local(shape: Shape, sp: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 def fit_thesis(t: np.ndarray, positions: np.ndarray, shape: Shape | str,
                config: ReliabilityConfig | None = None) -> FitResult:
-    """Plain thesis fit: returns a :class:`~autocomplete3d.geometry.fit.FitResult`."""
+    """Plain thesis fit: returns a :class:`~autocomplete3d.geometry.reliability.FitResult`."""
     sh = parse_shape(shape)
     config = config or ReliabilityConfig()
     t, x = check_motion(t, positions)
