@@ -340,8 +340,8 @@ def test_box_model_cache_agrees_with_a_fresh_evaluation(seed):
     """The box model keeps its rounded-rectangle evaluation between the residuals and the
     Jacobian at one parameter vector: it must equal a fresh one, also at a new parameter
     vector and after re-timing (``with_tau``), which changes the curve's samples."""
-    from autocomplete3d.geometry.fit import _Model
     from autocomplete3d.geometry.init import axis_candidates, guess_for_axis
+    from autocomplete3d.geometry.model import HelixModel
 
     rng = np.random.default_rng(seed)
     p = random_helix(rng, Shape.BOX, t_ref_s=0.0)
@@ -349,11 +349,11 @@ def test_box_model_cache_agrees_with_a_fresh_evaluation(seed):
     x = p.positions_at(t) + rng.normal(scale=0.05, size=(len(t), 3))
     xc = x - x.mean(axis=0)
     g = guess_for_axis(t, xc, axis_candidates(t, xc)[0][1], Shape.BOX, "linear", "test")[0]
-    m = _Model(Shape.BOX, "linear", g, t)
+    m = HelixModel(Shape.BOX, "linear", g, t)
     x0 = m.x0(g)
     x1 = x0 + rng.normal(scale=0.01, size=len(x0))
     for model, xv in ((m, x0), (m, x1), (m.with_tau(0.9 * t), x1), (m, x0)):
-        fresh = _Model(Shape.BOX, "linear", g, model.tau)
+        fresh = HelixModel(Shape.BOX, "linear", g, model.tau)
         pos, jac = model.positions(xv), model.jac(xv)
         np.testing.assert_array_equal(pos, fresh.positions(xv))
         np.testing.assert_array_equal(jac, fresh.jac(xv))

@@ -33,18 +33,20 @@ from collections.abc import Mapping
 import numpy as np
 from scipy.optimize import least_squares
 
-from autocomplete3d.geometry.frames import right_jacobian, rotation_from_rotvec
-from autocomplete3d.geometry.helices import (
-    TWO_PI,
-    HelixParams,
-    box_local,
-    cone_local,
-    cylinder_local,
-    rounded_rectangle,
-    rounded_rectangle_jac,
-    rounded_rectangle_parts,
+from autocomplete3d.geometry.init import (  # noqa: F401 (box_u_from_angle: see _local below)
+    axis_candidates,
+    box_u_from_angle,
+    guess_for_axis,
 )
-from autocomplete3d.geometry.init import Guess, axis_candidates, box_u_from_angle, guess_for_axis
+from autocomplete3d.geometry.model import (
+    HelixModel,
+    local_jacobian,
+    local_points,
+    parameter_names,
+    params_from_x,
+    robust_residuals,
+    size_of,
+)
 from autocomplete3d.geometry.options import MAX_ABS_COORD_M, MIN_POINTS, check_motion
 from autocomplete3d.geometry.reliability import (
     FitResult,
@@ -85,6 +87,8 @@ __all__ = [
     "parameter_names",
     "subsample_by_arc_length",
 ]
+# benchmarks/bench_fit.py reads (and swaps) these, and box_u_from_angle, under these names.
+_local, _local_jac = local_points, local_jacobian
 
 #: Cone radius model used when none is given; chosen by benchmarks/bench_fit.py (--cone-models).
 DEFAULT_CONE_MODEL = "linear"
@@ -129,311 +133,6 @@ CONE_SLOPE_EVIDENCE = 6.0
 #: Evaluations allowed to each start after the first (a probe for a better basin).
 PROBE_NFEV = 8
 
-_PREFIX = {
-    Shape.CYLINDER: ("rot_x_rad", "rot_y_rad"),
-    Shape.CONE: ("rot_x_rad", "rot_y_rad"),
-    Shape.BOX: ("rot_x_rad", "rot_y_rad", "rot_z_rad"),
-}
-_COMMON = ("centre_x_m", "centre_y_m", "height_m", "phase0_rad", "angular_rate_radps")
-_SHAPE_NAMES = {
-    Shape.CYLINDER: ("radius_m", "pitch_m_per_rad"),
-    Shape.CONE: ("radius_m", "pitch_m_per_rad", "radius_slope"),
-    Shape.BOX: ("half_size_a_m", "half_size_b_m", "corner_fraction", "pitch_m_per_rad"),
-}
-
-
-def parameter_names(shape: Shape | str, cone_model: str = "linear") -> tuple[str, ...]:
-    """Names of the entries of :attr:`FitResult.x` for ``shape`` (and cone model)."""
-    sh = parse_shape(shape)
-    names = _PREFIX[sh] + _COMMON + _SHAPE_NAMES[sh]
-    if sh is Shape.CONE and cone_model == "exponential":
-        names = names[:-1] + ("taper_per_rad",)
-    return names
-
-
-# -- model --------------------------------------------------------------------------------------
-def _local(shape: Shape, cone_model: str, d: int, shape_x: np.ndarray, phase: float,
-           s: np.ndarray) -> np.ndarray:
-    if shape is Shape.CYLINDER:
-        return cylinder_local(shape_x[0], shape_x[1], phase, d, s)
-    if shape is Shape.CONE:
-        return cone_local(shape_x[0], shape_x[1], shape_x[2], cone_model, phase, d, s)
-    a, b = abs(shape_x[0]) + 1e-9, abs(shape_x[1]) + 1e-9
-    rc = min(max(shape_x[2], 0.0), 1.0) * min(a, b)
-    return box_local(a, b, rc, shape_x[3], phase, d, s)
-
-
-def _local_jac(shape: Shape, cone_model: str, d: int, sx: np.ndarray, phase: float,
-               omega: float, tau: np.ndarray, parts: tuple | None = None
-               ) -> tuple[np.ndarray, np.ndarray]:
-    """Local points (n, 3) and their derivatives (n, 3, 2 + len(sx)) by (phase, rate, *sx);
-    ``parts``: a box's :func:`rounded_rectangle_parts` at these arguments, if known."""
-    s = omega * tau
-    n = len(s)
-    if shape is Shape.BOX:
-        # Filled as (coordinate, parameter, sample) and returned as its (n, 3, nl) view:
-        # contiguous rows here and in _Model.jac's product with the rotation.
-        out3 = np.zeros((3, 2 + len(sx), n))
-        a, b = abs(sx[0]) + 1e-9, abs(sx[1]) + 1e-9
-        frac = min(max(sx[2], 0.0), 1.0)
-        rc = frac * min(a, b)
-        xy, dxy = rounded_rectangle_jac(a, b, rc, phase + d * s, parts)
-        dt = dxy.transpose(2, 1, 0)  # (4, 2, n) by (u, a, b, rc), coordinate
-        loc = np.concatenate([xy, (sx[3] * s)[:, None]], axis=-1)
-        out3[:2, 0] = dt[0]
-        out3[:2, 1] = d * dt[0] * tau
-        out3[2, 1] = sx[3] * tau
-        # rc = frac * min(a, b): it follows the smaller half size, and frac inside [0, 1].
-        sa, sb = (1.0 if sx[0] >= 0 else -1.0), (1.0 if sx[1] >= 0 else -1.0)
-        out3[:2, 2] = sa * (dt[1] + (frac * dt[3] if a < b else 0.0))
-        out3[:2, 3] = sb * (dt[2] + (frac * dt[3] if a >= b else 0.0))
-        if 0.0 < sx[2] < 1.0:
-            out3[:2, 4] = min(a, b) * dt[3]
-        out3[2, 5] = s
-        return loc, out3.transpose(2, 0, 1)
-    out = np.zeros((n, 3, 2 + len(sx)))
-    r, p = sx[0], sx[1]
-    th = phase + d * s
-    c, sn = np.cos(th), np.sin(th)
-    if shape is Shape.CYLINDER:
-        rho, drho_dr, drho_ds = np.full(n, r), np.ones(n), np.zeros(n)
-    elif cone_model == "exponential":
-        e = np.exp(-sx[2] * s)
-        rho = r * e
-        drho_dr, drho_ds, drho_dk = e, -sx[2] * rho, -s * rho
-    else:  # r + c p s
-        rho = r + sx[2] * p * s
-        drho_dr, drho_ds, drho_dk = np.ones(n), np.full(n, sx[2] * p), p * s
-    loc = np.stack([rho * c, rho * sn, p * s], axis=-1)
-    out[:, 0, 0], out[:, 1, 0] = -rho * sn, rho * c
-    out[:, 0, 1] = (drho_ds * c - rho * d * sn) * tau
-    out[:, 1, 1] = (drho_ds * sn + rho * d * c) * tau
-    out[:, 2, 1] = p * tau
-    out[:, 0, 2], out[:, 1, 2] = drho_dr * c, drho_dr * sn
-    out[:, 2, 3] = s
-    if shape is Shape.CONE and cone_model == "linear":  # the radius depends on the pitch too
-        out[:, 0, 3], out[:, 1, 3] = sx[2] * s * c, sx[2] * s * sn
-    if shape is Shape.CONE:
-        out[:, 0, 4], out[:, 1, 4] = drho_dk * c, drho_dk * sn
-    return loc, out
-
-
-_NEXT1, _NEXT2 = np.array([1, 2, 0]), np.array([2, 0, 1])  # cyclic successors of x, y, z
-
-
-class _Model:
-    """Model positions (n, 3) for a parameter vector, in the centred data frame."""
-
-    def __init__(self, shape: Shape, cone_model: str, guess: Guess, tau: np.ndarray) -> None:
-        self.shape, self.cone_model, self.tau = shape, cone_model, tau
-        self.r0, self.d = guess.rotation, guess.direction
-        self.nrot = len(_PREFIX[shape])
-        # Caches keyed by the bytes of the parameters they depend on: SciPy asks for the
-        # residuals and the Jacobian at one x, and the priors for the frame again.
-        self._frame_key = self._tr_key = self._parts_key = None
-        self._rot = self._tr = self._jr = self._parts = None
-
-    def with_tau(self, tau: np.ndarray) -> _Model:
-        """The same model (frame, direction) at other sample parameters ``tau`` (n,)."""
-        out = object.__new__(_Model)
-        out.__dict__.update(self.__dict__)
-        out.tau = tau
-        out._parts_key = None  # the box's cached curve belongs to the old tau
-        return out
-
-    def retimed(self, x: np.ndarray, xc: np.ndarray) -> np.ndarray:
-        """Sample parameters (n,) that put each sample level with its own angle about the
-        axis of ``x``: the fitted curve's point at the data point's polar angle.
-
-        A pilot's speed wanders, so time alone misplaces samples along the orbit and the
-        geometry bends to absorb that; this removes the along-track part of the residual.
-        """
-        k = self.nrot + 3
-        omega = float(x[k + 1])
-        if abs(omega) < 1e-9:
-            return self.tau
-        rot, tr = self.frame(x)
-        q = (xc - tr) @ rot
-        ang_d = np.arctan2(q[:, 1], q[:, 0])
-        if self.shape is Shape.BOX:  # in perimeter parameter; the model's is known exactly
-            sx = x[k + 2:]
-            a, b = abs(sx[0]) + 1e-9, abs(sx[1]) + 1e-9
-            rc = min(max(sx[2], 0.0), 1.0) * min(a, b)
-            ang_d = box_u_from_angle(a, b, rc, ang_d)
-            ang_m = x[k] + self.d * omega * self.tau
-        else:
-            loc = _local(self.shape, self.cone_model, self.d, x[k + 2:], x[k], omega * self.tau)
-            ang_m = np.arctan2(loc[:, 1], loc[:, 0])
-        delta = np.mod(ang_d - ang_m + math.pi, TWO_PI) - math.pi
-        return self.tau + self.d * delta / omega
-
-    def x0(self, g: Guess) -> np.ndarray:
-        c = self.r0.T @ g.translation
-        return np.concatenate([np.zeros(self.nrot), c, [g.phase0_rad, g.angular_rate_radps],
-                               g.shape_params])
-
-    def frame(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        nrot = self.nrot
-        key = x[: nrot].tobytes()
-        if self._frame_key != key:  # fun and jac come in pairs at one x
-            w = np.zeros(3)
-            w[: nrot] = x[: nrot]
-            self._frame_key, self._rot = key, self.r0 @ rotation_from_rotvec(w)
-            self._jr = None
-        key = x[nrot: nrot + 3].tobytes()
-        if self._tr_key != key:
-            self._tr_key, self._tr = key, self.r0 @ x[nrot: nrot + 3]
-        return self._rot, self._tr
-
-    def right_jacobian(self, x: np.ndarray) -> np.ndarray:
-        """:func:`~autocomplete3d.geometry.frames.right_jacobian` of the rotation part of
-        ``x`` (cached with the frame)."""
-        self.frame(x)
-        if self._jr is None:
-            w = np.zeros(3)
-            w[: self.nrot] = x[: self.nrot]
-            self._jr = right_jacobian(w)
-        return self._jr
-
-    def box_parts(self, x: np.ndarray) -> tuple:
-        """A box's :func:`rounded_rectangle_parts` at ``x`` (cached: fun, then jac, at one x)."""
-        k = self.nrot + 3
-        key = x[k:].tobytes()
-        if self._parts_key != key:
-            sx = x[k + 2:]
-            a, b = abs(sx[0]) + 1e-9, abs(sx[1]) + 1e-9
-            rc = min(max(sx[2], 0.0), 1.0) * min(a, b)
-            self._parts_key = key
-            self._parts = rounded_rectangle_parts(a, b, rc, x[k] + self.d * (x[k + 1] * self.tau))
-        return self._parts
-
-    def jac(self, x: np.ndarray) -> np.ndarray:
-        """Analytic Jacobian (3n, len(x)) of the flattened positions."""
-        k = self.nrot + 3
-        rot, _ = self.frame(x)
-        parts = self.box_parts(x) if self.shape is Shape.BOX else None
-        loc, dloc = _local_jac(self.shape, self.cone_model, self.d, x[k + 2:], x[k], x[k + 1],
-                               self.tau, parts)
-        n = len(loc)
-        jac = np.empty((n, 3, len(x)))
-        jr = self.right_jacobian(x)
-        # d(R L)/dw_j = R ((J_r e_j) x L) = (R J_r e_j) x (R L), all j at once.
-        ra = rot @ jr[:, : self.nrot]  # (3, nrot)
-        rl = loc @ rot.T
-        # All three components at once: (a x l)_i = a_{i+1} l_{i+2} - a_{i+2} l_{i+1}.
-        jac[:, :, : self.nrot] = (ra[_NEXT1][None] * rl[:, _NEXT2, None]
-                                  - ra[_NEXT2][None] * rl[:, _NEXT1, None])
-        jac[:, :, self.nrot: k] = self.r0
-        nl = dloc.shape[2]  # R @ dloc for every sample as one (3, 3) x (3, n * nl) product
-        dl = dloc.transpose(1, 2, 0)  # (3, nl, n): a view, if _local_jac filled it that way
-        if dl.flags.c_contiguous:  # (the product's columns in any order give the same values)
-            jac[:, :, k:] = (rot @ dl.reshape(3, nl * n)).reshape(3, nl, n).transpose(2, 0, 1)
-        else:
-            jac[:, :, k:] = (rot @ dloc.transpose(1, 0, 2).reshape(3, n * nl)).reshape(3, n, nl).transpose(1, 0, 2)
-        return jac.reshape(3 * n, len(x))
-
-    def positions(self, x: np.ndarray) -> np.ndarray:
-        k = self.nrot + 3
-        rot, tr = self.frame(x)
-        s = x[k + 1] * self.tau
-        if self.shape is Shape.BOX:
-            xy = rounded_rectangle(0.0, 0.0, 0.0, None, self.box_parts(x))
-            loc = np.concatenate([xy, (x[k + 5] * s)[:, None]], axis=-1)
-            return loc @ rot.T + tr
-        return _local(self.shape, self.cone_model, self.d, x[k + 2:], x[k], s) @ rot.T + tr
-
-
-def _params_from_x(model: _Model, x: np.ndarray, origin: np.ndarray, t_ref: float) -> HelixParams:
-    k = model.nrot + 3
-    rot, tr = model.frame(x)
-    phase, omega = float(x[k]), float(x[k + 1])
-    sp = [float(v) for v in x[k + 2:]]
-    d = model.d
-    if omega < 0:  # travelling the other way: reverse s
-        omega, d = -omega, -d
-        if model.shape is Shape.BOX:
-            sp[3] = -sp[3]
-        else:
-            sp[1] = -sp[1]
-            if model.shape is Shape.CONE and model.cone_model == "exponential":
-                sp[2] = -sp[2]
-    common = dict(shape=model.shape, rotation=rot, translation=tr + origin, direction=d,
-                  angular_rate_radps=omega, t_ref_s=t_ref)
-    if model.shape is Shape.BOX:
-        a, b = abs(sp[0]) + 1e-9, abs(sp[1]) + 1e-9
-        rc = min(max(sp[2], 0.0), 1.0) * min(a, b)
-        p = HelixParams(half_sizes_m=(a, b), corner_radius_m=rc, pitch_m_per_rad=sp[3],
-                        phase0_rad=float(np.mod(phase, TWO_PI)), **common)
-    else:
-        r = sp[0]
-        if r < 0:  # a negative radius is the opposite side of the axis
-            r, phase = -r, phase + math.pi
-            if model.shape is Shape.CONE and model.cone_model == "linear":
-                sp[2] = -sp[2]
-        extra = {}
-        if model.shape is Shape.CONE:
-            key = "radius_slope" if model.cone_model == "linear" else "taper_per_rad"
-            extra = {key: sp[2], "cone_model": model.cone_model}
-        p = HelixParams(radius_m=r, pitch_m_per_rad=sp[1], phase0_rad=float(np.mod(phase, TWO_PI)),
-                        **extra, **common)
-    return p.canonical()
-
-
-# -- robust loss per point ---------------------------------------------------------------------
-def _loss_weight(loss: str, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``w2 = rho(z) / z`` and ``d w2 / dz`` for SciPy's loss functions ``rho``, stable at 0."""
-    if loss == "soft_l1":  # rho = 2 (sqrt(1 + z) - 1)
-        q = np.sqrt(1.0 + z)
-        return 2.0 / (1.0 + q), -1.0 / (q * (1.0 + q) ** 2)
-    if loss == "huber":  # rho = z (z <= 1), 2 sqrt(z) - 1
-        big = z > 1.0
-        rz = np.sqrt(np.where(big, z, 1.0))
-        zz = np.where(big, z, 1.0)
-        return np.where(big, (2.0 * rz - 1.0) / zz, 1.0), np.where(big, (1.0 - rz) / zz**2, 0.0)
-    if loss == "cauchy":  # rho = log(1 + z)
-        small = z < 1e-4
-        zs = np.where(small, 1.0, z)
-        w2 = np.where(small, 1.0 - z / 2.0 + z * z / 3.0, np.log1p(zs) / zs)
-        dw2 = np.where(small, -0.5 + 2.0 * z / 3.0, (zs / (1.0 + zs) - np.log1p(zs)) / zs**2)
-        return w2, dw2
-    small = z < 1e-4  # arctan: rho = arctan(z)
-    zs = np.where(small, 1.0, z)
-    w2 = np.where(small, 1.0 - z * z / 3.0, np.arctan(zs) / zs)
-    dw2 = np.where(small, -2.0 * z / 3.0, (zs / (1.0 + zs * zs) - np.arctan(zs)) / zs**2)
-    return w2, dw2
-
-
-def _robust_problem(model: _Model, xc: np.ndarray, loss: str, f_scale: float):
-    """Residuals and Jacobian whose squared norm is ``sum_i f^2 rho(d_i^2 / f^2)``.
-
-    ``d_i`` is the 3D distance of sample i from the model, so the loss acts on whole points
-    and the fit stays equivariant under rotations (SciPy's ``loss`` acts per coordinate).
-    Each residual vector ``e_i`` is scaled by ``w(d_i) = sqrt(rho(z) / z)``, ``z = d^2 / f^2``.
-    """
-    f2 = f_scale * f_scale
-
-    def parts(p):
-        e = model.positions(p) - xc
-        z = np.sum(e * e, axis=1) / f2
-        w2, dw2 = _loss_weight(loss, z)
-        return e, np.sqrt(w2), dw2
-
-    def fun(p):
-        e, w, _ = parts(p)
-        return (e * w[:, None]).ravel()
-
-    def jac(p):
-        e, w, dw2 = parts(p)
-        je = model.jac(p).reshape(len(e), 3, -1)
-        # d(w e) = w de + e (dw/dz)(dz/dd)(e . de)/d, with dw/dz = dw2 / (2 w), dz/dd = 2 d / f^2.
-        c = dw2 / (w * f2)
-        proj = np.einsum("ni,nik->nk", e, je)
-        out = je * w[:, None, None] + (c[:, None] * e)[:, :, None] * proj[:, None, :]
-        return out.reshape(3 * len(e), -1)
-
-    return fun, jac
-
-
 def subsample_by_arc_length(positions: np.ndarray, max_points: int) -> np.ndarray:
     """Indices (k,) of at most ``max_points`` samples evenly spaced along the path (n, 3),
     first and last included; all indices when there are not more samples than that."""
@@ -475,13 +174,7 @@ def _penalty_rows(rows: dict[int, float], nx: int, at: Mapping[int, float]):
     return (lambda p: w * (p[idx] - x0)), (lambda p: jp)
 
 
-def _size_of(shape: Shape, x: np.ndarray, nrot: int) -> float:
-    """Orbit size (m) of a raw parameter vector: radius, or a box's mean half size."""
-    j = nrot + 5  # first shape parameter: radius, or box half size a (then b)
-    return float(abs(x[j]) if shape is not Shape.BOX else 0.5 * (abs(x[j]) + abs(x[j + 1])))
-
-
-def _same_basin(m: _Model, x0: np.ndarray, rot: np.ndarray, origin: np.ndarray, size: float) -> bool:
+def _same_basin(m: HelixModel, x0: np.ndarray, rot: np.ndarray, origin: np.ndarray, size: float) -> bool:
     """Whether start ``x0`` of ``m`` is next to a fitted answer (frame ``rot``, helix origin
     ``origin``, ``size``): axis within 5 deg, axis line within 10 % of the size and, for a
     box, sides within 10 deg (modulo a quarter turn)."""
@@ -498,7 +191,7 @@ def _same_basin(m: _Model, x0: np.ndarray, rot: np.ndarray, origin: np.ndarray, 
     return True
 
 
-def _tilt_rows(m: _Model, up: np.ndarray, w: float):
+def _tilt_rows(m: HelixModel, up: np.ndarray, w: float):
     """Rows ``w (I - up up^T) axis`` (``w sin(tilt)`` in norm) and their Jacobian."""
     proj = np.eye(3) - np.outer(up, up)
     nrot = m.nrot
@@ -519,7 +212,7 @@ def _tilt_rows(m: _Model, up: np.ndarray, w: float):
     return f, j
 
 
-def _centre_rows(m: _Model, up: np.ndarray, point_c: np.ndarray, w: float):
+def _centre_rows(m: HelixModel, up: np.ndarray, point_c: np.ndarray, w: float):
     """Rows ``w (I - up up^T) (origin - point_c)`` and their Jacobian: the offset, across the
     known axis ``up``, of the helix origin (a point on the fitted axis, at the last sample's
     height) from the known axis line through ``point_c`` (centred frame)."""
@@ -539,7 +232,7 @@ def _centre_rows(m: _Model, up: np.ndarray, point_c: np.ndarray, w: float):
     return f, j
 
 
-def _aspect_rows(m: _Model, w: float):
+def _aspect_rows(m: HelixModel, w: float):
     """The row ``w (|a| - |b|)`` (a box's two half sizes) and its Jacobian."""
     ja = m.nrot + 5
 
@@ -658,7 +351,7 @@ def fit_helix(
     tol = FIT_TOL  # cm accuracy on orbits of metres: tighter only costs evaluations
 
     def starts_for(axes: list[tuple[str, np.ndarray]], kind: Shape, point: np.ndarray | None = None
-                   ) -> list[tuple[float, _Model, np.ndarray]]:
+                   ) -> list[tuple[float, HelixModel, np.ndarray]]:
         """Starts (initial rms error, model, x0) of ``kind`` on these axes (through ``point``
         if given, in the centred frame), in the order of the axes and their guesses."""
         out = []
@@ -668,7 +361,7 @@ def fit_helix(
             except ValueError:
                 continue
             for g in guesses:
-                m = _Model(kind, cone_model, g, tau)
+                m = HelixModel(kind, cone_model, g, tau)
                 x0 = m.x0(g)
                 err = float(np.sqrt(np.mean(np.sum((m.positions(x0) - xc) ** 2, axis=1))))
                 if math.isfinite(err):
@@ -699,9 +392,9 @@ def fit_helix(
     aspect_w = 0.0
     if sh is Shape.BOX:
         err0, m0, x00 = starts[0]
-        aspect_w = 0.01 * err0 / (ASPECT_PRIOR_REL * max(_size_of(sh, x00, m0.nrot), 1e-6))
+        aspect_w = 0.01 * err0 / (ASPECT_PRIOR_REL * max(size_of(sh, x00, m0.nrot), 1e-6))
 
-    def extras(m: _Model, fun, jac, hold, nx):
+    def extras(m: HelixModel, fun, jac, hold, nx):
         rows = []  # after the data: held parameters, the aspect's row, the tilt's 3, the centre's 3
         if hold:
             rows.append(_penalty_rows(hold, nx, hold_at))
@@ -713,7 +406,7 @@ def fit_helix(
             rows.append(_centre_rows(m, up, axis_point - origin, centre_w))
         return _with_rows(fun, jac, rows)
 
-    def solve(m: _Model, x0: np.ndarray, hold: dict[int, float] | None = None,
+    def solve(m: HelixModel, x0: np.ndarray, hold: dict[int, float] | None = None,
               max_nfev: int | None = None):
         nonlocal f_scale, robust
         fun, jac = (lambda p: (m.positions(p) - xc).ravel()), m.jac
@@ -728,7 +421,7 @@ def fit_helix(
             if f_scale is None:  # one scale for every start, so their costs compare
                 d = np.linalg.norm(r.fun[: 3 * len(xc)].reshape(-1, 3), axis=1)
                 f_scale = max(float(np.median(d)), 1e-6 * (1.0 + float(np.ptp(xc))))
-            fun, jac = _robust_problem(m, xc, loss, f_scale)
+            fun, jac = robust_residuals(m, xc, loss, f_scale)
             fun, jac = extras(m, fun, jac, hold, len(x0))
             r = least_squares(fun, r.x, jac=jac, max_nfev=max_nfev, **kw)
             ne += r.nfev
@@ -751,14 +444,14 @@ def fit_helix(
         if best is None or cost < best[0]:
             best = (cost, m, r)
         rot, tr = m.frame(r.x)
-        solved.append((rot, tr, _size_of(sh, r.x, m.nrot)))
+        solved.append((rot, tr, size_of(sh, r.x, m.nrot)))
         # Good enough to stop: across the path (re-timing removes the along-track part).
         pts = best[1].positions(best[2].x)
         e = pts - xc
         tan = np.gradient(pts, axis=0)
         tan /= np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-12)
         e -= np.sum(e * tan, axis=1, keepdims=True) * tan
-        size = _size_of(sh, best[2].x, best[1].nrot)
+        size = size_of(sh, best[2].x, best[1].nrot)
         if math.sqrt(float(np.sum(e * e)) / len(t)) < 0.05 * max(size, 1e-9) and best[2].success:
             break
     _, m, r = best
@@ -770,7 +463,7 @@ def fit_helix(
     if tilt_prior_rad is not None and up is not None:
         tilt_w = wander / float(tilt_prior_rad)
     if aspect_w > 0:
-        aspect_w = wander / (ASPECT_PRIOR_REL * max(_size_of(sh, r.x, m.nrot), 1e-6))
+        aspect_w = wander / (ASPECT_PRIOR_REL * max(size_of(sh, r.x, m.nrot), 1e-6))
     if axis_point is not None:
         centre_w = wander / float(axis_point_sigma_m)
     if int(retime) < 1 and (tilt_w > 0 or centre_w > 0 or not r.success):  # priors, or a probe's budget
@@ -828,7 +521,7 @@ def fit_helix(
             r, ne = solve(m, x1, hold)
             nfev += ne
             r.x[list(hold)] = [hold_at.get(j, 0.0) for j in hold]
-    params = _params_from_x(m, r.x, origin, float(t[-1]))
+    params = params_from_x(m, r.x, origin, float(t[-1]))
     xc_all = x_all - origin
     m_all = m.with_tau(t_all - t_all[-1])
     if int(retime) > 0:
