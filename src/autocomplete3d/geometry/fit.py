@@ -28,7 +28,6 @@ origin in ``R0`` coordinates, phase, angular rate, then the shape parameters.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -48,6 +47,21 @@ from autocomplete3d.geometry.model import (
     size_of,
 )
 from autocomplete3d.geometry.options import MAX_ABS_COORD_M, MIN_POINTS, check_motion
+from autocomplete3d.geometry.priors import (
+    ASPECT_PRIOR_REL,
+    CONE_SLOPE_EVIDENCE,
+    CONE_SLOPE_PRIOR,
+    KNOWN_AXIS_PRIOR_RAD,
+    KNOWN_CENTRE_PRIOR_M,
+    MAX_CONE_SLOPE,
+    TILT_PRIOR_RAD,
+    initial_weights,
+    posterior_weights,
+    prior_rows,
+    unseen_parameters,
+    wander_sigma,
+    with_rows,
+)
 from autocomplete3d.geometry.reliability import (
     FitResult,
     ReliabilityConfig,
@@ -94,42 +108,7 @@ _local, _local_jac = local_points, local_jacobian
 DEFAULT_CONE_MODEL = "linear"
 #: A robust pass runs when the 99th percentile sample distance exceeds this many medians.
 OUTLIER_RATIO = 3.5
-#: One-sigma prior (rad) on the orbit axis's tilt from the world vertical.
-TILT_PRIOR_RAD = 0.15
-#: Sigma (rad) of the tilt prior round an axis that is known (the circled object's, from a
-#: scene or the caller), not guessed: the data can still move it by a degree or two.
-KNOWN_AXIS_PRIOR_RAD = 0.02
-#: Sigma (m) of the prior on the fitted axis line's offset from a known axis line (the
-#: circled object's, from a scene): a pilot circles the object. Against 0.3 m it completed
-#: better on every figure of the steady study (seeds 0 and 1, completions as flown p90
-#: 0.181 / 0.191 -> 0.157 / 0.125).
-KNOWN_CENTRE_PRIOR_M = 0.1
-#: One-sigma prior on a box orbit's aspect, ``(a - b)`` over the mean half size: a side the
-#: partial motion has not flown is otherwise free to slide (with the centre), a flat
-#: direction the solver settles in by rounding (fits then depended on memory alignment), and
-#: whose spread the completion's uncertainty must include.
-ASPECT_PRIOR_REL = 0.5
 FIT_TOL = 1e-6
-#: Steepest cone radius slope |dr/dz| kept (about a 63 deg half-angle).
-MAX_CONE_SLOPE = 2.0
-#: World radius slope ``dr/dz`` (m/m; negative narrows upward) a cone's orbit is held at when
-#: its own slope does not stand out of the pilot's wander (or widens upward). Over half to
-#: three quarters of a turn a pilot's height changes by about a metre and the radius by a
-#: third of that, about the size of the standoff wander, so the slope is often not seen;
-#: 0 (a cylinder) is then the worst guess for a cone. The cones of the simulated scenes
-#: (radius 1-4 m, height 3-10 m) have median slope -0.4; the cones whose slope is not seen
-#: are the shallower ones. Chosen on ``benchmarks/bench_fit.py`` seeds 0-2 (-0.2 to -0.4
-#: tried), checked on seeds 3 and 4.
-CONE_SLOPE_PRIOR = -0.3
-#: Posterior standard errors by which a cone's radius slope must stand out of the pilot's
-#: wander to be kept rather than held at a non-zero ``cone_slope_prior`` (a climb's test
-#: uses ``evidence``, 2). Over 200-300 deg of a turn the radius a pilot keeps wanders with
-#: the height by chance, and a slope fitted to that did worse than the typical cone's:
-#: on ``benchmarks/bench_fit.py`` seeds 0-4 (150 cone flights) the cones' p50 / p90 went
-#: 0.113 / 0.317 (2 se) -> 0.109 / 0.308 (3) -> 0.107 / 0.287 (6; held always 0.105 /
-#: 0.287), and round steeper cones (slope -0.6 and -1.0, 30 flights each) no worse. A slope
-#: the pilot's path makes plain is still kept.
-CONE_SLOPE_EVIDENCE = 6.0
 #: Evaluations allowed to each start after the first (a probe for a better basin).
 PROBE_NFEV = 8
 
@@ -147,33 +126,6 @@ def subsample_by_arc_length(positions: np.ndarray, max_points: int) -> np.ndarra
     return np.unique(idx)
 
 
-# -- evidence for drift-prone parameters --------------------------------------------------------
-def _with_rows(fun, jac, extra: list):
-    """``fun``/``jac`` with the rows of each ``(f_rows, j_rows)`` in ``extra`` appended, in
-    order (one concatenation per call, however many priors)."""
-    if not extra:
-        return fun, jac
-
-    def f(p):
-        return np.concatenate([fun(p)] + [fr(p) for fr, _ in extra])
-
-    def j(p):
-        return np.vstack([jac(p)] + [jr(p) for _, jr in extra])
-
-    return f, j
-
-
-def _penalty_rows(rows: dict[int, float], nx: int, at: Mapping[int, float]):
-    """Rows ``w_j * (x_j - at_j)`` (and their Jacobian): hold ``x_j`` near ``at_j`` (0 where
-    ``at`` has no entry; weight ``w_j``)."""
-    idx = np.array(sorted(rows), dtype=int)
-    w = np.array([rows[j] for j in idx])
-    x0 = np.array([at.get(int(j), 0.0) for j in idx])
-    jp = np.zeros((len(idx), nx))
-    jp[np.arange(len(idx)), idx] = w
-    return (lambda p: w * (p[idx] - x0)), (lambda p: jp)
-
-
 def _same_basin(m: HelixModel, x0: np.ndarray, rot: np.ndarray, origin: np.ndarray, size: float) -> bool:
     """Whether start ``x0`` of ``m`` is next to a fitted answer (frame ``rot``, helix origin
     ``origin``, ``size``): axis within 5 deg, axis line within 10 % of the size and, for a
@@ -189,63 +141,6 @@ def _same_basin(m: HelixModel, x0: np.ndarray, rot: np.ndarray, origin: np.ndarr
         if abs(math.remainder(yaw, 0.5 * math.pi)) > math.radians(10.0):
             return False
     return True
-
-
-def _tilt_rows(m: HelixModel, up: np.ndarray, w: float):
-    """Rows ``w (I - up up^T) axis`` (``w sin(tilt)`` in norm) and their Jacobian."""
-    proj = np.eye(3) - np.outer(up, up)
-    nrot = m.nrot
-
-    def f(p):
-        rot, _ = m.frame(p)
-        return w * (proj @ rot[:, 2])
-
-    def j(p):
-        rot, _ = m.frame(p)
-        jr = m.right_jacobian(p)
-        rows = np.zeros((3, len(p)))
-        for k in range(nrot):  # d(R e_z)/dw_k = R ((J_r e_k) x e_z)
-            a = jr[:, k]
-            rows[:, k] = w * (proj @ (rot @ np.array([a[1], -a[0], 0.0])))
-        return rows
-
-    return f, j
-
-
-def _centre_rows(m: HelixModel, up: np.ndarray, point_c: np.ndarray, w: float):
-    """Rows ``w (I - up up^T) (origin - point_c)`` and their Jacobian: the offset, across the
-    known axis ``up``, of the helix origin (a point on the fitted axis, at the last sample's
-    height) from the known axis line through ``point_c`` (centred frame)."""
-    proj = np.eye(3) - np.outer(up, up)
-    nrot = m.nrot
-    jcols = w * (proj @ m.r0)  # origin = r0 @ x[nrot:nrot + 3]
-
-    def f(p):
-        _, tr = m.frame(p)
-        return w * (proj @ (tr - point_c))
-
-    def j(p):
-        rows = np.zeros((3, len(p)))
-        rows[:, nrot: nrot + 3] = jcols
-        return rows
-
-    return f, j
-
-
-def _aspect_rows(m: HelixModel, w: float):
-    """The row ``w (|a| - |b|)`` (a box's two half sizes) and its Jacobian."""
-    ja = m.nrot + 5
-
-    def f(p):
-        return [w * (abs(p[ja]) - abs(p[ja + 1]))]
-
-    def j(p):
-        row = np.zeros((1, len(p)))
-        row[0, ja] = w * (1.0 if p[ja] >= 0 else -1.0)
-        row[0, ja + 1] = -w * (1.0 if p[ja + 1] >= 0 else -1.0)
-        return row
-
-    return f, j
 
 
 # -- the fitter ---------------------------------------------------------------------------------
@@ -381,30 +276,12 @@ def fit_helix(
 
     robust: bool | None = None  # decided once, on the first plain pass
 
-    tilt_w = 0.0  # weight of the tilt prior rows, set after the first fit
-    # The known axis line's weight: until the first fit says how much the pilot wanders, the
-    # best start's rms error stands in for it, so the starts are solved (and ranked) with the
-    # prior rather than settling first in a basin off the object.
-    centre_w = 0.0 if axis_point is None else min(e[0] for e in starts) / float(axis_point_sigma_m)
-    # The aspect prior's weight, sigma / (prior sigma ASPECT_PRIOR_REL * size): in the first
-    # solves a hundredth of the best start's error for sigma, enough to pin a flat direction
-    # without pulling the answer (the start's error is far above the fit's); then the fit's.
-    aspect_w = 0.0
-    if sh is Shape.BOX:
-        err0, m0, x00 = starts[0]
-        aspect_w = 0.01 * err0 / (ASPECT_PRIOR_REL * max(size_of(sh, x00, m0.nrot), 1e-6))
+    point_c = None if axis_point is None else axis_point - origin
+    weights = initial_weights([e[0] for e in starts], size_of(sh, starts[0][2], starts[0][1].nrot),
+                              sh is Shape.BOX, axis_point_sigma_m)
 
     def extras(m: HelixModel, fun, jac, hold, nx):
-        rows = []  # after the data: held parameters, the aspect's row, the tilt's 3, the centre's 3
-        if hold:
-            rows.append(_penalty_rows(hold, nx, hold_at))
-        if aspect_w > 0:
-            rows.append(_aspect_rows(m, aspect_w))
-        if tilt_w > 0:
-            rows.append(_tilt_rows(m, up, tilt_w))
-        if centre_w > 0:
-            rows.append(_centre_rows(m, up, axis_point - origin, centre_w))
-        return _with_rows(fun, jac, rows)
+        return with_rows(fun, jac, prior_rows(m, weights, up, point_c, nx, hold, hold_at))
 
     def solve(m: HelixModel, x0: np.ndarray, hold: dict[int, float] | None = None,
               max_nfev: int | None = None):
@@ -457,16 +334,11 @@ def fit_helix(
     _, m, r = best
     n3 = 3 * len(xc)
     # Posterior weights of the priors: the data's cost counts each correlated stretch of the
-    # pilot's wander once, so a prior row is sigma * sqrt(correlation length) / prior sigma.
-    res = r.fun[:n3].reshape(-1, 3)
-    wander = math.sqrt(float(np.sum(res * res)) / max(n3 - len(r.x), 1) * correlation_length(res))
-    if tilt_prior_rad is not None and up is not None:
-        tilt_w = wander / float(tilt_prior_rad)
-    if aspect_w > 0:
-        aspect_w = wander / (ASPECT_PRIOR_REL * max(size_of(sh, r.x, m.nrot), 1e-6))
-    if axis_point is not None:
-        centre_w = wander / float(axis_point_sigma_m)
-    if int(retime) < 1 and (tilt_w > 0 or centre_w > 0 or not r.success):  # priors, or a probe's budget
+    # pilot's wander once.
+    weights = posterior_weights(weights, wander_sigma(r.fun[:n3].reshape(-1, 3), len(r.x)),
+                                size_of(sh, r.x, m.nrot),
+                                tilt_prior_rad if up is not None else None, axis_point_sigma_m)
+    if int(retime) < 1 and (weights.tilt > 0 or weights.centre > 0 or not r.success):  # priors, or a probe's budget
         r, ne = solve(m, r.x)
         nfev += ne
     for _ in range(int(retime)):  # sample parameters from the geometry, not the clock
@@ -483,39 +355,10 @@ def fit_helix(
         # Posterior std: the Jacobian's rows include the tilt prior's, which tell a climb from
         # a tilted axis (alike over a partial turn: a level orbit would look like a climb).
         std = param_std_from_jacobian(r.jac, r.fun[:n3], names)
-        # A cone's pitch is kept: a level orbit round a cone is a cylinder's motion (a circle),
-        # so the cone class itself says the pilot climbs or descends.
-        cand = ([] if sh is Shape.CONE else ["pitch_m_per_rad"]) + (
-            ["radius_slope"] if "radius_slope" in names else [])
-        hold = {}
-        # A held cone slope goes to a non-zero prior (a typical cone's), not to 0.
-        to_prior = up is not None and cone_slope_prior != 0.0
-        for name in cand:
-            j = names.index(name)
-            se = std[name] * math.sqrt(corr)
-            widening_up = False
-            if name == "radius_slope" and up is not None:
-                rot, _ = m.frame(r.x)
-                k = m.nrot + 5
-                widening_up = r.x[j] * np.sign(r.x[k]) * float(rot[:, 2] @ up) > 0
-            # A slope beyond MAX_CONE_SLOPE is a near-zero pitch's radius drift (r + k p s
-            # with p -> 0 sends k to infinity), not a cone anyone flies round.
-            steep = name == "radius_slope" and abs(r.x[j]) > MAX_CONE_SLOPE
-            need = cone_slope_evidence if name == "radius_slope" and to_prior else evidence
-            if widening_up or steep or not abs(r.x[j]) > need * se:
-                hold[j] = 1e3 * math.sqrt(max(float(r.fun @ r.fun), 1e-12) / max(abs(r.x[j]), 1e-6) ** 2
-                                          + 1.0)
-                held += (name,)
+        hold, at, held = unseen_parameters(m, r.x, float(r.fun @ r.fun), names, std, corr, up,
+                                           evidence, cone_slope_prior, cone_slope_evidence)
+        hold_at.update(at)
         if hold:
-            if "radius_slope" in held and to_prior:
-                # A held cone slope takes the typical cone's, not a cylinder's 0 (the label
-                # says the radius changes with height). The climb is held where the data put
-                # it: with the slope fixed the radius trend would otherwise drag it.
-                j, jp = names.index("radius_slope"), names.index("pitch_m_per_rad")
-                rot, _ = m.frame(r.x)
-                hold_at[j] = cone_slope_prior * float(np.sign(r.x[m.nrot + 5])
-                                                      * np.sign(rot[:, 2] @ up))
-                hold[jp], hold_at[jp] = hold[j], float(r.x[jp])
             x1 = r.x.copy()
             x1[list(hold)] = [hold_at.get(j, 0.0) for j in hold]
             r, ne = solve(m, x1, hold)
@@ -529,7 +372,7 @@ def fit_helix(
     resid = (m_all.positions(r.x) - xc_all).ravel()
     # Data rows and the priors' (the aspect's, the tilt's 3, then the centre's last 3); held
     # parameters are fixed (their penalty rows come first after the data's).
-    n_prior = (3 if tilt_w > 0 else 0) + (1 if aspect_w > 0 else 0) + (3 if centre_w > 0 else 0)
+    n_prior = weights.n_rows
     jac_post = np.vstack([r.jac[:n3], r.jac[len(r.fun) - n_prior:]]) if n_prior else r.jac[:n3]
     res_w = r.fun[:n3].reshape(-1, 3)  # the solver's (weighted) residuals
     if res is None or not np.array_equal(res_w, res):  # else the evidence test's, unchanged
