@@ -28,6 +28,7 @@ origin in ``R0`` coordinates, phase, angular rate, then the shape parameters.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -46,7 +47,13 @@ from autocomplete3d.geometry.model import (
     robust_residuals,
     size_of,
 )
-from autocomplete3d.geometry.options import MAX_ABS_COORD_M, MIN_POINTS, check_motion
+from autocomplete3d.geometry.options import (
+    DEFAULT_CONE_MODEL,
+    MAX_ABS_COORD_M,
+    MIN_POINTS,
+    FitOptions,
+    check_motion,
+)
 from autocomplete3d.geometry.priors import (
     ASPECT_PRIOR_REL,
     CONE_SLOPE_EVIDENCE,
@@ -88,6 +95,7 @@ __all__ = [
     "OUTLIER_RATIO",
     "PROBE_NFEV",
     "TILT_PRIOR_RAD",
+    "FitOptions",
     "FitResult",
     "ReliabilityConfig",
     "assess",
@@ -104,8 +112,6 @@ __all__ = [
 # benchmarks/bench_fit.py reads (and swaps) these, and box_u_from_angle, under these names.
 _local, _local_jac = local_points, local_jacobian
 
-#: Cone radius model used when none is given; chosen by benchmarks/bench_fit.py (--cone-models).
-DEFAULT_CONE_MODEL = "linear"
 #: A robust pass runs when the 99th percentile sample distance exceeds this many medians.
 OUTLIER_RATIO = 3.5
 FIT_TOL = 1e-6
@@ -144,93 +150,30 @@ def _same_basin(m: HelixModel, x0: np.ndarray, rot: np.ndarray, origin: np.ndarr
 
 
 # -- the fitter ---------------------------------------------------------------------------------
-def fit_helix(
-    t: np.ndarray,
-    positions: np.ndarray,
-    shape: Shape | str,
-    *,
-    method: str = "lm",
-    loss: str = "soft_l1",
-    cone_model: str = DEFAULT_CONE_MODEL,
-    n_starts: int = 3,
-    config: ReliabilityConfig | None = None,
-    retime: int = 1,
-    evidence: float = 2.0,
-    up: np.ndarray | None = (0.0, 0.0, 1.0),
-    max_points: int = 300,
-    tilt_prior_rad: float | None = TILT_PRIOR_RAD,
-    cone_slope_prior: float = CONE_SLOPE_PRIOR,
-    cone_slope_evidence: float = CONE_SLOPE_EVIDENCE,
-    axis_point: np.ndarray | None = None,
-    axis_point_sigma_m: float | None = None,
-) -> FitResult:
+def fit_helix(t: np.ndarray, positions: np.ndarray, shape: Shape | str, *,
+              options: FitOptions | None = None, **keywords) -> FitResult:
     """Fit a partial motion to a placed helix of kind ``shape``.
 
     Parameters
     ----------
     t : (n,) s, strictly increasing.  positions : (n, 3) m, world frame.
     shape : ``"cylinder"``, ``"cone"`` or ``"box"``.
-    method : ``"trf"``, ``"lm"`` or ``"dogbox"`` (SciPy ``least_squares``).
-    loss : ``"linear"``, ``"soft_l1"``, ``"huber"``, ``"cauchy"`` or ``"arctan"``, SciPy's
-        functions applied to each sample's 3D distance (not per coordinate), with the scale
-        set to the median distance after a first plain pass.
-    cone_model : ``"linear"`` or ``"exponential"`` cone radius.
-    n_starts : at most this many starts are optimised (best initial error first); later ones
-        only run while the fit so far looks poor (rmse > 5 % of the size).
-    tilt_prior_rad : one-sigma Gaussian prior (rad) on the axis's tilt from ``up`` (objects
-        stand on the ground; over a partial turn a tilted axis and a climb look alike), its
-        weight set against the pilot's wander; ``None`` (or ``up=None``) for no prior.
-    cone_slope_prior : world ``dr/dz`` (m/m) a linear cone's slope is held at when the data
-        do not show one (:data:`CONE_SLOPE_PRIOR`); 0 holds it at a cylinder's constant radius,
-        as a test of cone against cylinder wants. Needs ``up``.
-    cone_slope_evidence : standard errors by which a cone's slope must stand out to be kept
-        instead of held at a non-zero ``cone_slope_prior`` (:data:`CONE_SLOPE_EVIDENCE`);
-        with a prior of 0 the slope takes the climb's test (``evidence``).
-    axis_point, axis_point_sigma_m : a point (3,) m, world frame, on a known axis line along
-        ``up`` (the circled object's, from a scene), and the one-sigma Gaussian prior (m) on the
-        fitted axis line's offset from it, across ``up``, at the last sample's height (a pilot
-        circles the object, so the orbit's axis passes through it); weighted against the
-        pilot's wander like the tilt prior. Both or neither; needs ``up``.
+    options : how to fit (:class:`~autocomplete3d.geometry.options.FitOptions`; its defaults
+        if ``None``).
+    **keywords : fields of :class:`~autocomplete3d.geometry.options.FitOptions`, overriding
+        those of ``options`` (``fit_helix(t, x, "cone", loss="linear")``).
     """
     sh = parse_shape(shape)
-    if method not in ("trf", "lm", "dogbox"):
-        raise ValueError(f"method must be 'trf', 'lm' or 'dogbox', got {method!r}")
-    if loss not in ("linear", "soft_l1", "huber", "cauchy", "arctan"):
-        raise ValueError(f"unknown loss {loss!r}")
-    if cone_model not in ("linear", "exponential"):
-        raise ValueError(f"cone_model must be 'linear' or 'exponential', got {cone_model!r}")
-    if int(n_starts) < 1:
-        raise ValueError(f"n_starts must be >= 1, got {n_starts!r}")
-    if not (math.isfinite(cone_slope_evidence) and cone_slope_evidence >= 0):
-        raise ValueError(f"cone_slope_evidence must be finite and >= 0, got {cone_slope_evidence!r}")
-    if not (math.isfinite(cone_slope_prior) and abs(cone_slope_prior) <= MAX_CONE_SLOPE):
-        raise ValueError(f"cone_slope_prior must be finite and within +-{MAX_CONE_SLOPE}, "
-                         f"got {cone_slope_prior!r}")
-    config = config or ReliabilityConfig()
-    if up is not None:
-        up = np.asarray(up, dtype=float)
-        if up.shape != (3,) or not np.all(np.isfinite(up)) or not np.linalg.norm(up) > 0:
-            raise ValueError(f"up must be a non-zero finite (3,) vector or None, got {up!r}")
-        up = up / np.linalg.norm(up)
-    if tilt_prior_rad is not None and not (math.isfinite(tilt_prior_rad) and tilt_prior_rad > 0):
-        raise ValueError(f"tilt_prior_rad must be a positive angle or None, got {tilt_prior_rad!r}")
-    if int(max_points) < MIN_POINTS:
-        raise ValueError(f"max_points must be >= {MIN_POINTS}, got {max_points!r}")
-    if (axis_point is None) != (axis_point_sigma_m is None):
-        raise ValueError("axis_point and axis_point_sigma_m go together: give both or neither")
-    if axis_point is not None:
-        try:
-            axis_point = np.asarray(axis_point, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"axis_point must be a finite (3,) point in m, got {axis_point!r}") from None
-        if axis_point.shape != (3,) or not np.all(np.isfinite(axis_point)):
-            raise ValueError(f"axis_point must be a finite (3,) point in m, got {axis_point!r}")
-        if up is None:
-            raise ValueError("axis_point needs up: the known axis line runs along it")
-        sig = axis_point_sigma_m
-        if isinstance(sig, bool) or not (isinstance(sig, int | float | np.floating | np.integer)
-                                         and math.isfinite(sig) and sig > 0):
-            raise ValueError(f"axis_point_sigma_m must be a positive length in m, got {sig!r}")
+    if options is None:
+        opts = FitOptions(**keywords)
+    else:
+        opts = replace(options, **keywords) if keywords else options
+    method, loss, cone_model = opts.method, opts.loss, opts.cone_model
+    n_starts, config, retime, evidence = opts.n_starts, opts.config, opts.retime, opts.evidence
+    up, max_points, tilt_prior_rad = opts.up_vector, opts.max_points, opts.tilt_prior_rad
+    cone_slope_prior, cone_slope_evidence = opts.cone_slope_prior, opts.cone_slope_evidence
+    axis_point = None if opts.axis_point is None else np.array(opts.axis_point)
+    axis_point_sigma_m = opts.axis_point_sigma_m
     t_all, x_all = check_motion(t, positions)
     origin = x_all.mean(axis=0)
     # Long motions are thinned to ~max_points samples evenly spaced along the path: the
