@@ -31,6 +31,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.optimize import OptimizeResult, least_squares
 
+from autocomplete3d.geometry.arc import subsample_by_arc_length, unit_tangents
 from autocomplete3d.geometry.init import (  # noqa: F401 (box_u_from_angle: see _local below)
     axis_candidates,
     box_u_from_angle,
@@ -121,20 +122,6 @@ PROBE_NFEV = 8
 #: A start's fit is good enough to stop at when its rms across the path is under this
 #: fraction of the size.
 GOOD_ACROSS_REL = 0.05
-
-
-def subsample_by_arc_length(positions: np.ndarray, max_points: int) -> np.ndarray:
-    """Indices (k,) of at most ``max_points`` samples evenly spaced along the path (n, 3),
-    first and last included; all indices when there are not more samples than that."""
-    n = len(positions)
-    if n <= max_points:
-        return np.arange(n)
-    seg = np.linalg.norm(np.diff(positions, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    idx = np.searchsorted(cum, np.linspace(0.0, cum[-1], max_points))
-    idx = np.unique(np.clip(idx, 0, n - 1))
-    idx[0], idx[-1] = 0, n - 1
-    return np.unique(idx)
 
 
 # -- the stages' values ---------------------------------------------------------------------
@@ -259,8 +246,7 @@ def _good_enough(problem: _Problem, shape: Shape, m: HelixModel, r: OptimizeResu
     along-track part) under :data:`GOOD_ACROSS_REL` of its size."""
     pts = m.positions(r.x)
     e = pts - problem.xc
-    tan = np.gradient(pts, axis=0)
-    tan /= np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-12)
+    tan = unit_tangents(pts)
     e -= np.sum(e * tan, axis=1, keepdims=True) * tan
     size = size_of(shape, r.x, m.nrot)
     return bool(math.sqrt(float(np.sum(e * e)) / len(problem.xc))

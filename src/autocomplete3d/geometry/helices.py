@@ -30,6 +30,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from autocomplete3d.geometry.arc import cumulative_arc_length, path_length
 from autocomplete3d.geometry.frames import check_rotation
 from autocomplete3d.types import Shape, parse_shape
 
@@ -346,8 +347,7 @@ def resample_polyline(points: np.ndarray, spacing_m: float) -> np.ndarray:
     pts = np.asarray(points, dtype=float)
     if not spacing_m > 0 or not math.isfinite(spacing_m):
         raise ValueError(f"spacing_m must be a positive finite length, got {spacing_m!r}")
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    cum = cumulative_arc_length(pts)
     total = float(cum[-1])
     if total == 0.0:
         return pts[:1].copy()
@@ -363,7 +363,7 @@ def sample_by_arc_length(params: HelixParams, s0: float, s1: float, spacing_m: f
     if not spacing_m > 0:
         raise ValueError(f"spacing_m must be > 0, got {spacing_m!r}")
     coarse = params.points(np.linspace(s0, s1, 257))
-    length = float(np.sum(np.linalg.norm(np.diff(coarse, axis=0), axis=1)))
+    length = path_length(coarse)
     n_dense = int(min(max(8 * length / spacing_m, 256), 2_000_000)) + 1
     dense = params.points(np.linspace(s0, s1, n_dense))
     return resample_polyline(dense, spacing_m)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from autocomplete3d.geometry.frames import rotation_from_axis
+from autocomplete3d.geometry.frames import rotation_about_z, rotation_from_axis, wrap_angle
 from autocomplete3d.geometry.helices import TWO_PI
 from autocomplete3d.types import Shape
 
@@ -90,17 +90,12 @@ def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
 def _unwrap(a: np.ndarray) -> np.ndarray:
     """``numpy.unwrap`` of angles (n,) rad, without its generality (and overhead)."""
     d = np.diff(a)
-    d = np.mod(d + math.pi, TWO_PI) - math.pi
+    d = wrap_angle(d)
     out = np.empty_like(a)
     out[0] = a[0]
     np.cumsum(d, out=out[1:])
     out[1:] += a[0]
     return out
-
-
-def _rot_z(angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def box_u_from_angle(a: float, b: float, rc: float, angle: np.ndarray) -> np.ndarray:
@@ -179,11 +174,11 @@ def guess_for_axis(t: np.ndarray, positions: np.ndarray, axis: np.ndarray, shape
     w = np.hypot(v[:, 0], v[:, 1])
     m4 = np.sum(w * np.exp(4j * np.arctan2(v[:, 1], v[:, 0])))
     yaw = float(np.angle(m4)) / 4.0
-    ry = r0 @ _rot_z(yaw)
+    ry = r0 @ rotation_about_z(yaw)
     qb = positions @ ry
     guesses = []
     centres = {
-        "circle": (np.array([cx, cy, 0.0]) @ _rot_z(yaw))[:2],
+        "circle": (np.array([cx, cy, 0.0]) @ rotation_about_z(yaw))[:2],
         "extent": 0.5 * (qb[:, :2].max(axis=0) + qb[:, :2].min(axis=0)),
     }
     for name, c in centres.items():

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from autocomplete3d.geometry.frames import right_jacobian, rotation_from_rotvec
+from autocomplete3d.geometry.frames import right_jacobian, rotation_from_rotvec, wrap_angle
 from autocomplete3d.geometry.helices import (
     TWO_PI,
     HelixParams,
@@ -183,7 +183,7 @@ class HelixModel:
         else:
             loc = local_points(self.shape, self.cone_model, self.d, x[k + 2:], x[k], omega * self.tau)
             ang_m = np.arctan2(loc[:, 1], loc[:, 0])
-        delta = np.mod(ang_d - ang_m + math.pi, TWO_PI) - math.pi
+        delta = wrap_angle(ang_d - ang_m)
         return self.tau + self.d * delta / omega
 
     def x0(self, g: Guess) -> np.ndarray:

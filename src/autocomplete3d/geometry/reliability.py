@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from autocomplete3d.geometry.arc import unit_tangents
 from autocomplete3d.geometry.helices import TWO_PI, HelixParams
 from autocomplete3d.types import Shape
 
@@ -205,8 +206,7 @@ def completion_spread(model: HelixModel, x: np.ndarray, jac: np.ndarray, fun_dat
     jf[:, :, k + 1] = 0.0
     jf = jf[:, :, free]
     pts = mf.positions(x)
-    tan = np.gradient(pts, axis=0)
-    tan /= np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-12)
+    tan = unit_tangents(pts)
     jn = jf - tan[:, :, None] * np.einsum("ni,nij->nj", tan, jf)[:, None, :]  # across the path
     var = np.einsum("nij,jk,nik->n", jn, cov, jn)
     return float(math.sqrt(max(float(np.mean(var)), 0.0)) / size_m)
