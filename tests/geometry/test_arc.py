@@ -44,6 +44,14 @@ def test_arc_length_of_a_circle_and_its_tangents():
                                atol=1e-5)
 
 
+def test_tangents_against_arc_length_point_the_same_way():
+    s = np.linspace(0.0, 3.0, 40) ** 2  # uneven spacing along a helix
+    p = np.stack([np.cos(s), np.sin(s), 0.2 * s], axis=1)
+    by_arc = unit_tangents(p, cumulative_arc_length(p))
+    np.testing.assert_allclose(np.linalg.norm(by_arc, axis=1), 1.0, atol=1e-12)
+    assert np.all(np.sum(by_arc * unit_tangents(p), axis=1) > 0.99)
+
+
 def test_a_path_that_stands_still_has_zero_tangents():
     p = np.zeros((5, 3))
     np.testing.assert_array_equal(unit_tangents(p), 0.0)

@@ -29,9 +29,11 @@ def path_length(points: np.ndarray) -> float:
     return float(np.sum(segment_lengths(points)))
 
 
-def unit_tangents(points: np.ndarray) -> np.ndarray:
-    """Unit tangents (n, 3) of the path by central differences (0 where it stands still)."""
-    tan = np.gradient(points, axis=0)
+def unit_tangents(points: np.ndarray, arc: np.ndarray | None = None) -> np.ndarray:
+    """Unit tangents (n, 3) of the path by central differences (0 where it stands still):
+    against the sample index, or against ``arc`` (n,), e.g. :func:`cumulative_arc_length`,
+    strictly increasing."""
+    tan = np.gradient(points, axis=0) if arc is None else np.gradient(points, arc, axis=0)
     tan /= np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-12)
     return tan
 
