@@ -7,671 +7,253 @@ half a turn, not exactly one), the orientation is any axis, and the start comes 
 with a few starts ranked by their initial error. The default solver is SciPy's
 Levenberg-Marquardt (MINPACK, the thesis's choice; fastest here) with a ``soft_l1`` loss on
 each sample's 3D distance, its scale the median distance after a first plain pass: it
-discounts stretches where a pilot wandered off the orbit. The loss is applied by scaling each
-residual vector (see :func:`_robust_problem`), so it works with ``lm`` too and the fit stays
-rotation-equivariant. ``method="trf"`` (trust-region reflective, lsmr steps) is available.
+discounts stretches where a pilot wandered off the orbit. ``method="trf"`` (trust-region
+reflective, lsmr steps) is available.
 
-Over a partial turn a tilted axis and a climb look alike, so the axis gets a Gaussian prior
-on its tilt from ``up`` (``tilt_prior_rad``), weighted against the pilot's wander (and a box's
-aspect a weak one, so a side not yet flown does not slide freely); a climb
-(and a cone's taper) is kept only if it stands out of the posterior uncertainty, except a
-cone's climb, which its class implies. When the circled object is known, ``axis_point`` puts
-a Gaussian prior on the fitted axis line's offset from the object's (weighted likewise).
-``reliable`` asks for enough arc, a residual small against the size and a completion that the parameter covariance pins down
-(:func:`completion_spread`), with thresholds calibrated on simulated flights.
-
-The parameter vector ``x`` is, in a frame ``R0`` fixed by the start: a rotation vector
-perturbing ``R0`` (2 components; 3 for a box, whose yaw about the axis matters), the helix
-origin in ``R0`` coordinates, phase, angular rate, then the shape parameters.
+:func:`fit_helix` runs in stages, each a function here: :func:`_prepare` (check and thin the
+motion), :func:`_starts` (initial guesses ranked by their error), :func:`_search` (solve the
+best few with the priors' first weights; the first plain solve decides whether a robust pass
+pays), the priors' posterior weights, :func:`_refine` (solves re-timed by the samples'
+angles), :func:`_hold_unseen` (hold a climb or a cone slope the data do not show) and
+:func:`_result` (residuals of every sample, the completion's spread, the assessment).
+The parts live beside it: :mod:`~autocomplete3d.geometry.options` (what a fit is given),
+:mod:`~autocomplete3d.geometry.model` (positions and Jacobian of each helix kind),
+:mod:`~autocomplete3d.geometry.priors` and :mod:`~autocomplete3d.geometry.reliability`
+(:class:`FitResult`, whether to trust it); every name is importable from here too.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import OptimizeResult, least_squares
 
-from autocomplete3d.geometry.frames import right_jacobian, rotation_from_rotvec
-from autocomplete3d.geometry.helices import (
-    TWO_PI,
-    HelixParams,
-    box_local,
-    cone_local,
-    cylinder_local,
-    rounded_rectangle,
-    rounded_rectangle_jac,
-    rounded_rectangle_parts,
+from autocomplete3d.geometry.arc import subsample_by_arc_length, unit_tangents
+from autocomplete3d.geometry.init import (  # noqa: F401 (box_u_from_angle: see _local below)
+    axis_candidates,
+    box_u_from_angle,
+    guess_for_axis,
 )
-from autocomplete3d.geometry.init import Guess, axis_candidates, box_u_from_angle, guess_for_axis
-from autocomplete3d.types import Shape, check_times, parse_shape
+from autocomplete3d.geometry.model import (
+    HelixModel,
+    local_jacobian,
+    local_points,
+    parameter_names,
+    params_from_x,
+    robust_residuals,
+    size_of,
+)
+from autocomplete3d.geometry.options import (
+    DEFAULT_CONE_MODEL,
+    MAX_ABS_COORD_M,
+    MIN_POINTS,
+    FitOptions,
+    check_motion,
+)
+from autocomplete3d.geometry.priors import (
+    ASPECT_PRIOR_REL,
+    CONE_SLOPE_EVIDENCE,
+    CONE_SLOPE_PRIOR,
+    KNOWN_AXIS_PRIOR_RAD,
+    KNOWN_CENTRE_PRIOR_M,
+    MAX_CONE_SLOPE,
+    TILT_PRIOR_RAD,
+    PriorWeights,
+    initial_weights,
+    posterior_weights,
+    prior_rows,
+    unseen_parameters,
+    wander_sigma,
+    with_rows,
+)
+from autocomplete3d.geometry.reliability import (
+    FitResult,
+    ReliabilityConfig,
+    assess,
+    completion_spread,
+    correlation_length,
+    finish,
+    param_std_from_jacobian,
+)
+from autocomplete3d.geometry.thesis import fit_thesis
+from autocomplete3d.types import Shape, parse_shape
 
-#: Cone radius model used when none is given; chosen by benchmarks/bench_fit.py (--cone-models).
-DEFAULT_CONE_MODEL = "linear"
+__all__ = [
+    "ASPECT_PRIOR_REL",
+    "CONE_SLOPE_EVIDENCE",
+    "CONE_SLOPE_PRIOR",
+    "DEFAULT_CONE_MODEL",
+    "FIT_TOL",
+    "KNOWN_AXIS_PRIOR_RAD",
+    "KNOWN_CENTRE_PRIOR_M",
+    "MAX_ABS_COORD_M",
+    "MAX_CONE_SLOPE",
+    "MIN_POINTS",
+    "OUTLIER_RATIO",
+    "PROBE_NFEV",
+    "TILT_PRIOR_RAD",
+    "FitOptions",
+    "FitResult",
+    "ReliabilityConfig",
+    "assess",
+    "check_motion",
+    "completion_spread",
+    "correlation_length",
+    "finish",
+    "fit_helix",
+    "fit_helix_thesis",
+    "param_std_from_jacobian",
+    "parameter_names",
+    "subsample_by_arc_length",
+]
+# benchmarks/bench_fit.py reads (and swaps) these, and box_u_from_angle, under these names.
+_local, _local_jac = local_points, local_jacobian
+
 #: A robust pass runs when the 99th percentile sample distance exceeds this many medians.
 OUTLIER_RATIO = 3.5
-#: One-sigma prior (rad) on the orbit axis's tilt from the world vertical.
-TILT_PRIOR_RAD = 0.15
-#: Sigma (rad) of the tilt prior round an axis that is known (the circled object's, from a
-#: scene or the caller), not guessed: the data can still move it by a degree or two.
-KNOWN_AXIS_PRIOR_RAD = 0.02
-#: Sigma (m) of the prior on the fitted axis line's offset from a known axis line (the
-#: circled object's, from a scene): a pilot circles the object. Against 0.3 m it completed
-#: better on every figure of the steady study (seeds 0 and 1, completions as flown p90
-#: 0.181 / 0.191 -> 0.157 / 0.125).
-KNOWN_CENTRE_PRIOR_M = 0.1
-#: One-sigma prior on a box orbit's aspect, ``(a - b)`` over the mean half size: a side the
-#: partial motion has not flown is otherwise free to slide (with the centre), a flat
-#: direction the solver settles in by rounding (fits then depended on memory alignment), and
-#: whose spread the completion's uncertainty must include.
-ASPECT_PRIOR_REL = 0.5
+#: Solver tolerance (ftol, xtol, gtol): cm accuracy on orbits of metres; tighter only costs
+#: evaluations.
 FIT_TOL = 1e-6
-#: Steepest cone radius slope |dr/dz| kept (about a 63 deg half-angle).
-MAX_CONE_SLOPE = 2.0
-#: World radius slope ``dr/dz`` (m/m; negative narrows upward) a cone's orbit is held at when
-#: its own slope does not stand out of the pilot's wander (or widens upward). Over half to
-#: three quarters of a turn a pilot's height changes by about a metre and the radius by a
-#: third of that, about the size of the standoff wander, so the slope is often not seen;
-#: 0 (a cylinder) is then the worst guess for a cone. The cones of the simulated scenes
-#: (radius 1-4 m, height 3-10 m) have median slope -0.4; the cones whose slope is not seen
-#: are the shallower ones. Chosen on ``benchmarks/bench_fit.py`` seeds 0-2 (-0.2 to -0.4
-#: tried), checked on seeds 3 and 4.
-CONE_SLOPE_PRIOR = -0.3
-#: Posterior standard errors by which a cone's radius slope must stand out of the pilot's
-#: wander to be kept rather than held at a non-zero ``cone_slope_prior`` (a climb's test
-#: uses ``evidence``, 2). Over 200-300 deg of a turn the radius a pilot keeps wanders with
-#: the height by chance, and a slope fitted to that did worse than the typical cone's:
-#: on ``benchmarks/bench_fit.py`` seeds 0-4 (150 cone flights) the cones' p50 / p90 went
-#: 0.113 / 0.317 (2 se) -> 0.109 / 0.308 (3) -> 0.107 / 0.287 (6; held always 0.105 /
-#: 0.287), and round steeper cones (slope -0.6 and -1.0, 30 flights each) no worse. A slope
-#: the pilot's path makes plain is still kept.
-CONE_SLOPE_EVIDENCE = 6.0
 #: Evaluations allowed to each start after the first (a probe for a better basin).
 PROBE_NFEV = 8
-#: Fewest samples accepted by the fitters.
-MIN_POINTS = 8
-#: Coordinates beyond this (m) are a unit or parsing mistake, not a flight.
-MAX_ABS_COORD_M = 1e7
-
-_PREFIX = {
-    Shape.CYLINDER: ("rot_x_rad", "rot_y_rad"),
-    Shape.CONE: ("rot_x_rad", "rot_y_rad"),
-    Shape.BOX: ("rot_x_rad", "rot_y_rad", "rot_z_rad"),
-}
-_COMMON = ("centre_x_m", "centre_y_m", "height_m", "phase0_rad", "angular_rate_radps")
-_SHAPE_NAMES = {
-    Shape.CYLINDER: ("radius_m", "pitch_m_per_rad"),
-    Shape.CONE: ("radius_m", "pitch_m_per_rad", "radius_slope"),
-    Shape.BOX: ("half_size_a_m", "half_size_b_m", "corner_fraction", "pitch_m_per_rad"),
-}
+#: A start's fit is good enough to stop at when its rms across the path is under this
+#: fraction of the size.
+GOOD_ACROSS_REL = 0.05
 
 
-def parameter_names(shape: Shape | str, cone_model: str = "linear") -> tuple[str, ...]:
-    """Names of the entries of :attr:`FitResult.x` for ``shape`` (and cone model)."""
-    sh = parse_shape(shape)
-    names = _PREFIX[sh] + _COMMON + _SHAPE_NAMES[sh]
-    if sh is Shape.CONE and cone_model == "exponential":
-        names = names[:-1] + ("taper_per_rad",)
-    return names
+# -- the stages' values ---------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class _Motion:
+    """The motion as fitted: every sample (``t_all`` s, ``x_all`` m), and the thinned ones
+    (``t``; ``xc`` centred on ``origin``, the mean of all; ``tau`` s, 0 at the last)."""
+
+    t_all: np.ndarray
+    x_all: np.ndarray
+    origin: np.ndarray
+    t: np.ndarray
+    xc: np.ndarray
+    tau: np.ndarray
 
 
-@dataclass(frozen=True)
-class ReliabilityConfig:
-    """Thresholds of :attr:`FitResult.reliable` (SI units).
+class _Start(NamedTuple):
+    """A start: its initial rms error (m), its model and parameter vector."""
 
-    ``max_completion_std_rel`` (spread of the completion from the parameter covariance, see
-    :func:`completion_spread`) and ``max_rmse_ratio`` (rms residual over the size: the
-    pilot's wander, which the fit cannot tell from the orbit) were calibrated together on 90
-    simulated flights (``benchmarks/bench_fit.py --n 30 --seed 0``, cut after 200-300 deg):
-    of the pairs on a grid whose reliable flights exceed a completion error of 0.25 at most
-    2 % of the time (a margin for other pilots), the one keeping most good fits reliable
-    (there 1 of 68 reliable flights is bad, 67 of 81 good fits are reliable). Held-out
-    seeds 1 and 2: 5 of 64 and 0 of 59 reliable flights bad.
-    """
-
-    min_arc_rad: float = math.radians(120.0)
-    max_rmse_ratio: float = 0.05
-    max_size_rel_std: float = 0.25
-    max_axis_std_rad: float = math.radians(15.0)
-    max_completion_std_rel: float = 0.08
-    min_size_m: float = 0.3
-    max_size_m: float = 100.0
-
-    def __post_init__(self) -> None:
-        for name in self.__dataclass_fields__:
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a positive finite number, got {v!r}")
-        if self.min_size_m >= self.max_size_m:
-            raise ValueError(f"min_size_m ({self.min_size_m}) must be < max_size_m ({self.max_size_m})")
+    err: float
+    model: HelixModel
+    x0: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
-class FitResult:
-    """Outcome of a helix fit (SciPy ``OptimizeResult`` names).
+class _Problem:
+    """What every solve of one fit shares: the centred samples (n, 3), the loss, ``up`` and
+    the known axis point (centred frame) of the priors, and the solver's settings."""
 
-    ``rmse`` is the root mean square 3D distance (m) between samples and model positions;
-    ``residual_m`` (n,) those distances; ``arc_rad`` the angle the data cover about the fitted
-    axis; ``param_std`` one-sigma uncertainties from the Jacobian, ``(J^T J)^-1 sigma^2``, keyed
-    by :func:`parameter_names` plus derived ``axis_rad`` (tilt of the axis) and ``size_rel``.
-    ``reason`` is ``""`` when ``reliable``, otherwise sentences saying why not.
-    ``completion_std_rel`` is the one-sigma spread, across the path and over the fitted size,
-    of the next revolution implied by the parameter covariance (:func:`completion_spread`):
-    how far the completion may stray because the partial motion leaves the orbit uncertain.
-    """
-
-    params: HelixParams
-    x: np.ndarray
-    cost: float
-    rmse: float
-    success: bool
-    message: str
-    nfev: int
-    param_std: dict[str, float]
-    reliable: bool
-    reason: str
-    arc_rad: float
-    residual_m: np.ndarray
-    method: str
+    xc: np.ndarray
     loss: str
-    completion_std_rel: float = math.nan
+    up: np.ndarray | None
+    point_c: np.ndarray | None
+    solver: dict
 
 
-# -- input checks -------------------------------------------------------------------------------
-def check_motion(t: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Validate a partial motion; return float copies of ``t`` (n,) s and ``positions`` (n, 3) m."""
-    x = np.asarray(positions, dtype=float)
-    if x.ndim != 2 or x.shape[1] != 3:
-        raise ValueError(f"positions must have shape (n, 3), got {x.shape}")
-    if len(x) < MIN_POINTS:
-        raise ValueError(f"need at least {MIN_POINTS} samples to fit a helix, got {len(x)}")
-    t = check_times(t, len(x)).copy()
-    if not np.all(np.isfinite(x)):
-        bad = int(np.argmax(~np.all(np.isfinite(x), axis=1)))
-        raise ValueError(f"positions contain NaN or infinite values (first at sample {bad})")
-    big = float(np.max(np.abs(x)))
-    if big > MAX_ABS_COORD_M:
-        raise ValueError(f"positions are implausibly large (|coordinate| = {big:.3g} m > {MAX_ABS_COORD_M:g} m)")
-    c = x - x.mean(axis=0)
-    sv = np.linalg.svd(c, compute_uv=False)
-    if sv[0] < 1e-6 * math.sqrt(len(x)):
-        raise ValueError("the positions are all (nearly) the same point: there is no motion to fit")
-    if sv[1] < 1e-6 * sv[0]:
-        raise ValueError("the positions are collinear: a straight line is not an orbit")
-    return t.copy(), x.copy()
+@dataclass(frozen=True)
+class _Robust:
+    """The robust pass, decided on the first plain solve: its loss scale (m), or ``None`` for
+    no robust pass. One scale for every start, so their costs compare."""
+
+    f_scale: float | None
 
 
-# -- model --------------------------------------------------------------------------------------
-def _local(shape: Shape, cone_model: str, d: int, shape_x: np.ndarray, phase: float,
-           s: np.ndarray) -> np.ndarray:
-    if shape is Shape.CYLINDER:
-        return cylinder_local(shape_x[0], shape_x[1], phase, d, s)
-    if shape is Shape.CONE:
-        return cone_local(shape_x[0], shape_x[1], shape_x[2], cone_model, phase, d, s)
-    a, b = abs(shape_x[0]) + 1e-9, abs(shape_x[1]) + 1e-9
-    rc = min(max(shape_x[2], 0.0), 1.0) * min(a, b)
-    return box_local(a, b, rc, shape_x[3], phase, d, s)
+# -- the stages ---------------------------------------------------------------------------------
+def _prepare(t: np.ndarray, positions: np.ndarray, max_points: int) -> _Motion:
+    """Check the motion; thin it to about ``max_points`` samples evenly spaced along the path
+    (the geometry is as well constrained and every evaluation cheaper)."""
+    t_all, x_all = check_motion(t, positions)
+    origin = x_all.mean(axis=0)
+    keep = subsample_by_arc_length(x_all, max_points)
+    t, x = t_all[keep], x_all[keep]
+    return _Motion(t_all=t_all, x_all=x_all, origin=origin, t=t, xc=x - origin, tau=t - t[-1])
 
 
-def _local_jac(shape: Shape, cone_model: str, d: int, sx: np.ndarray, phase: float,
-               omega: float, tau: np.ndarray, parts: tuple | None = None
-               ) -> tuple[np.ndarray, np.ndarray]:
-    """Local points (n, 3) and their derivatives (n, 3, 2 + len(sx)) by (phase, rate, *sx);
-    ``parts``: a box's :func:`rounded_rectangle_parts` at these arguments, if known."""
-    s = omega * tau
-    n = len(s)
-    if shape is Shape.BOX:
-        # Filled as (coordinate, parameter, sample) and returned as its (n, 3, nl) view:
-        # contiguous rows here and in _Model.jac's product with the rotation.
-        out3 = np.zeros((3, 2 + len(sx), n))
-        a, b = abs(sx[0]) + 1e-9, abs(sx[1]) + 1e-9
-        frac = min(max(sx[2], 0.0), 1.0)
-        rc = frac * min(a, b)
-        xy, dxy = rounded_rectangle_jac(a, b, rc, phase + d * s, parts)
-        dt = dxy.transpose(2, 1, 0)  # (4, 2, n) by (u, a, b, rc), coordinate
-        loc = np.concatenate([xy, (sx[3] * s)[:, None]], axis=-1)
-        out3[:2, 0] = dt[0]
-        out3[:2, 1] = d * dt[0] * tau
-        out3[2, 1] = sx[3] * tau
-        # rc = frac * min(a, b): it follows the smaller half size, and frac inside [0, 1].
-        sa, sb = (1.0 if sx[0] >= 0 else -1.0), (1.0 if sx[1] >= 0 else -1.0)
-        out3[:2, 2] = sa * (dt[1] + (frac * dt[3] if a < b else 0.0))
-        out3[:2, 3] = sb * (dt[2] + (frac * dt[3] if a >= b else 0.0))
-        if 0.0 < sx[2] < 1.0:
-            out3[:2, 4] = min(a, b) * dt[3]
-        out3[2, 5] = s
-        return loc, out3.transpose(2, 0, 1)
-    out = np.zeros((n, 3, 2 + len(sx)))
-    r, p = sx[0], sx[1]
-    th = phase + d * s
-    c, sn = np.cos(th), np.sin(th)
-    if shape is Shape.CYLINDER:
-        rho, drho_dr, drho_ds = np.full(n, r), np.ones(n), np.zeros(n)
-    elif cone_model == "exponential":
-        e = np.exp(-sx[2] * s)
-        rho = r * e
-        drho_dr, drho_ds, drho_dk = e, -sx[2] * rho, -s * rho
-    else:  # r + c p s
-        rho = r + sx[2] * p * s
-        drho_dr, drho_ds, drho_dk = np.ones(n), np.full(n, sx[2] * p), p * s
-    loc = np.stack([rho * c, rho * sn, p * s], axis=-1)
-    out[:, 0, 0], out[:, 1, 0] = -rho * sn, rho * c
-    out[:, 0, 1] = (drho_ds * c - rho * d * sn) * tau
-    out[:, 1, 1] = (drho_ds * sn + rho * d * c) * tau
-    out[:, 2, 1] = p * tau
-    out[:, 0, 2], out[:, 1, 2] = drho_dr * c, drho_dr * sn
-    out[:, 2, 3] = s
-    if shape is Shape.CONE and cone_model == "linear":  # the radius depends on the pitch too
-        out[:, 0, 3], out[:, 1, 3] = sx[2] * s * c, sx[2] * s * sn
-    if shape is Shape.CONE:
-        out[:, 0, 4], out[:, 1, 4] = drho_dk * c, drho_dk * sn
-    return loc, out
-
-
-_NEXT1, _NEXT2 = np.array([1, 2, 0]), np.array([2, 0, 1])  # cyclic successors of x, y, z
-
-
-class _Model:
-    """Model positions (n, 3) for a parameter vector, in the centred data frame."""
-
-    def __init__(self, shape: Shape, cone_model: str, guess: Guess, tau: np.ndarray) -> None:
-        self.shape, self.cone_model, self.tau = shape, cone_model, tau
-        self.r0, self.d = guess.rotation, guess.direction
-        self.nrot = len(_PREFIX[shape])
-        # Caches keyed by the bytes of the parameters they depend on: SciPy asks for the
-        # residuals and the Jacobian at one x, and the priors for the frame again.
-        self._frame_key = self._tr_key = self._parts_key = None
-        self._rot = self._tr = self._jr = self._parts = None
-
-    def with_tau(self, tau: np.ndarray) -> _Model:
-        """The same model (frame, direction) at other sample parameters ``tau`` (n,)."""
-        out = object.__new__(_Model)
-        out.__dict__.update(self.__dict__)
-        out.tau = tau
-        out._parts_key = None  # the box's cached curve belongs to the old tau
-        return out
-
-    def retimed(self, x: np.ndarray, xc: np.ndarray) -> np.ndarray:
-        """Sample parameters (n,) that put each sample level with its own angle about the
-        axis of ``x``: the fitted curve's point at the data point's polar angle.
-
-        A pilot's speed wanders, so time alone misplaces samples along the orbit and the
-        geometry bends to absorb that; this removes the along-track part of the residual.
-        """
-        k = self.nrot + 3
-        omega = float(x[k + 1])
-        if abs(omega) < 1e-9:
-            return self.tau
-        rot, tr = self.frame(x)
-        q = (xc - tr) @ rot
-        ang_d = np.arctan2(q[:, 1], q[:, 0])
-        if self.shape is Shape.BOX:  # in perimeter parameter; the model's is known exactly
-            sx = x[k + 2:]
-            a, b = abs(sx[0]) + 1e-9, abs(sx[1]) + 1e-9
-            rc = min(max(sx[2], 0.0), 1.0) * min(a, b)
-            ang_d = box_u_from_angle(a, b, rc, ang_d)
-            ang_m = x[k] + self.d * omega * self.tau
-        else:
-            loc = _local(self.shape, self.cone_model, self.d, x[k + 2:], x[k], omega * self.tau)
-            ang_m = np.arctan2(loc[:, 1], loc[:, 0])
-        delta = np.mod(ang_d - ang_m + math.pi, TWO_PI) - math.pi
-        return self.tau + self.d * delta / omega
-
-    def x0(self, g: Guess) -> np.ndarray:
-        c = self.r0.T @ g.translation
-        return np.concatenate([np.zeros(self.nrot), c, [g.phase0_rad, g.angular_rate_radps],
-                               g.shape_params])
-
-    def frame(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        nrot = self.nrot
-        key = x[: nrot].tobytes()
-        if self._frame_key != key:  # fun and jac come in pairs at one x
-            w = np.zeros(3)
-            w[: nrot] = x[: nrot]
-            self._frame_key, self._rot = key, self.r0 @ rotation_from_rotvec(w)
-            self._jr = None
-        key = x[nrot: nrot + 3].tobytes()
-        if self._tr_key != key:
-            self._tr_key, self._tr = key, self.r0 @ x[nrot: nrot + 3]
-        return self._rot, self._tr
-
-    def right_jacobian(self, x: np.ndarray) -> np.ndarray:
-        """:func:`~autocomplete3d.geometry.frames.right_jacobian` of the rotation part of
-        ``x`` (cached with the frame)."""
-        self.frame(x)
-        if self._jr is None:
-            w = np.zeros(3)
-            w[: self.nrot] = x[: self.nrot]
-            self._jr = right_jacobian(w)
-        return self._jr
-
-    def box_parts(self, x: np.ndarray) -> tuple:
-        """A box's :func:`rounded_rectangle_parts` at ``x`` (cached: fun, then jac, at one x)."""
-        k = self.nrot + 3
-        key = x[k:].tobytes()
-        if self._parts_key != key:
-            sx = x[k + 2:]
-            a, b = abs(sx[0]) + 1e-9, abs(sx[1]) + 1e-9
-            rc = min(max(sx[2], 0.0), 1.0) * min(a, b)
-            self._parts_key = key
-            self._parts = rounded_rectangle_parts(a, b, rc, x[k] + self.d * (x[k + 1] * self.tau))
-        return self._parts
-
-    def jac(self, x: np.ndarray) -> np.ndarray:
-        """Analytic Jacobian (3n, len(x)) of the flattened positions."""
-        k = self.nrot + 3
-        rot, _ = self.frame(x)
-        parts = self.box_parts(x) if self.shape is Shape.BOX else None
-        loc, dloc = _local_jac(self.shape, self.cone_model, self.d, x[k + 2:], x[k], x[k + 1],
-                               self.tau, parts)
-        n = len(loc)
-        jac = np.empty((n, 3, len(x)))
-        jr = self.right_jacobian(x)
-        # d(R L)/dw_j = R ((J_r e_j) x L) = (R J_r e_j) x (R L), all j at once.
-        ra = rot @ jr[:, : self.nrot]  # (3, nrot)
-        rl = loc @ rot.T
-        # All three components at once: (a x l)_i = a_{i+1} l_{i+2} - a_{i+2} l_{i+1}.
-        jac[:, :, : self.nrot] = (ra[_NEXT1][None] * rl[:, _NEXT2, None]
-                                  - ra[_NEXT2][None] * rl[:, _NEXT1, None])
-        jac[:, :, self.nrot: k] = self.r0
-        nl = dloc.shape[2]  # R @ dloc for every sample as one (3, 3) x (3, n * nl) product
-        dl = dloc.transpose(1, 2, 0)  # (3, nl, n): a view, if _local_jac filled it that way
-        if dl.flags.c_contiguous:  # (the product's columns in any order give the same values)
-            jac[:, :, k:] = (rot @ dl.reshape(3, nl * n)).reshape(3, nl, n).transpose(2, 0, 1)
-        else:
-            jac[:, :, k:] = (rot @ dloc.transpose(1, 0, 2).reshape(3, n * nl)).reshape(3, n, nl).transpose(1, 0, 2)
-        return jac.reshape(3 * n, len(x))
-
-    def positions(self, x: np.ndarray) -> np.ndarray:
-        k = self.nrot + 3
-        rot, tr = self.frame(x)
-        s = x[k + 1] * self.tau
-        if self.shape is Shape.BOX:
-            xy = rounded_rectangle(0.0, 0.0, 0.0, None, self.box_parts(x))
-            loc = np.concatenate([xy, (x[k + 5] * s)[:, None]], axis=-1)
-            return loc @ rot.T + tr
-        return _local(self.shape, self.cone_model, self.d, x[k + 2:], x[k], s) @ rot.T + tr
-
-
-def _params_from_x(model: _Model, x: np.ndarray, origin: np.ndarray, t_ref: float) -> HelixParams:
-    k = model.nrot + 3
-    rot, tr = model.frame(x)
-    phase, omega = float(x[k]), float(x[k + 1])
-    sp = [float(v) for v in x[k + 2:]]
-    d = model.d
-    if omega < 0:  # travelling the other way: reverse s
-        omega, d = -omega, -d
-        if model.shape is Shape.BOX:
-            sp[3] = -sp[3]
-        else:
-            sp[1] = -sp[1]
-            if model.shape is Shape.CONE and model.cone_model == "exponential":
-                sp[2] = -sp[2]
-    common = dict(shape=model.shape, rotation=rot, translation=tr + origin, direction=d,
-                  angular_rate_radps=omega, t_ref_s=t_ref)
-    if model.shape is Shape.BOX:
-        a, b = abs(sp[0]) + 1e-9, abs(sp[1]) + 1e-9
-        rc = min(max(sp[2], 0.0), 1.0) * min(a, b)
-        p = HelixParams(half_sizes_m=(a, b), corner_radius_m=rc, pitch_m_per_rad=sp[3],
-                        phase0_rad=float(np.mod(phase, TWO_PI)), **common)
-    else:
-        r = sp[0]
-        if r < 0:  # a negative radius is the opposite side of the axis
-            r, phase = -r, phase + math.pi
-            if model.shape is Shape.CONE and model.cone_model == "linear":
-                sp[2] = -sp[2]
-        extra = {}
-        if model.shape is Shape.CONE:
-            key = "radius_slope" if model.cone_model == "linear" else "taper_per_rad"
-            extra = {key: sp[2], "cone_model": model.cone_model}
-        p = HelixParams(radius_m=r, pitch_m_per_rad=sp[1], phase0_rad=float(np.mod(phase, TWO_PI)),
-                        **extra, **common)
-    return p.canonical()
-
-
-# -- uncertainty and reliability ---------------------------------------------------------------
-def param_std_from_jacobian(jac: np.ndarray, fun: np.ndarray, names: tuple[str, ...]) -> dict[str, float]:
-    """One-sigma parameter std ``sqrt(diag((J^T J)^+ sigma^2))``, sigma^2 = |fun|^2 / (m - n)."""
-    m, n = jac.shape
-    dof = max(m - n, 1)
-    sigma2 = float(fun @ fun) / dof
-    # Eigen-decomposition of the small (n, n) normal matrix: cheaper than an SVD of J.
-    lam, vec = np.linalg.eigh(jac.T @ jac)
-    tol = max(float(lam[-1]), 0.0) * max(m, n) * 1e-12
-    inv = np.where(lam > tol, 1.0 / np.maximum(lam, tol), 0.0)  # pseudo-inverse
-    with np.errstate(invalid="ignore"):
-        var = np.nan_to_num((vec**2) @ inv, nan=np.inf) * sigma2
-    with np.errstate(invalid="ignore"):
-        std = np.sqrt(np.where(np.isfinite(var), var, np.inf))
-    return {name: float(v) for name, v in zip(names, std, strict=True)}
-
-
-def _data_arc(params: HelixParams, positions: np.ndarray) -> float:
-    q = (positions - params.translation) @ params.rotation
-    return float(abs(np.unwrap(np.arctan2(q[:, 1], q[:, 0]))[[0, -1]] @ [-1, 1]))
-
-
-def assess(params: HelixParams, rmse: float, arc_rad: float, std: dict[str, float],
-           success: bool, config: ReliabilityConfig, completion_std_rel: float = math.nan) -> str:
-    """Reasons (``""`` if none) why a fit should not be trusted."""
-    reasons = []
-    size = params.size_m
-    if not success:
-        reasons.append("the least-squares solver did not converge")
-    if arc_rad < config.min_arc_rad:
-        reasons.append(f"the motion covers only {math.degrees(arc_rad):.0f} deg of the orbit "
-                       f"(need {math.degrees(config.min_arc_rad):.0f})")
-    if rmse > config.max_rmse_ratio * size:
-        reasons.append(f"the motion deviates from the fitted {params.shape.value} helix by "
-                       f"{rmse:.2f} m rms ({100 * rmse / size:.0f}% of its size)")
-    if not config.min_size_m <= size <= config.max_size_m:
-        reasons.append(f"the fitted size {size:.2f} m is implausible "
-                       f"(expected {config.min_size_m:g} to {config.max_size_m:g} m)")
-    if std.get("size_rel", 0.0) > config.max_size_rel_std:
-        reasons.append(f"the fitted size is uncertain ({100 * std['size_rel']:.0f}% std)")
-    if std.get("axis_rad", 0.0) > config.max_axis_std_rad:
-        reasons.append(f"the fitted axis is uncertain ({math.degrees(std['axis_rad']):.0f} deg std)")
-    if not completion_std_rel <= config.max_completion_std_rel and math.isfinite(completion_std_rel):
-        reasons.append(f"the completion is uncertain ({100 * completion_std_rel:.0f}% of the size, "
-                       f"one sigma; allowed {100 * config.max_completion_std_rel:.0f}%)")
-    return "; ".join(reasons)
-
-
-def _derived_std(shape: Shape, std: dict[str, float], params: HelixParams) -> dict[str, float]:
-    out = dict(std)
-    out["axis_rad"] = math.hypot(std["rot_x_rad"], std["rot_y_rad"])
-    if shape is Shape.BOX:
-        out["size_rel"] = math.hypot(std["half_size_a_m"], std["half_size_b_m"]) / (2 * params.size_m)
-    else:
-        out["size_rel"] = std["radius_m"] / params.radius_m
+def _starts_on(motion: _Motion, axes: list[tuple[str, np.ndarray]], shape: Shape,
+               cone_model: str, point: np.ndarray | None = None) -> list[_Start]:
+    """Starts of ``shape`` on these axes (through ``point`` if given, in the centred frame),
+    in the order of the axes and their guesses; an axis without a guess gives none."""
+    out = []
+    for src, axis in axes:
+        try:
+            guesses = guess_for_axis(motion.tau, motion.xc, axis, shape, cone_model, src, point)
+        except ValueError:
+            continue
+        for g in guesses:
+            m = HelixModel(shape, cone_model, g, motion.tau)
+            x0 = m.x0(g)
+            err = float(np.sqrt(np.mean(np.sum((m.positions(x0) - motion.xc) ** 2, axis=1))))
+            if math.isfinite(err):
+                out.append(_Start(err, m, x0))
     return out
 
 
-def finish(shape: Shape, params: HelixParams, x: np.ndarray, fun: np.ndarray, jac: np.ndarray,
-           positions: np.ndarray, cost: float, success: bool, message: str, nfev: int,
-           names: tuple[str, ...], method: str, loss: str, config: ReliabilityConfig,
-           fun_w: np.ndarray | None = None, completion_std_rel: float = math.nan) -> FitResult:
-    """Assemble a :class:`FitResult` (shared with the thesis baseline).
-
-    ``fun`` (3n,) are the plain residuals (model - data); ``jac`` and ``fun_w`` the Jacobian
-    and residuals the solver saw (robustly weighted, if so), used for ``param_std``.
-    """
-    res3 = fun.reshape(-1, 3)
-    dist = np.sqrt(np.sum(res3**2, axis=1))
-    rmse = float(np.sqrt(np.mean(dist**2)))
-    std = param_std_from_jacobian(jac, fun if fun_w is None else fun_w, names)
-    if shape is not None and "rot_x_rad" in std:
-        std = _derived_std(shape, std, params)
-    arc = _data_arc(params, positions)
-    reason = assess(params, rmse, arc, std, success, config, completion_std_rel)
-    return FitResult(params=params, x=np.asarray(x, dtype=float).copy(), cost=float(cost),
-                     rmse=rmse, success=bool(success), message=str(message), nfev=int(nfev),
-                     param_std=std, reliable=not reason, reason=reason, arc_rad=arc,
-                     residual_m=dist, method=method, loss=loss,
-                     completion_std_rel=float(completion_std_rel))
+def _starts(motion: _Motion, shape: Shape, cone_model: str, up: np.ndarray | None,
+            point_c: np.ndarray | None) -> list[_Start]:
+    """The starts, best initial error first; the known axis line's (``point_c``, along
+    ``up``) before them all: the prior's optimum is near it."""
+    starts = sorted(_starts_on(motion, axis_candidates(motion.tau, motion.xc), shape, cone_model),
+                    key=lambda e: e.err)
+    if point_c is not None:
+        starts = _starts_on(motion, [("known", up)], shape, cone_model, point_c) + starts
+    if not starts:
+        raise ValueError("no usable initial guess: the positions do not turn about any axis")
+    return starts
 
 
-def completion_spread(model: _Model, x: np.ndarray, jac: np.ndarray, fun_data: np.ndarray,
-                      corr: float, size_m: float, fixed: tuple[int, ...] = (),
-                      n_points: int = 48) -> float:
-    """One-sigma spread (fraction of ``size_m``) of the next revolution across its path.
-
-    The parameter covariance ``(J^T J)^+ sigma^2 corr`` (``jac`` the solver's, prior rows
-    included; ``corr`` the residuals' correlation length: a pilot's wander is not white) is
-    pushed through the model's Jacobian at travelled angles ``s`` in ``[0, 2 pi]`` (fixed ``s``:
-    the rate does not move the path), keeping the part across the path (along it the
-    completion is only early or late). Parameters ``fixed`` (held by a decision) have no
-    spread. The rms over the revolution, over ``size_m``.
-    """
-    k = model.nrot + 3
-    omega = float(x[k + 1])
-    if not (abs(omega) > 1e-9 and size_m > 0):
-        return math.inf
-    free = np.array([j for j in range(jac.shape[1]) if j not in fixed], dtype=int)  # sorted
-    jac = jac[:, free]
-    m, n = jac.shape
-    sigma2 = float(fun_data @ fun_data) / max(len(fun_data) - n, 1)
-    lam, vec = np.linalg.eigh(jac.T @ jac)
-    tol = max(float(lam[-1]), 0.0) * max(m, n) * 1e-12
-    inv = np.where(lam > tol, 1.0 / np.maximum(lam, tol), 0.0)
-    cov = (vec * inv) @ vec.T * (sigma2 * corr)
-    s = np.linspace(0.0, TWO_PI, n_points)
-    mf = model.with_tau(s / omega)
-    jf = mf.jac(x).reshape(n_points, 3, -1)
-    jf[:, :, k + 1] = 0.0
-    jf = jf[:, :, free]
-    pts = mf.positions(x)
-    tan = np.gradient(pts, axis=0)
-    tan /= np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-12)
-    jn = jf - tan[:, :, None] * np.einsum("ni,nij->nj", tan, jf)[:, None, :]  # across the path
-    var = np.einsum("nij,jk,nik->n", jn, cov, jn)
-    return float(math.sqrt(max(float(np.mean(var)), 0.0)) / size_m)
+def _robustness(problem: _Problem, r: OptimizeResult) -> _Robust:
+    """Whether a robust pass pays (some samples lie far out of the rest's spread, after the
+    plain solve ``r``) and its scale: the median sample distance."""
+    if problem.loss == "linear":
+        return _Robust(None)
+    d = np.linalg.norm(r.fun[: 3 * len(problem.xc)].reshape(-1, 3), axis=1)
+    if not np.percentile(d, 99) > OUTLIER_RATIO * np.median(d):
+        return _Robust(None)
+    return _Robust(max(float(np.median(d)), 1e-6 * (1.0 + float(np.ptp(problem.xc)))))
 
 
-# -- robust loss per point ---------------------------------------------------------------------
-def _loss_weight(loss: str, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``w2 = rho(z) / z`` and ``d w2 / dz`` for SciPy's loss functions ``rho``, stable at 0."""
-    if loss == "soft_l1":  # rho = 2 (sqrt(1 + z) - 1)
-        q = np.sqrt(1.0 + z)
-        return 2.0 / (1.0 + q), -1.0 / (q * (1.0 + q) ** 2)
-    if loss == "huber":  # rho = z (z <= 1), 2 sqrt(z) - 1
-        big = z > 1.0
-        rz = np.sqrt(np.where(big, z, 1.0))
-        zz = np.where(big, z, 1.0)
-        return np.where(big, (2.0 * rz - 1.0) / zz, 1.0), np.where(big, (1.0 - rz) / zz**2, 0.0)
-    if loss == "cauchy":  # rho = log(1 + z)
-        small = z < 1e-4
-        zs = np.where(small, 1.0, z)
-        w2 = np.where(small, 1.0 - z / 2.0 + z * z / 3.0, np.log1p(zs) / zs)
-        dw2 = np.where(small, -0.5 + 2.0 * z / 3.0, (zs / (1.0 + zs) - np.log1p(zs)) / zs**2)
-        return w2, dw2
-    small = z < 1e-4  # arctan: rho = arctan(z)
-    zs = np.where(small, 1.0, z)
-    w2 = np.where(small, 1.0 - z * z / 3.0, np.arctan(zs) / zs)
-    dw2 = np.where(small, -2.0 * z / 3.0, (zs / (1.0 + zs * zs) - np.arctan(zs)) / zs**2)
-    return w2, dw2
+def _solve(problem: _Problem, m: HelixModel, x0: np.ndarray, weights: PriorWeights,
+           robust: _Robust | None, hold: dict[int, float] | None = None,
+           hold_at: dict[int, float] | None = None, max_nfev: int | None = None
+           ) -> tuple[OptimizeResult, int, _Robust]:
+    """One solve from ``x0`` with the priors' rows (and ``hold``'s): plain, then robust if
+    ``robust`` says so (``None``: decide it on this solve). Returns the result, the
+    evaluations used and the robustness decided."""
+    xc = problem.xc
+    rows = prior_rows(m, weights, problem.up, problem.point_c, len(x0), hold, hold_at)
+    fun, jac = with_rows(lambda p: (m.positions(p) - xc).ravel(), m.jac, rows)
+    r = least_squares(fun, x0, jac=jac, max_nfev=max_nfev, **problem.solver)
+    ne = r.nfev
+    if robust is None:
+        robust = _robustness(problem, r)
+    if robust.f_scale is not None:
+        fun, jac = with_rows(*robust_residuals(m, xc, problem.loss, robust.f_scale), rows)
+        r = least_squares(fun, r.x, jac=jac, max_nfev=max_nfev, **problem.solver)
+        ne += r.nfev
+    return r, ne, robust
 
 
-def _robust_problem(model: _Model, xc: np.ndarray, loss: str, f_scale: float):
-    """Residuals and Jacobian whose squared norm is ``sum_i f^2 rho(d_i^2 / f^2)``.
-
-    ``d_i`` is the 3D distance of sample i from the model, so the loss acts on whole points
-    and the fit stays equivariant under rotations (SciPy's ``loss`` acts per coordinate).
-    Each residual vector ``e_i`` is scaled by ``w(d_i) = sqrt(rho(z) / z)``, ``z = d^2 / f^2``.
-    """
-    f2 = f_scale * f_scale
-
-    def parts(p):
-        e = model.positions(p) - xc
-        z = np.sum(e * e, axis=1) / f2
-        w2, dw2 = _loss_weight(loss, z)
-        return e, np.sqrt(w2), dw2
-
-    def fun(p):
-        e, w, _ = parts(p)
-        return (e * w[:, None]).ravel()
-
-    def jac(p):
-        e, w, dw2 = parts(p)
-        je = model.jac(p).reshape(len(e), 3, -1)
-        # d(w e) = w de + e (dw/dz)(dz/dd)(e . de)/d, with dw/dz = dw2 / (2 w), dz/dd = 2 d / f^2.
-        c = dw2 / (w * f2)
-        proj = np.einsum("ni,nik->nk", e, je)
-        out = je * w[:, None, None] + (c[:, None] * e)[:, :, None] * proj[:, None, :]
-        return out.reshape(3 * len(e), -1)
-
-    return fun, jac
+def _good_enough(problem: _Problem, shape: Shape, m: HelixModel, r: OptimizeResult) -> bool:
+    """Whether fit ``r`` converged with an rms across the path (re-timing removes the
+    along-track part) under :data:`GOOD_ACROSS_REL` of its size."""
+    pts = m.positions(r.x)
+    e = pts - problem.xc
+    tan = unit_tangents(pts)
+    e -= np.sum(e * tan, axis=1, keepdims=True) * tan
+    size = size_of(shape, r.x, m.nrot)
+    return bool(math.sqrt(float(np.sum(e * e)) / len(problem.xc))
+                < GOOD_ACROSS_REL * max(size, 1e-9) and r.success)
 
 
-def subsample_by_arc_length(positions: np.ndarray, max_points: int) -> np.ndarray:
-    """Indices (k,) of at most ``max_points`` samples evenly spaced along the path (n, 3),
-    first and last included; all indices when there are not more samples than that."""
-    n = len(positions)
-    if n <= max_points:
-        return np.arange(n)
-    seg = np.linalg.norm(np.diff(positions, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    idx = np.searchsorted(cum, np.linspace(0.0, cum[-1], max_points))
-    idx = np.unique(np.clip(idx, 0, n - 1))
-    idx[0], idx[-1] = 0, n - 1
-    return np.unique(idx)
-
-
-# -- evidence for drift-prone parameters --------------------------------------------------------
-def correlation_length(res: np.ndarray) -> float:
-    """Integrated autocorrelation length (samples, >= 1) of residual vectors (n, 3).
-
-    A pilot's errors wander slowly, so neighbouring residuals are not independent: the
-    Jacobian's standard errors shrink like ``1/sqrt(n)`` although the information grows only
-    like ``n / correlation_length``. Sums the autocorrelation up to its first negative lag.
-    """
-    r = res - res.mean(axis=0)
-    n = len(r)
-    f = np.fft.rfft(r, 2 * n, axis=0)
-    ac = np.fft.irfft(f.real**2 + f.imag**2, 2 * n, axis=0)[:n].sum(axis=1)
-    if not ac[0] > 0:
-        return 1.0
-    ac = ac / ac[0]
-    neg = np.flatnonzero(ac < 0)
-    k = int(neg[0]) if len(neg) else n
-    return float(min(max(1.0 + 2.0 * ac[1:k].sum(), 1.0), n))
-
-
-def _with_rows(fun, jac, extra: list):
-    """``fun``/``jac`` with the rows of each ``(f_rows, j_rows)`` in ``extra`` appended, in
-    order (one concatenation per call, however many priors)."""
-    if not extra:
-        return fun, jac
-
-    def f(p):
-        return np.concatenate([fun(p)] + [fr(p) for fr, _ in extra])
-
-    def j(p):
-        return np.vstack([jac(p)] + [jr(p) for _, jr in extra])
-
-    return f, j
-
-
-def _penalty_rows(rows: dict[int, float], nx: int, at: Mapping[int, float]):
-    """Rows ``w_j * (x_j - at_j)`` (and their Jacobian): hold ``x_j`` near ``at_j`` (0 where
-    ``at`` has no entry; weight ``w_j``)."""
-    idx = np.array(sorted(rows), dtype=int)
-    w = np.array([rows[j] for j in idx])
-    x0 = np.array([at.get(int(j), 0.0) for j in idx])
-    jp = np.zeros((len(idx), nx))
-    jp[np.arange(len(idx)), idx] = w
-    return (lambda p: w * (p[idx] - x0)), (lambda p: jp)
-
-
-def _size_of(shape: Shape, x: np.ndarray, nrot: int) -> float:
-    """Orbit size (m) of a raw parameter vector: radius, or a box's mean half size."""
-    j = nrot + 5  # first shape parameter: radius, or box half size a (then b)
-    return float(abs(x[j]) if shape is not Shape.BOX else 0.5 * (abs(x[j]) + abs(x[j + 1])))
-
-
-def _same_basin(m: _Model, x0: np.ndarray, rot: np.ndarray, origin: np.ndarray, size: float) -> bool:
+def _same_basin(m: HelixModel, x0: np.ndarray, rot: np.ndarray, origin: np.ndarray, size: float) -> bool:
     """Whether start ``x0`` of ``m`` is next to a fitted answer (frame ``rot``, helix origin
     ``origin``, ``size``): axis within 5 deg, axis line within 10 % of the size and, for a
     box, sides within 10 deg (modulo a quarter turn)."""
@@ -688,357 +270,149 @@ def _same_basin(m: _Model, x0: np.ndarray, rot: np.ndarray, origin: np.ndarray, 
     return True
 
 
-def _tilt_rows(m: _Model, up: np.ndarray, w: float):
-    """Rows ``w (I - up up^T) axis`` (``w sin(tilt)`` in norm) and their Jacobian."""
-    proj = np.eye(3) - np.outer(up, up)
-    nrot = m.nrot
-
-    def f(p):
-        rot, _ = m.frame(p)
-        return w * (proj @ rot[:, 2])
-
-    def j(p):
-        rot, _ = m.frame(p)
-        jr = m.right_jacobian(p)
-        rows = np.zeros((3, len(p)))
-        for k in range(nrot):  # d(R e_z)/dw_k = R ((J_r e_k) x e_z)
-            a = jr[:, k]
-            rows[:, k] = w * (proj @ (rot @ np.array([a[1], -a[0], 0.0])))
-        return rows
-
-    return f, j
-
-
-def _centre_rows(m: _Model, up: np.ndarray, point_c: np.ndarray, w: float):
-    """Rows ``w (I - up up^T) (origin - point_c)`` and their Jacobian: the offset, across the
-    known axis ``up``, of the helix origin (a point on the fitted axis, at the last sample's
-    height) from the known axis line through ``point_c`` (centred frame)."""
-    proj = np.eye(3) - np.outer(up, up)
-    nrot = m.nrot
-    jcols = w * (proj @ m.r0)  # origin = r0 @ x[nrot:nrot + 3]
-
-    def f(p):
-        _, tr = m.frame(p)
-        return w * (proj @ (tr - point_c))
-
-    def j(p):
-        rows = np.zeros((3, len(p)))
-        rows[:, nrot: nrot + 3] = jcols
-        return rows
-
-    return f, j
-
-
-def _aspect_rows(m: _Model, w: float):
-    """The row ``w (|a| - |b|)`` (a box's two half sizes) and its Jacobian."""
-    ja = m.nrot + 5
-
-    def f(p):
-        return [w * (abs(p[ja]) - abs(p[ja + 1]))]
-
-    def j(p):
-        row = np.zeros((1, len(p)))
-        row[0, ja] = w * (1.0 if p[ja] >= 0 else -1.0)
-        row[0, ja + 1] = -w * (1.0 if p[ja + 1] >= 0 else -1.0)
-        return row
-
-    return f, j
-
-
 # -- the fitter ---------------------------------------------------------------------------------
-def fit_helix(
-    t: np.ndarray,
-    positions: np.ndarray,
-    shape: Shape | str,
-    *,
-    method: str = "lm",
-    loss: str = "soft_l1",
-    cone_model: str = DEFAULT_CONE_MODEL,
-    n_starts: int = 3,
-    config: ReliabilityConfig | None = None,
-    retime: int = 1,
-    evidence: float = 2.0,
-    up: np.ndarray | None = (0.0, 0.0, 1.0),
-    max_points: int = 300,
-    tilt_prior_rad: float | None = TILT_PRIOR_RAD,
-    cone_slope_prior: float = CONE_SLOPE_PRIOR,
-    cone_slope_evidence: float = CONE_SLOPE_EVIDENCE,
-    axis_point: np.ndarray | None = None,
-    axis_point_sigma_m: float | None = None,
-) -> FitResult:
-    """Fit a partial motion to a placed helix of kind ``shape``.
-
-    Parameters
-    ----------
-    t : (n,) s, strictly increasing.  positions : (n, 3) m, world frame.
-    shape : ``"cylinder"``, ``"cone"`` or ``"box"``.
-    method : ``"trf"``, ``"lm"`` or ``"dogbox"`` (SciPy ``least_squares``).
-    loss : ``"linear"``, ``"soft_l1"``, ``"huber"``, ``"cauchy"`` or ``"arctan"``, SciPy's
-        functions applied to each sample's 3D distance (not per coordinate), with the scale
-        set to the median distance after a first plain pass.
-    cone_model : ``"linear"`` or ``"exponential"`` cone radius.
-    n_starts : at most this many starts are optimised (best initial error first); later ones
-        only run while the fit so far looks poor (rmse > 5 % of the size).
-    tilt_prior_rad : one-sigma Gaussian prior (rad) on the axis's tilt from ``up`` (objects
-        stand on the ground; over a partial turn a tilted axis and a climb look alike), its
-        weight set against the pilot's wander; ``None`` (or ``up=None``) for no prior.
-    cone_slope_prior : world ``dr/dz`` (m/m) a linear cone's slope is held at when the data
-        do not show one (:data:`CONE_SLOPE_PRIOR`); 0 holds it at a cylinder's constant radius,
-        as a test of cone against cylinder wants. Needs ``up``.
-    cone_slope_evidence : standard errors by which a cone's slope must stand out to be kept
-        instead of held at a non-zero ``cone_slope_prior`` (:data:`CONE_SLOPE_EVIDENCE`);
-        with a prior of 0 the slope takes the climb's test (``evidence``).
-    axis_point, axis_point_sigma_m : a point (3,) m, world frame, on a known axis line along
-        ``up`` (the circled object's, from a scene), and the one-sigma Gaussian prior (m) on the
-        fitted axis line's offset from it, across ``up``, at the last sample's height (a pilot
-        circles the object, so the orbit's axis passes through it); weighted against the
-        pilot's wander like the tilt prior. Both or neither; needs ``up``.
-    """
-    sh = parse_shape(shape)
-    if method not in ("trf", "lm", "dogbox"):
-        raise ValueError(f"method must be 'trf', 'lm' or 'dogbox', got {method!r}")
-    if loss not in ("linear", "soft_l1", "huber", "cauchy", "arctan"):
-        raise ValueError(f"unknown loss {loss!r}")
-    if cone_model not in ("linear", "exponential"):
-        raise ValueError(f"cone_model must be 'linear' or 'exponential', got {cone_model!r}")
-    if int(n_starts) < 1:
-        raise ValueError(f"n_starts must be >= 1, got {n_starts!r}")
-    if not (math.isfinite(cone_slope_evidence) and cone_slope_evidence >= 0):
-        raise ValueError(f"cone_slope_evidence must be finite and >= 0, got {cone_slope_evidence!r}")
-    if not (math.isfinite(cone_slope_prior) and abs(cone_slope_prior) <= MAX_CONE_SLOPE):
-        raise ValueError(f"cone_slope_prior must be finite and within +-{MAX_CONE_SLOPE}, "
-                         f"got {cone_slope_prior!r}")
-    config = config or ReliabilityConfig()
-    if up is not None:
-        up = np.asarray(up, dtype=float)
-        if up.shape != (3,) or not np.all(np.isfinite(up)) or not np.linalg.norm(up) > 0:
-            raise ValueError(f"up must be a non-zero finite (3,) vector or None, got {up!r}")
-        up = up / np.linalg.norm(up)
-    if tilt_prior_rad is not None and not (math.isfinite(tilt_prior_rad) and tilt_prior_rad > 0):
-        raise ValueError(f"tilt_prior_rad must be a positive angle or None, got {tilt_prior_rad!r}")
-    if int(max_points) < MIN_POINTS:
-        raise ValueError(f"max_points must be >= {MIN_POINTS}, got {max_points!r}")
-    if (axis_point is None) != (axis_point_sigma_m is None):
-        raise ValueError("axis_point and axis_point_sigma_m go together: give both or neither")
-    if axis_point is not None:
-        try:
-            axis_point = np.asarray(axis_point, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"axis_point must be a finite (3,) point in m, got {axis_point!r}") from None
-        if axis_point.shape != (3,) or not np.all(np.isfinite(axis_point)):
-            raise ValueError(f"axis_point must be a finite (3,) point in m, got {axis_point!r}")
-        if up is None:
-            raise ValueError("axis_point needs up: the known axis line runs along it")
-        sig = axis_point_sigma_m
-        if isinstance(sig, bool) or not (isinstance(sig, int | float | np.floating | np.integer)
-                                         and math.isfinite(sig) and sig > 0):
-            raise ValueError(f"axis_point_sigma_m must be a positive length in m, got {sig!r}")
-    t_all, x_all = check_motion(t, positions)
-    origin = x_all.mean(axis=0)
-    # Long motions are thinned to ~max_points samples evenly spaced along the path: the
-    # geometry is as well constrained and every residual evaluation is cheaper.
-    keep = subsample_by_arc_length(x_all, int(max_points))
-    t, x = t_all[keep], x_all[keep]
-    xc = x - origin
-    tau = t - t[-1]
-    names = parameter_names(sh, cone_model)
-    # trf's exact solver takes an SVD of the (3n, m) Jacobian every step, which multi-threaded
-    # BLAS makes slow on a busy machine; lsmr needs only products with it.
-    tr_solver = "lsmr" if method != "lm" else None
-    tol = FIT_TOL  # cm accuracy on orbits of metres: tighter only costs evaluations
-
-    def starts_for(axes: list[tuple[str, np.ndarray]], kind: Shape, point: np.ndarray | None = None
-                   ) -> list[tuple[float, _Model, np.ndarray]]:
-        """Starts (initial rms error, model, x0) of ``kind`` on these axes (through ``point``
-        if given, in the centred frame), in the order of the axes and their guesses."""
-        out = []
-        for src, axis in axes:
-            try:
-                guesses = guess_for_axis(tau, xc, axis, kind, cone_model, src, point)
-            except ValueError:
-                continue
-            for g in guesses:
-                m = _Model(kind, cone_model, g, tau)
-                x0 = m.x0(g)
-                err = float(np.sqrt(np.mean(np.sum((m.positions(x0) - xc) ** 2, axis=1))))
-                if math.isfinite(err):
-                    out.append((err, m, x0))
-        return out
-
-    starts = sorted(starts_for(axis_candidates(tau, xc), sh), key=lambda e: e[0])  # best first
-    if axis_point is not None:  # the known axis line's start first: the prior's optimum is near it
-        starts = starts_for([("known", up)], sh, axis_point - origin) + starts
-    if not starts:
-        raise ValueError("no usable initial guess: the positions do not turn about any axis")
-
-    best = None
-    nfev = 0
-    f_scale = None
-    kw = dict(method=method, x_scale="jac", tr_solver=tr_solver, ftol=tol, xtol=tol, gtol=tol)
-
-    robust: bool | None = None  # decided once, on the first plain pass
-
-    tilt_w = 0.0  # weight of the tilt prior rows, set after the first fit
-    # The known axis line's weight: until the first fit says how much the pilot wanders, the
-    # best start's rms error stands in for it, so the starts are solved (and ranked) with the
-    # prior rather than settling first in a basin off the object.
-    centre_w = 0.0 if axis_point is None else min(e[0] for e in starts) / float(axis_point_sigma_m)
-    # The aspect prior's weight, sigma / (prior sigma ASPECT_PRIOR_REL * size): in the first
-    # solves a hundredth of the best start's error for sigma, enough to pin a flat direction
-    # without pulling the answer (the start's error is far above the fit's); then the fit's.
-    aspect_w = 0.0
-    if sh is Shape.BOX:
-        err0, m0, x00 = starts[0]
-        aspect_w = 0.01 * err0 / (ASPECT_PRIOR_REL * max(_size_of(sh, x00, m0.nrot), 1e-6))
-
-    def extras(m: _Model, fun, jac, hold, nx):
-        rows = []  # after the data: held parameters, the aspect's row, the tilt's 3, the centre's 3
-        if hold:
-            rows.append(_penalty_rows(hold, nx, hold_at))
-        if aspect_w > 0:
-            rows.append(_aspect_rows(m, aspect_w))
-        if tilt_w > 0:
-            rows.append(_tilt_rows(m, up, tilt_w))
-        if centre_w > 0:
-            rows.append(_centre_rows(m, up, axis_point - origin, centre_w))
-        return _with_rows(fun, jac, rows)
-
-    def solve(m: _Model, x0: np.ndarray, hold: dict[int, float] | None = None,
-              max_nfev: int | None = None):
-        nonlocal f_scale, robust
-        fun, jac = (lambda p: (m.positions(p) - xc).ravel()), m.jac
-        fun, jac = extras(m, fun, jac, hold, len(x0))
-        r = least_squares(fun, x0, jac=jac, max_nfev=max_nfev, **kw)
-        ne = r.nfev
-        if robust is None and loss != "linear":
-            # The robust pass only pays when some samples lie far out of the rest's spread.
-            d = np.linalg.norm(r.fun[: 3 * len(xc)].reshape(-1, 3), axis=1)
-            robust = bool(np.percentile(d, 99) > OUTLIER_RATIO * np.median(d))
-        if robust:
-            if f_scale is None:  # one scale for every start, so their costs compare
-                d = np.linalg.norm(r.fun[: 3 * len(xc)].reshape(-1, 3), axis=1)
-                f_scale = max(float(np.median(d)), 1e-6 * (1.0 + float(np.ptp(xc))))
-            fun, jac = _robust_problem(m, xc, loss, f_scale)
-            fun, jac = extras(m, fun, jac, hold, len(x0))
-            r = least_squares(fun, r.x, jac=jac, max_nfev=max_nfev, **kw)
-            ne += r.nfev
-        return r, ne
-
-    hold_at: dict[int, float] = {}  # where held parameters are held (0 if not listed)
+def _search(problem: _Problem, shape: Shape, starts: list[_Start], n_starts: int,
+            weights: PriorWeights) -> tuple[HelixModel, OptimizeResult, int, _Robust]:
+    """Solve up to ``n_starts`` starts, best first, and keep the lowest cost; a start next to
+    a solved fit's answer is skipped (it would only find it again), and the search stops
+    once a fit is good enough. Later starts are probes with a budget (:data:`PROBE_NFEV`):
+    they only have to show a better basin, which the next stage refines."""
+    best: tuple[float, HelixModel, OptimizeResult] | None = None
+    nfev, tried = 0, 0
+    robust: _Robust | None = None
     solved: list[tuple[np.ndarray, np.ndarray, float]] = []  # frame, origin, size of each fit
-    tried = 0
-    for _, m, x0 in starts:
-        if tried >= int(n_starts):
+    for start in starts:
+        if tried >= n_starts:
             break
+        m, x0 = start.model, start.x0
         if any(_same_basin(m, x0, *sol) for sol in solved):
-            continue  # a start next to a solved fit's answer would only find it again
-        # Later starts are probes with a budget: they only have to show a better basin (the
-        # best is refined to convergence by the re-timed solve).
-        r, ne = solve(m, x0, max_nfev=None if tried == 0 else PROBE_NFEV)
+            continue
+        r, ne, robust = _solve(problem, m, x0, weights, robust,
+                               max_nfev=None if tried == 0 else PROBE_NFEV)
         tried += 1
         nfev += ne
         cost = float(r.fun @ r.fun)
         if best is None or cost < best[0]:
             best = (cost, m, r)
         rot, tr = m.frame(r.x)
-        solved.append((rot, tr, _size_of(sh, r.x, m.nrot)))
-        # Good enough to stop: across the path (re-timing removes the along-track part).
-        pts = best[1].positions(best[2].x)
-        e = pts - xc
-        tan = np.gradient(pts, axis=0)
-        tan /= np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-12)
-        e -= np.sum(e * tan, axis=1, keepdims=True) * tan
-        size = _size_of(sh, best[2].x, best[1].nrot)
-        if math.sqrt(float(np.sum(e * e)) / len(t)) < 0.05 * max(size, 1e-9) and best[2].success:
+        solved.append((rot, tr, size_of(shape, r.x, m.nrot)))
+        if _good_enough(problem, shape, best[1], best[2]):
             break
-    _, m, r = best
-    n3 = 3 * len(xc)
-    # Posterior weights of the priors: the data's cost counts each correlated stretch of the
-    # pilot's wander once, so a prior row is sigma * sqrt(correlation length) / prior sigma.
-    res = r.fun[:n3].reshape(-1, 3)
-    wander = math.sqrt(float(np.sum(res * res)) / max(n3 - len(r.x), 1) * correlation_length(res))
-    if tilt_prior_rad is not None and up is not None:
-        tilt_w = wander / float(tilt_prior_rad)
-    if aspect_w > 0:
-        aspect_w = wander / (ASPECT_PRIOR_REL * max(_size_of(sh, r.x, m.nrot), 1e-6))
-    if axis_point is not None:
-        centre_w = wander / float(axis_point_sigma_m)
-    if int(retime) < 1 and (tilt_w > 0 or centre_w > 0 or not r.success):  # priors, or a probe's budget
-        r, ne = solve(m, r.x)
+    assert best is not None and robust is not None  # the first start is always solved
+    return best[1], best[2], nfev, robust
+
+
+def _refine(problem: _Problem, m: HelixModel, r: OptimizeResult, weights: PriorWeights,
+            robust: _Robust, retime: int) -> tuple[HelixModel, OptimizeResult, int]:
+    """Solve again with the posterior weights: ``retime`` times with sample parameters from
+    the geometry, not the clock (:meth:`HelixModel.retimed`), or once without re-timing if
+    a prior is on or the search stopped on a probe's budget."""
+    nfev = 0
+    if retime < 1 and (weights.tilt > 0 or weights.centre > 0 or not r.success):
+        r, ne, _ = _solve(problem, m, r.x, weights, robust)
         nfev += ne
-    for _ in range(int(retime)):  # sample parameters from the geometry, not the clock
-        m = m.with_tau(m.retimed(r.x, xc))
-        r, ne = solve(m, r.x)
+    for _ in range(retime):
+        m = m.with_tau(m.retimed(r.x, problem.xc))
+        r, ne, _ = _solve(problem, m, r.x, weights, robust)
         nfev += ne
-    held: tuple[str, ...] = ()
-    res = corr = None
-    if evidence > 0:
-        # Drift mistaken for a climb or a taper: keep the pitch (and a cone's slope) only if
-        # it stands out of the pilot's wander, judged with the residuals' correlation length.
-        res = m.positions(r.x) - xc
-        corr = correlation_length(res)
-        # Posterior std: the Jacobian's rows include the tilt prior's, which tell a climb from
-        # a tilted axis (alike over a partial turn: a level orbit would look like a climb).
-        std = param_std_from_jacobian(r.jac, r.fun[:n3], names)
-        # A cone's pitch is kept: a level orbit round a cone is a cylinder's motion (a circle),
-        # so the cone class itself says the pilot climbs or descends.
-        cand = ([] if sh is Shape.CONE else ["pitch_m_per_rad"]) + (
-            ["radius_slope"] if "radius_slope" in names else [])
-        hold = {}
-        # A held cone slope goes to a non-zero prior (a typical cone's), not to 0.
-        to_prior = up is not None and cone_slope_prior != 0.0
-        for name in cand:
-            j = names.index(name)
-            se = std[name] * math.sqrt(corr)
-            widening_up = False
-            if name == "radius_slope" and up is not None:
-                rot, _ = m.frame(r.x)
-                k = m.nrot + 5
-                widening_up = r.x[j] * np.sign(r.x[k]) * float(rot[:, 2] @ up) > 0
-            # A slope beyond MAX_CONE_SLOPE is a near-zero pitch's radius drift (r + k p s
-            # with p -> 0 sends k to infinity), not a cone anyone flies round.
-            steep = name == "radius_slope" and abs(r.x[j]) > MAX_CONE_SLOPE
-            need = cone_slope_evidence if name == "radius_slope" and to_prior else evidence
-            if widening_up or steep or not abs(r.x[j]) > need * se:
-                hold[j] = 1e3 * math.sqrt(max(float(r.fun @ r.fun), 1e-12) / max(abs(r.x[j]), 1e-6) ** 2
-                                          + 1.0)
-                held += (name,)
-        if hold:
-            if "radius_slope" in held and to_prior:
-                # A held cone slope takes the typical cone's, not a cylinder's 0 (the label
-                # says the radius changes with height). The climb is held where the data put
-                # it: with the slope fixed the radius trend would otherwise drag it.
-                j, jp = names.index("radius_slope"), names.index("pitch_m_per_rad")
-                rot, _ = m.frame(r.x)
-                hold_at[j] = cone_slope_prior * float(np.sign(r.x[m.nrot + 5])
-                                                      * np.sign(rot[:, 2] @ up))
-                hold[jp], hold_at[jp] = hold[j], float(r.x[jp])
-            x1 = r.x.copy()
-            x1[list(hold)] = [hold_at.get(j, 0.0) for j in hold]
-            r, ne = solve(m, x1, hold)
-            nfev += ne
-            r.x[list(hold)] = [hold_at.get(j, 0.0) for j in hold]
-    params = _params_from_x(m, r.x, origin, float(t[-1]))
-    xc_all = x_all - origin
-    m_all = m.with_tau(t_all - t_all[-1])
-    if int(retime) > 0:
+    return m, r, nfev
+
+
+def _hold_unseen(problem: _Problem, m: HelixModel, r: OptimizeResult, weights: PriorWeights,
+                 robust: _Robust, names: tuple[str, ...], opts: FitOptions
+                 ) -> tuple[OptimizeResult, int, tuple[str, ...]]:
+    """Drift mistaken for a climb or a taper: hold what does not stand out of the pilot's
+    wander (:func:`~autocomplete3d.geometry.priors.unseen_parameters`) and solve again.
+    Returns the result, the evaluations used and the names held."""
+    if not opts.evidence > 0:
+        return r, 0, ()
+    n3 = 3 * len(problem.xc)
+    corr = correlation_length(m.positions(r.x) - problem.xc)
+    # Posterior std: the Jacobian's rows include the tilt prior's, which tell a climb from
+    # a tilted axis (alike over a partial turn: a level orbit would look like a climb).
+    std = param_std_from_jacobian(r.jac, r.fun[:n3], names)
+    hold, hold_at, held = unseen_parameters(m, r.x, float(r.fun @ r.fun), names, std, corr,
+                                            problem.up, opts.evidence, opts.cone_slope_prior,
+                                            opts.cone_slope_evidence)
+    if not hold:
+        return r, 0, held
+    x1 = r.x.copy()
+    x1[list(hold)] = [hold_at.get(j, 0.0) for j in hold]
+    r, ne, _ = _solve(problem, m, x1, weights, robust, hold, hold_at)
+    r.x[list(hold)] = [hold_at.get(j, 0.0) for j in hold]
+    return r, ne, held
+
+
+def _result(motion: _Motion, shape: Shape, m: HelixModel, r: OptimizeResult,
+            weights: PriorWeights, names: tuple[str, ...], held: tuple[str, ...], nfev: int,
+            opts: FitOptions) -> FitResult:
+    """The :class:`FitResult`: residuals of every sample (re-timed like the fit), the
+    completion's spread from the data's and the priors' Jacobian rows (held parameters
+    fixed), and the assessment."""
+    params = params_from_x(m, r.x, motion.origin, float(motion.t[-1]))
+    xc_all = motion.x_all - motion.origin
+    m_all = m.with_tau(motion.t_all - motion.t_all[-1])
+    if opts.retime > 0:
         m_all = m_all.with_tau(m_all.retimed(r.x, xc_all))
     resid = (m_all.positions(r.x) - xc_all).ravel()
+    n3 = 3 * len(motion.xc)
     # Data rows and the priors' (the aspect's, the tilt's 3, then the centre's last 3); held
-    # parameters are fixed (their penalty rows come first after the data's).
-    n_prior = (3 if tilt_w > 0 else 0) + (1 if aspect_w > 0 else 0) + (3 if centre_w > 0 else 0)
+    # parameters' penalty rows come between them and are left out: those are fixed.
+    n_prior = weights.n_rows
     jac_post = np.vstack([r.jac[:n3], r.jac[len(r.fun) - n_prior:]]) if n_prior else r.jac[:n3]
-    res_w = r.fun[:n3].reshape(-1, 3)  # the solver's (weighted) residuals
-    if res is None or not np.array_equal(res_w, res):  # else the evidence test's, unchanged
-        corr = correlation_length(res_w)
+    corr = correlation_length(r.fun[:n3].reshape(-1, 3))  # of the solver's (weighted) residuals
     spread = completion_spread(m, r.x, jac_post, r.fun[:n3], corr, params.size_m,
                                fixed=tuple(names.index(h) for h in held))
-    return finish(sh, params, r.x, resid, r.jac[:n3], x_all, r.cost, r.success, r.message, nfev,
-                  names, method, loss, config, fun_w=r.fun[:n3], completion_std_rel=spread)
+    return finish(shape, params, r.x, resid, r.jac[:n3], motion.x_all, r.cost, r.success,
+                  r.message, nfev, names, opts.method, opts.loss, opts.config,
+                  fun_w=r.fun[:n3], completion_std_rel=spread)
+
+
+# -- the fitter ---------------------------------------------------------------------------------
+def fit_helix(t: np.ndarray, positions: np.ndarray, shape: Shape | str, *,
+              options: FitOptions | None = None, **keywords) -> FitResult:
+    """Fit a partial motion to a placed helix of kind ``shape``.
+
+    Parameters
+    ----------
+    t : (n,) s, strictly increasing.  positions : (n, 3) m, world frame.
+    shape : ``"cylinder"``, ``"cone"`` or ``"box"``.
+    options : how to fit (:class:`~autocomplete3d.geometry.options.FitOptions`; its defaults
+        if ``None``).
+    **keywords : fields of :class:`~autocomplete3d.geometry.options.FitOptions`, overriding
+        those of ``options`` (``fit_helix(t, x, "cone", loss="linear")``).
+    """
+    sh = parse_shape(shape)
+    if options is None:
+        opts = FitOptions(**keywords)
+    else:
+        opts = replace(options, **keywords) if keywords else options
+    motion = _prepare(t, positions, opts.max_points)
+    up = opts.up_vector
+    point_c = None if opts.axis_point is None else np.array(opts.axis_point) - motion.origin
+    names = parameter_names(sh, opts.cone_model)
+    starts = _starts(motion, sh, opts.cone_model, up, point_c)
+    # trf's exact solver takes an SVD of the (3n, m) Jacobian every step, which multi-threaded
+    # BLAS makes slow on a busy machine; lsmr needs only products with it.
+    solver = dict(method=opts.method, x_scale="jac", tr_solver="lsmr" if opts.method != "lm" else None,
+                  ftol=FIT_TOL, xtol=FIT_TOL, gtol=FIT_TOL)
+    problem = _Problem(xc=motion.xc, loss=opts.loss, up=up, point_c=point_c, solver=solver)
+    first = starts[0]
+    weights = initial_weights([s.err for s in starts], size_of(sh, first.x0, first.model.nrot),
+                              sh is Shape.BOX, opts.axis_point_sigma_m)
+    m, r, nfev, robust = _search(problem, sh, starts, opts.n_starts, weights)
+    # The priors against the pilot's wander: each correlated stretch of it counts once.
+    n3 = 3 * len(motion.xc)
+    weights = posterior_weights(weights, wander_sigma(r.fun[:n3].reshape(-1, 3), len(r.x)),
+                                size_of(sh, r.x, m.nrot), opts.tilt_sigma_rad,
+                                opts.axis_point_sigma_m)
+    m, r, ne = _refine(problem, m, r, weights, robust, opts.retime)
+    nfev += ne
+    r, ne, held = _hold_unseen(problem, m, r, weights, robust, names, opts)
+    nfev += ne
+    return _result(motion, sh, m, r, weights, names, held, nfev, opts)
 
 
 def fit_helix_thesis(t: np.ndarray, positions: np.ndarray, shape: Shape | str) -> FitResult:
     """The thesis's plain method (see :mod:`autocomplete3d.geometry.thesis`): the baseline."""
-    from autocomplete3d.geometry.thesis import fit_thesis
-
     return fit_thesis(t, positions, shape)
