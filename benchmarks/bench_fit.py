@@ -83,12 +83,12 @@ def _box_u_table(a, b, rc, angle):
 
 def _set_box_jacobian(kind: str) -> None:
     """Switch the fitter's box Jacobian: ``"analytic"`` (ours) or ``"fd"`` (the old way)."""
-    from autocomplete3d.geometry import fit as fit_mod
     from autocomplete3d.geometry import init as init_mod
+    from autocomplete3d.geometry import model as model_mod
 
     fd = kind == "fd"
-    fit_mod._local_jac = _box_jac_finite_difference if fd else _ANALYTIC_JAC
-    fit_mod.box_u_from_angle = _box_u_table if fd else _ANALYTIC_U
+    model_mod.local_jacobian = _box_jac_finite_difference if fd else _ANALYTIC_JAC
+    model_mod.box_u_from_angle = _box_u_table if fd else _ANALYTIC_U
     init_mod.box_u_from_angle = _box_u_table if fd else _ANALYTIC_U
 
 
