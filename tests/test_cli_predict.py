@@ -128,8 +128,8 @@ def test_results_are_the_streaming_recognisers(good_logs, tiny_model_dir):
 
 
 @pytest.mark.parametrize("workers", [1, 2])
-def test_chunks_keep_input_order_and_errors(monkeypatch, workers):
-    import autocomplete3d.cli as cli
+def test_chunks_keep_input_order_and_errors(workers):
+    from autocomplete3d.per_file import results_per_chunk
 
     def load(path: str) -> str:
         if path.startswith("bad"):
@@ -143,25 +143,23 @@ def test_chunks_keep_input_order_and_errors(monkeypatch, workers):
             raise ValueError("boom: cannot be classified")
         return [{"value": s.upper()} for s in items]
 
-    shown: list[dict] = []
-    monkeypatch.setattr(cli, "_print_result", lambda result, as_json, row: shown.append(result))
     files = ["a", "bad1", "b", "boom", "c", "bad2", "d"]
-    status = cli._per_chunk(files, load, handle_many, True, str, chunk=3, workers=workers)
-    assert status == 1
+    shown = list(results_per_chunk(files, load, handle_many, chunk=3, workers=workers))
     assert [r["file"] for r in shown] == files
     assert [r.get("value") for r in shown] == ["A", None, "B", None, "C", None, "D"]
     assert shown[3]["error"] == "boom: cannot be classified"
+    assert shown[1]["error"] == "bad1: unusable"
 
 
 @pytest.mark.parametrize("as_json", [True, False])
 def test_worker_processes_give_the_one_process_output(good_logs, tiny_model_dir, tmp_path, as_json):
     """Enough files for two workers, a bad one in the middle: the same bytes as one
     process (order, error line, status 1, the table header once)."""
-    from autocomplete3d.cli import _PREDICT_LEAST
+    from autocomplete3d.predict_logs import PREDICT_LEAST
 
     bad = tmp_path / "bad.csv"
     bad.write_text(BAD_FILES["non_numeric.csv"])
-    half = (good_logs * _PREDICT_LEAST)[:_PREDICT_LEAST]
+    half = (good_logs * PREDICT_LEAST)[:PREDICT_LEAST]
     files = [*half, str(bad), *half]
     fmt = ["--json"] if as_json else []
     args = ["predict", *fmt, "--model", str(tiny_model_dir), *files]

@@ -10,9 +10,10 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
 from autocomplete3d import __version__
+from autocomplete3d.predict_logs import PREDICT_LEAST
 
 
 def _add_dataset(sub: argparse._SubParsersAction) -> None:
@@ -116,109 +117,25 @@ def _cmd_fly(args: argparse.Namespace) -> int:
     return 0
 
 
-def _error_message(exc: Exception) -> str:
-    return " ".join(str(exc).split()) or exc.__class__.__name__
-
-
-def _print_result(result: dict, as_json: bool, format_row: Callable[[dict], str]) -> None:
+def _print_results(results: Iterable[dict], as_json: bool, format_row: Callable[[dict], str],
+                   header: str = "") -> int:
+    """Print each result as it comes (one JSON object per line, or a table row after
+    ``header``); 1 if any was an error, else 0."""
     import json
 
-    if as_json:
-        print(json.dumps(result), flush=True)
-    elif "error" in result:
-        print(f"{result['file']}: error: {result['error']}", flush=True)
-    else:
-        print(format_row(result), flush=True)
-
-
-def _per_file(
-    files: list[str],
-    handle: Callable[[str], dict],
-    as_json: bool,
-    format_row: Callable[[dict], str],
-    header: str = "",
-) -> int:
-    """Run ``handle(path) -> result dict`` on every file, in order, printing as it goes.
-
-    A file that cannot be used (``ValueError``, which includes ``LogError``) gives one
-    ``{"file", "error"}`` line (or table row) and the others are still processed; the exit
-    status is then 1.
-    """
     status = 0
     if header and not as_json:
         print(header)
-    for path in files:
-        try:
-            result = {"file": path, **handle(path)}
-        except ValueError as exc:
+    for result in results:
+        if "error" in result:
             status = 1
-            result = {"file": path, "error": _error_message(exc)}
-        _print_result(result, as_json, format_row)
+        if as_json:
+            print(json.dumps(result), flush=True)
+        elif "error" in result:
+            print(f"{result['file']}: error: {result['error']}", flush=True)
+        else:
+            print(format_row(result), flush=True)
     return status
-
-
-def _per_chunk(
-    files: list[str],
-    load: Callable[[str], object],
-    handle_many: Callable[[list], list[dict]],
-    as_json: bool,
-    format_row: Callable[[dict], str],
-    header: str = "",
-    chunk: int = 256,
-    workers: int = 1,
-    least: int = 1,
-) -> int:
-    """:func:`_per_file` for work that is cheaper in batches: :func:`_run_chunk` on chunks
-    of at most ``chunk`` files (in ``workers`` forked processes when there are several
-    chunks of at least ``least`` files: :func:`workers.split`), printing each chunk in
-    input order as soon as it and those before it are done."""
-    from functools import partial
-
-    from autocomplete3d.workers import map_in_order, split
-
-    status = 0
-    if header and not as_json:
-        print(header)
-    chunks = [files[a:b] for a, b in split(len(files), workers, most=chunk, least=least)]
-    for results in map_in_order(partial(_run_chunk, load, handle_many), chunks, workers):
-        for result in results:
-            status = 1 if "error" in result else status
-            _print_result(result, as_json, format_row)
-    return status
-
-
-def _run_chunk(
-    load: Callable[[str], object], handle_many: Callable[[list], list[dict]], paths: list[str]
-) -> list[dict]:
-    """The result of every file of a chunk, in order: ``load(path)`` each (a ``ValueError``
-    makes that file's error), ``handle_many(loaded) -> dicts`` once for all the others, and
-    if that raises ``ValueError``, once per file to find the culprit and still give the rest."""
-    loaded: list = []
-    results: list[dict | None] = []
-    for path in paths:
-        try:
-            loaded.append(load(path))
-            results.append(None)
-        except ValueError as exc:
-            results.append({"file": path, "error": _error_message(exc)})
-    try:
-        done = iter(handle_many(loaded) if loaded else [])
-    except ValueError:  # one of them: find it, and still give the others
-        done = iter(_one_by_one(loaded, handle_many))
-    return [
-        {"file": path, **next(done)} if result is None else result
-        for path, result in zip(paths, results, strict=True)
-    ]
-
-
-def _one_by_one(loaded: list, handle_many: Callable[[list], list[dict]]) -> list[dict]:
-    out = []
-    for item in loaded:
-        try:
-            out.extend(handle_many([item]))
-        except ValueError as exc:
-            out.append({"error": _error_message(exc)})
-    return out
 
 
 def _add_predict(sub: argparse._SubParsersAction) -> None:
@@ -243,13 +160,8 @@ def _add_predict(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--workers", type=_positive_int, default=None, metavar="N", help=(
         "processes to spread the files over (default: one per usable CPU, when there are "
-        f"at least {_PREDICT_LEAST} files per process; 1: all in this process)"))
+        f"at least {PREDICT_LEAST} files per process; 1: all in this process)"))
     p.set_defaults(func=_cmd_predict)
-
-
-#: Fewest files a ``predict`` worker process is given: a pool costs about 30 ms to start,
-#: and chunks of fewer files about 10 % more CPU per file (smaller batches of decisions).
-_PREDICT_LEAST = 8
 
 
 def _positive_int(text: str) -> int:
@@ -263,54 +175,10 @@ def _positive_int(text: str) -> int:
 
 
 def _cmd_predict(args: argparse.Namespace) -> int:
-    from autocomplete3d.logs import read_velocity_log
-    from autocomplete3d.recognise import (
-        RecogniserConfig,
-        change_points_of,
-        classify_whole,
-        default_classifier,
-        recognise_many,
-    )
-    from autocomplete3d.types import SHAPES
-    from autocomplete3d.workers import keep_heap, usable_cpus
+    from autocomplete3d.predict_logs import predict_files
 
-    keep_heap()  # fewer page faults from NumPy's temporaries (0.2-0.7 ms per file)
-    if args.model:
-        from autocomplete3d.classify.classifier import MotionClassifier
-
-        classifier = MotionClassifier.load(args.model)
-    else:
-        classifier = default_classifier()  # loaded once per process, not per file
-    config = RecogniserConfig(detector=args.detector)
-
-    def as_dict(probs) -> dict:
-        return {s.value: round(float(p), 6) for s, p in zip(SHAPES, probs, strict=True)}
-
-    def whole(log) -> dict:
-        probs = classify_whole(log.values, classifier, t=log.t, config=config)
-        return {
-            "label": SHAPES[int(probs.argmax())].value,
-            "probabilities": as_dict(probs),
-            "decided_at": len(log) - 1,
-            "change_points": list(change_points_of(log.t, log.values, config)),
-        }
-
-    def handle_many(logs: list) -> list[dict]:
-        if args.whole:
-            return [whole(log) for log in logs]
-        results = recognise_many([(log.t, log.values) for log in logs], classifier, config)
-        out = []
-        for log, result in zip(logs, results, strict=True):
-            probs = result.probabilities
-            if probs is None:
-                probs = classify_whole(log.values, classifier)
-            out.append({
-                "label": None if result.label is None else result.label.value,
-                "probabilities": as_dict(probs),
-                "decided_at": result.decided_at,
-                "change_points": list(result.change_points),
-            })
-        return out
+    results = predict_files(args.files, whole=args.whole, model=args.model,
+                            detector=args.detector, workers=args.workers)
 
     def row(r: dict) -> str:
         p = r["probabilities"]
@@ -324,11 +192,7 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         f"{'file':<40} {'label':<10} {'cylinder':>8} {'cone':>8} {'box':>8} {'decided':>8} "
         f"{'cps':>4}"
     )
-    workers = args.workers or usable_cpus()
-    return _per_chunk(
-        args.files, read_velocity_log, handle_many, args.json, row, header,
-        workers=workers, least=_PREDICT_LEAST,
-    )  # fmt: skip
+    return _print_results(results, args.json, row, header)
 
 
 def _add_complete(sub: argparse._SubParsersAction) -> None:
@@ -359,67 +223,25 @@ def _axis_vector(text: str):
 
 
 def _cmd_complete(args: argparse.Namespace) -> int:
-    from autocomplete3d.complete import complete_motion
-    from autocomplete3d.geometry.fit import KNOWN_AXIS_PRIOR_RAD
-    from autocomplete3d.logs import read_position_log
-    from autocomplete3d.types import parse_shape
+    from autocomplete3d.complete_logs import complete_files, json_fields
 
-    def handle(path: str) -> dict:
-        log = read_position_log(path)
-        if args.shape is not None:
-            shape = parse_shape(args.shape)
-        else:
-            try:
-                from autocomplete3d.recognise import label_from_positions
-            except ImportError:
-                label_from_positions = None
-            shape = label_from_positions(log.t, log.values) if label_from_positions else None
-            if shape is None:
-                raise ValueError("the motion type could not be recognised; pass --shape "
-                                 "cylinder|cone|box")
-            shape = parse_shape(shape)
-        opts = None if args.axis is None else dict(up=args.axis,
-                                                   tilt_prior_rad=KNOWN_AXIS_PRIOR_RAD)
-        c = complete_motion(log.t, log.values, shape, revolutions=args.revolutions,
-                            fit_options=opts)
-        p = c.fit.params
-        return {
-            "shape": shape.value,
-            "params": {k: round(v, 6) if isinstance(v, float) else v
-                       for k, v in p.shape_dict().items()},
-            "rotation": [[round(float(v), 9) for v in row] for row in p.rotation],
-            "translation": [round(float(v), 6) for v in p.translation],
-            "rmse": round(c.fit.rmse, 6),
-            "reliable": c.fit.reliable,
-            "completion": [[round(float(v), 4) for v in row] for row in c.positions],
-            "_reason": c.fit.reason,
-        }
+    results = complete_files(args.files, args.shape, revolutions=args.revolutions,
+                             axis=args.axis)
 
     def row(r: dict) -> str:
         path = r["file"]
         size = r["params"].get("radius_m", None)
         if size is None:
             size = 0.5 * (r["params"]["half_size_a_m"] + r["params"]["half_size_b_m"])
-        note = "yes" if r["reliable"] else f"no: {r['_reason']}"
+        note = "yes" if r["reliable"] else f"no: {r['reason']}"
         return (f"{path:<28} {r['shape']:<8} {size:8.2f} {r['params']['climb_per_rev_m']:9.2f} "
                 f"{r['rmse']:7.3f} {len(r['completion']):6d}  {note}")
 
-    def handle_safe(path: str) -> dict:
-        try:
-            return handle(path)
-        except ValueError:
-            raise
-        except Exception as exc:  # one line per file, never a traceback
-            raise ValueError(f"{exc.__class__.__name__}: {exc}") from None
-
-    def handle_json(path: str) -> dict:
-        r = handle_safe(path)
-        r.pop("_reason")
-        return r
-
     header = (f"{'file':<28} {'shape':<8} {'size_m':>8} {'climb_m':>9} {'rmse_m':>7} "
               f"{'points':>6}  reliable")
-    return _per_file(args.files, handle_json if args.json else handle_safe, args.json, row, header)
+    if args.json:
+        results = (json_fields(r) for r in results)
+    return _print_results(results, args.json, row, header)
 
 
 def _add_train(sub: argparse._SubParsersAction) -> None:
