@@ -8,6 +8,7 @@ so that ``autocomplete3d --help`` starts fast.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from collections.abc import Callable, Iterable
@@ -16,12 +17,69 @@ from autocomplete3d import __version__
 from autocomplete3d.predict_logs import PREDICT_LEAST
 
 
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Each option's help ends with its default, unless it has none to show (``None``, or a
+    flag's ``False``: the help says what happens without it)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.default is None or action.default is False:
+            return action.help
+        return super()._get_help_string(action)
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose help (and every subcommand's) shows the defaults."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+
+def _number(cast: Callable[[str], float], *, above: float | None = None,
+            at_least: float | None = None, below: float | None = None,
+            at_most: float | None = None, rule: str | None = None) -> Callable[[str], float]:
+    """An argparse ``type``: ``cast(text)``, finite and within the bounds given, else a usage
+    error naming the rule (``rule``, or one written from the bounds) and the text."""
+    kind = "an integer" if cast is int else "a number"
+    rules = [f"{op} {v:g}" for op, v in ((">", above), (">=", at_least), ("<", below),
+                                         ("<=", at_most)) if v is not None]
+    if rule is None:
+        rule = f"must be {kind}" + (f" {' and '.join(rules)}" if rules else "")
+        if cast is int and rules == [">= 1"]:
+            rule = "must be a positive integer"
+
+    def parse(text: str) -> float:
+        try:
+            value = cast(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{rule}, got {text!r}") from None
+        if not (math.isfinite(value) and (above is None or value > above)
+                and (at_least is None or value >= at_least)
+                and (below is None or value < below) and (at_most is None or value <= at_most)):
+            raise argparse.ArgumentTypeError(f"{rule}, got {text!r}")
+        return value
+
+    parse.__name__ = cast.__name__
+    return parse
+
+
+_POSITIVE_INT = _number(int, at_least=1)
+_NON_NEGATIVE_INT = _number(int, at_least=0)
+_POSITIVE = _number(float, above=0)
+_PORT = _number(int, at_least=1, at_most=65535)
+
+
 def _add_dataset(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("dataset", help="generate or inspect datasets of simulated flights")
+    p = sub.add_parser(
+        "dataset", help="generate datasets of simulated flights",
+        description="Datasets of simulated flights: 'dataset generate' writes one.")
     dsub = p.add_subparsers(dest="dataset_cmd", required=True)
-    g = dsub.add_parser("generate", help="generate simulated motions with their full truth")
-    g.add_argument("--n", type=int, required=True, help="number of motions")
-    g.add_argument("--seed", type=int, default=0)
+    g = dsub.add_parser(
+        "generate", help="generate simulated motions with their full truth",
+        description="Simulated pilots fly random primitives; each motion is written with its "
+                    "full truth (shape, pose, dimensions, direction, pilot).")
+    g.add_argument("--n", type=_POSITIVE_INT, required=True, help="number of motions")
+    g.add_argument("--seed", type=int, default=0, help="seed of everything generated")
     g.add_argument("--out", required=True, help="output directory")
     g.add_argument(
         "--balance",
@@ -29,10 +87,10 @@ def _add_dataset(sub: argparse._SubParsersAction) -> None:
         default="balanced",
         help="class balance: equal, or the thesis's 295 cylinder / 217 cone / 279 box",
     )
-    g.add_argument("--workers", type=int, default=1)
+    g.add_argument("--workers", type=_POSITIVE_INT, default=1, help="parallel processes")
     g.add_argument(
-        "--revolutions", type=float, nargs=2, metavar=("LOW", "HIGH"), default=(1.0, 1.25),
-        help="range of revolutions each motion covers (default 1 1.25)",
+        "--revolutions", type=_POSITIVE, nargs=2, metavar=("LOW", "HIGH"), default=(1.0, 1.25),
+        help="range of revolutions each motion covers",
     )
     g.set_defaults(func=_cmd_dataset_generate)
 
@@ -58,16 +116,20 @@ def _add_fly(sub: argparse._SubParsersAction) -> None:
             "to DIR as it happens, and reopening the page or restarting the server resumes "
             "at the next unfinished step. 'autocomplete3d study analyze DIR' builds the "
             "report."))
-    p.add_argument("--port", type=int, default=8765, help="port on 127.0.0.1")
+    p.add_argument("--port", type=_PORT, default=8765, help="port on 127.0.0.1")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
     p.add_argument("--seed", type=int, default=0, help="seed of the scene")
-    p.add_argument("--primitives", type=int, default=3, help="primitives in the scene")
-    p.add_argument("--sim-rate-hz", type=float, default=60.0, help="fixed simulation rate")
-    p.add_argument("--dead-zone", type=float, default=0.08, help="stick dead zone in [0, 0.5)")
-    p.add_argument("--max-speed-mps", type=float, default=None, help="speed at full stick")
-    p.add_argument("--max-climb-mps", type=float, default=None, help="climb at full stick")
-    p.add_argument("--max-yaw-rate-radps", type=float, default=None, help="yaw at full stick")
-    p.add_argument("--input-timeout-s", type=float, default=0.5, help="input loss -> hover")
+    p.add_argument("--primitives", type=_POSITIVE_INT, default=3, help="primitives in the scene")
+    p.add_argument("--sim-rate-hz", type=_POSITIVE, default=60.0, help="fixed simulation rate")
+    p.add_argument("--dead-zone", type=_number(float, at_least=0, below=0.5), default=0.08,
+                   help="stick dead zone in [0, 0.5)")
+    p.add_argument("--max-speed-mps", type=_POSITIVE, default=None,
+                   help="speed at full stick (default: the vehicle's)")
+    p.add_argument("--max-climb-mps", type=_POSITIVE, default=None,
+                   help="climb at full stick (default: the vehicle's)")
+    p.add_argument("--max-yaw-rate-radps", type=_POSITIVE, default=None,
+                   help="yaw at full stick (default: the vehicle's)")
+    p.add_argument("--input-timeout-s", type=_POSITIVE, default=0.5, help="input loss -> hover")
     p.add_argument("--record-dir", default="recordings", help="dataset directory of recordings")
     p.add_argument("--pilot", default="ui-pilot", help="pilot id written with recordings")
     p.add_argument("--model", default=None, metavar="MODEL",
@@ -82,8 +144,8 @@ def _add_fly(sub: argparse._SubParsersAction) -> None:
                    help="seed of a new study's plans (default 0; an existing study keeps its "
                         "own)")
     g.add_argument("--study-revolutions", type=float, default=1.0, metavar="F",
-                   help="fraction of the revolution to cover before a flight ends (default 1, "
-                        "the study's rule; smaller only to rehearse or test)")
+                   help="fraction of the revolution to cover before a flight ends (1 is the "
+                        "study's rule; smaller only to rehearse or test)")
     p.set_defaults(func=_cmd_fly)
 
 
@@ -91,8 +153,6 @@ def _cmd_fly(args: argparse.Namespace) -> int:
     from autocomplete3d.ui.server import serve
     from autocomplete3d.ui.session import FlySession, InputConfig, SessionConfig
 
-    if not 0 < args.port < 65536:
-        raise ValueError(f"--port must be in 1..65535; got {args.port}")
     config = SessionConfig(
         seed=args.seed, n_primitives=args.primitives, sim_rate_hz=args.sim_rate_hz,
         record_dir=args.record_dir, pilot_id=args.pilot, model=args.model,
@@ -149,29 +209,20 @@ def _add_predict(sub: argparse._SubParsersAction) -> None:
             "classified at once."
         ),
     )
-    p.add_argument("files", nargs="+", metavar="FILE")
+    p.add_argument("files", nargs="+", metavar="FILE", help="velocity logs (CSV t,vx,vy,vz)")
     p.add_argument("--json", action="store_true", help="one JSON object per file, per line")
     p.add_argument("--whole", action="store_true", help=(
         "classify each entire motion at once (with the model's geometric evidence, if it has "
         "any: three helix fits per file)"))
-    p.add_argument("--model", default=None, help="model directory (default: the shipped model)")
+    p.add_argument("--model", default=None,
+                   help="classifier directory (autocomplete3d train); default: the shipped one")
     p.add_argument(
         "--detector", default="turn", choices=["turn", "thesis"], help="change-point detector"
     )
-    p.add_argument("--workers", type=_positive_int, default=None, metavar="N", help=(
+    p.add_argument("--workers", type=_POSITIVE_INT, default=None, metavar="N", help=(
         "processes to spread the files over (default: one per usable CPU, when there are "
         f"at least {PREDICT_LEAST} files per process; 1: all in this process)"))
     p.set_defaults(func=_cmd_predict)
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return value
 
 
 def _cmd_predict(args: argparse.Namespace) -> int:
@@ -197,13 +248,17 @@ def _cmd_predict(args: argparse.Namespace) -> int:
 
 def _add_complete(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "complete", help="fit partial motions (position logs t,x,y,z) and complete their orbits"
-    )
+        "complete", help="fit partial motions (position logs t,x,y,z) and complete their orbits",
+        description=(
+            "Fit each position log's partial motion with a placed helix of its shape and "
+            "continue it from the last sample for --revolutions. 'reliable' says whether the "
+            "fit can be trusted; the table says why not."))
     p.add_argument("files", nargs="+", metavar="FILE", help="position logs (CSV t,x,y,z)")
     p.add_argument("--json", action="store_true", help="one JSON object per file, per line")
     p.add_argument("--shape", choices=["cylinder", "cone", "box"], default=None,
                    help="motion type (default: the recogniser's label)")
-    p.add_argument("--revolutions", type=float, default=1.0, help="revolutions to complete")
+    p.add_argument("--revolutions", type=_number(float, above=0, at_most=100), default=1.0,
+                   help="revolutions to complete")
     p.add_argument("--axis", type=_axis_vector, default=None, metavar="X,Y,Z", help=(
         "the circled object's axis, if known (e.g. 0,0,1 for an upright tower): the fit's "
         "tilt prior is centred on it, tightly, instead of loosely on the vertical"))
@@ -256,10 +311,12 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--data", required=True, metavar="DIR", help="dataset directory")
     p.add_argument("--out", required=True, metavar="MODEL", help="model directory to write")
-    p.add_argument("--epochs", type=int, default=None, help="maximum epochs")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--epochs", type=_POSITIVE_INT, default=None,
+                   help="maximum epochs (default: the training configuration's)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the split, weights and batches")
     p.add_argument("--quick", action="store_true", help="small network, 240 motions, 4 epochs")
-    p.add_argument("--max-motions", type=int, default=None, help="use at most this many motions")
+    p.add_argument("--max-motions", type=_POSITIVE_INT, default=None,
+                   help="use at most this many motions (default: all)")
     p.set_defaults(func=_cmd_train)
 
 
@@ -277,20 +334,29 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 
 def _add_demo(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("demo", help="a headless assisted flight: suggest, accept, complete, hover")
+    p = sub.add_parser(
+        "demo", help="a headless assisted flight: suggest, accept, complete, hover",
+        description=(
+            "A simulated pilot starts orbiting a primitive; the assistant recognises the "
+            "motion, offers a completion, the pilot accepts (a wrong shape is rejected) and "
+            "the autopilot flies the rest of the orbit, then hovers. OUT gets a plot of the "
+            "flight and its logs; the report compares it with the same orbit flown manually. "
+            "Exit status 1 if no completion was accepted."))
     p.add_argument("--seed", type=int, default=None,
                    help="seed of the shape, pilot and vehicle (default: demo.DEMO_SEED, a "
                         "typical flight)")
-    p.add_argument("--shape", choices=["cylinder", "cone", "box"], default="box")
+    p.add_argument("--shape", choices=["cylinder", "cone", "box"], default="box",
+                   help="the primitive circled")
     p.add_argument("--out", default="out/demo", help="where the PNG and the logs go")
-    p.add_argument("--vehicle", choices=["tum_simulator", "ardrone2"], default="tum_simulator")
+    p.add_argument("--vehicle", choices=["tum_simulator", "ardrone2"], default="tum_simulator",
+                   help="vehicle parameters")
     p.add_argument("--model", default=None, help="classifier directory (default: shipped)")
     p.add_argument("--no-manual", action="store_true", help="skip the manual comparison flight")
     p.add_argument("--ui", action="store_true",
                    help="show the same run in the browser (fly's server; the simulated pilot "
                         "flies, keys take over); prints the report when it hovers, serves "
                         "until Ctrl-C")
-    p.add_argument("--port", type=int, default=8765, help="with --ui: port on 127.0.0.1")
+    p.add_argument("--port", type=_PORT, default=8765, help="with --ui: port on 127.0.0.1")
     p.add_argument("--no-browser", action="store_true", help="with --ui: do not open a browser")
     p.set_defaults(func=_cmd_demo)
 
@@ -333,26 +399,29 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
         ),
     )
     p.add_argument("action", nargs="?", choices=["run", "analyze", "plan"], default="run",
-                   help="run (default), analyze or plan")
+                   help="run, analyze or plan")
     p.add_argument("dir", nargs="?", metavar="DIR", help="study directory (analyze, plan)")
-    p.add_argument("--pilots", type=int, default=14, help="simulated pilots")
-    p.add_argument("--trials", type=int, default=5, help="trials per pilot (each flown twice)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--pilots", type=_POSITIVE_INT, default=14, help="simulated pilots")
+    p.add_argument("--trials", type=_POSITIVE_INT, default=5,
+                   help="trials per pilot (each flown twice)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the plans and flights")
     p.add_argument("--out", default=None, metavar="DIR", help="output directory")
-    p.add_argument("--workers", type=int, default=1, help="parallel workers")
-    p.add_argument("--backend", choices=["local", "ray"], default="local")
+    p.add_argument("--workers", type=_POSITIVE_INT, default=1, help="parallel workers")
+    p.add_argument("--backend", choices=["local", "ray"], default="local",
+                   help="where the trials run")
     p.add_argument("--ray-address", default=None, help="existing Ray cluster (e.g. auto)")
     p.add_argument("--model", default=None, help="classifier directory (default: shipped)")
-    p.add_argument("--completion-speed-mps", type=float, default=None,
+    p.add_argument("--completion-speed-mps", type=_POSITIVE, default=None,
                    help="fixed autopilot completion speed (default: the assistant's own)")
     p.add_argument("--pilot-style", choices=["steady", "intermittent"], default="steady",
                    help="how the simulated pilots correct: continuously, near-ideal paths "
-                        "(default), or in discrete, overshooting moves with misjudged "
+                        "(steady), or in discrete, overshooting moves with misjudged "
                         "distances (paths 1.7x their orbit); shape sizes follow, so both "
                         "cohorts fly thesis-like manual distances")
-    p.add_argument("--threshold", type=float, default=0.8,
-                   help="confidence at which a suggestion is offered (default 0.8; the "
-                        "simulated pilot rejects a wrong one)")
+    p.add_argument("--threshold", type=_number(float, above=1 / 3, at_most=1,
+                                                         rule="must be in (1/3, 1]"), default=0.8,
+                   help="confidence at which a suggestion is offered (the simulated pilot "
+                        "rejects a wrong one)")
     p.add_argument("--independent-noise", action="store_true",
                    help="give each condition of a trial its own flight seed (default: the "
                         "same seed, so the conditions differ only by the assistant)")
@@ -366,7 +435,7 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
                    help="also offer completions whose fit is flagged unreliable (an "
                         "ablation: by default they are refused)")
     centre = p.add_mutually_exclusive_group()
-    centre.add_argument("--scene-centre", type=float, default=None, metavar="SIGMA_M",
+    centre.add_argument("--scene-centre", type=_POSITIVE, default=None, metavar="SIGMA_M",
                         help="prior sigma (m) holding the fit's axis line near the circled "
                              "object's axis line, which the scene knows (default 0.1, "
                              "geometry.fit.KNOWN_CENTRE_PRIOR_M)")
@@ -374,7 +443,8 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
                         help="the orbit's centre from the partial motion alone, the axis still "
                              "the object's (an ablation)")
     p.add_argument("--participant", default=None, help="participant id (plan)")
-    p.add_argument("--index", type=int, default=None, help="participant's 0-based index (plan)")
+    p.add_argument("--index", type=_NON_NEGATIVE_INT, default=None,
+                   help="participant's 0-based index (plan)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_study)
 
@@ -462,7 +532,7 @@ _COMMANDS.append(_add_study)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="autocomplete3d",
         description="Assisted drone teleoperation: recognise, fit and complete 3D orbits.",
     )

@@ -1,0 +1,112 @@
+"""The command line as a user meets it: help with defaults, usage errors, errors on stderr."""
+
+from __future__ import annotations
+
+import argparse
+
+import pytest
+
+from autocomplete3d import cli
+
+
+def _subparsers(parser: argparse.ArgumentParser, prefix=()):
+    """``(words, parser)`` of every subcommand, nested ones (``dataset generate``) included."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield (*prefix, name), sub
+                yield from _subparsers(sub, (*prefix, name))
+
+
+SUBCOMMANDS = [words for words, _ in _subparsers(cli.build_parser())]
+
+
+def _help(words) -> str:
+    parser = dict(_subparsers(cli.build_parser()))[tuple(words)]
+    return " ".join(parser.format_help().split())  # unwrapped
+
+
+def test_every_subcommand_is_there():
+    assert set(SUBCOMMANDS) >= {("dataset",), ("dataset", "generate"), ("fly",), ("predict",),
+                                ("complete",), ("train",), ("demo",), ("study",)}
+
+
+@pytest.mark.parametrize("words", SUBCOMMANDS, ids=" ".join)
+def test_help_shows_every_default(words):
+    """Every option with a default to show has it in its help line."""
+    parser = dict(_subparsers(cli.build_parser()))[tuple(words)]
+    text = _help(words)
+    shown = 0
+    for action in parser._actions:
+        if (action.default is None or action.default is False
+                or action.default == argparse.SUPPRESS or not action.option_strings):
+            continue
+        assert action.help, f"{words} {action.option_strings[0]} has no help"
+        assert f"(default: {action.default})" in text, (words, action.option_strings)
+        shown += 1
+    assert shown or words == ("dataset",)
+
+
+def test_help_names_the_defaults_a_user_asks_for():
+    fly = _help(["fly"])
+    assert "--port PORT port on 127.0.0.1 (default: 8765)" in fly
+    assert "--seed SEED seed of the scene (default: 0)" in fly
+    assert "--primitives PRIMITIVES primitives in the scene (default: 3)" in fly
+    assert "(default: (1.0, 1.25))" in _help(["dataset", "generate"])
+    assert "(default: None)" not in fly
+
+
+def test_dataset_says_what_it_does_and_demo_has_a_description():
+    parser = dict(_subparsers(cli.build_parser()))
+    top = " ".join(cli.build_parser().format_help().split())
+    assert "inspect" not in top and "inspect" not in _help(["dataset"])
+    assert "generate datasets" in top
+    assert parser[("demo",)].description and "autopilot" in parser[("demo",)].description
+    assert all(parser[w].description for w in SUBCOMMANDS), [
+        w for w in SUBCOMMANDS if not parser[w].description]
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["dataset", "generate", "--n", "3", "--out", "D", "--revolutions", "-1", "1"],
+     "--revolutions"),
+    (["dataset", "generate", "--n", "0", "--out", "D"], "--n"),
+    (["dataset", "generate", "--n", "2", "--out", "D", "--workers", "-2"], "--workers"),
+    (["complete", "--revolutions", "-1", "x.csv"], "--revolutions"),
+    (["complete", "--revolutions", "nan", "x.csv"], "--revolutions"),
+    (["complete", "--revolutions", "101", "x.csv"], "--revolutions"),
+    (["predict", "--workers", "0", "x.csv"], "--workers"),
+    (["fly", "--port", "0"], "--port"),
+    (["fly", "--port", "70000"], "--port"),
+    (["fly", "--dead-zone", "0.5"], "--dead-zone"),
+    (["fly", "--sim-rate-hz", "0"], "--sim-rate-hz"),
+    (["fly", "--primitives", "two"], "--primitives"),
+    (["fly", "--max-speed-mps", "-1"], "--max-speed-mps"),
+    (["demo", "--port", "-5"], "--port"),
+    (["train", "--data", "D", "--out", "M", "--epochs", "0"], "--epochs"),
+    (["study", "--pilots", "0", "--out", "D"], "--pilots"),
+    (["study", "--trials", "1.5", "--out", "D"], "--trials"),
+    (["study", "--threshold", "0.2", "--out", "D"], "--threshold"),
+    (["study", "--scene-centre", "-0.1", "--out", "D"], "--scene-centre"),
+    (["study", "plan", "D", "--participant", "P", "--index", "-1"], "--index"),
+], ids=lambda v: " ".join(v) if isinstance(v, list) else v)
+def test_bad_numbers_are_usage_errors(argv, option, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # nothing may be written, wherever it would go
+    with pytest.raises(SystemExit) as exc:
+        cli.main(argv)
+    assert exc.value.code == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert captured.out == ""
+    assert err[0].startswith("usage: autocomplete3d")
+    assert f"argument {option}" in err[-1] and "must be" in err[-1]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_number_types_accept_their_bounds():
+    assert cli._number(float, above=0, at_most=100)("100") == 100.0
+    assert cli._number(int, at_least=0)("0") == 0
+    with pytest.raises(argparse.ArgumentTypeError, match=r"must be a number >= 0 and < 0.5"):
+        cli._number(float, at_least=0, below=0.5)("inf")
+    assert cli.build_parser().parse_args(["complete", "--revolutions", "2.5", "f"]
+                                         ).revolutions == 2.5
+
