@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+import numpy as np
 import pytest
 
 from autocomplete3d import cli
+from autocomplete3d.logs import write_log
 
 
 def _subparsers(parser: argparse.ArgumentParser, prefix=()):
@@ -109,4 +111,36 @@ def test_number_types_accept_their_bounds():
         cli._number(float, at_least=0, below=0.5)("inf")
     assert cli.build_parser().parse_args(["complete", "--revolutions", "2.5", "f"]
                                          ).revolutions == 2.5
+
+
+def _orbit_log(path):
+    t = np.linspace(0.0, 25.0, 300)
+    a = 0.18 * t
+    x = np.column_stack([4 * np.cos(a), 4 * np.sin(a), 0.02 * t])
+    write_log(path, t, x + np.random.default_rng(0).normal(scale=0.02, size=x.shape),
+              ("t", "x", "y", "z"))
+    return str(path)
+
+
+def test_table_errors_go_to_stderr(tmp_path, capsys):
+    good = _orbit_log(tmp_path / "good.csv")
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,x,y\n0,1,2\n1,2,3\n")
+    status = cli.main(["complete", "--shape", "cylinder", good, str(bad), good])
+    captured = capsys.readouterr()
+    out = captured.out.strip().splitlines()
+    assert status == 1
+    assert out[0].split()[:2] == ["file", "shape"]
+    assert len(out) == 3 and all(line.startswith(good) for line in out[1:])
+    err = captured.err.strip().splitlines()
+    assert err == [f"{bad}: error: {bad}: missing column(s) z; expected header t,x,y,z "
+                   "(found t,x,y)"]
+
+
+def test_json_errors_stay_in_the_stream(tmp_path, capsys):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,x,y\n0,1,2\n1,2,3\n")
+    assert cli.main(["complete", "--json", "--shape", "cylinder", str(bad)]) == 1
+    captured = capsys.readouterr()
+    assert captured.err == "" and '"error"' in captured.out
 

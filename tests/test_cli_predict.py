@@ -167,9 +167,12 @@ def test_worker_processes_give_the_one_process_output(good_logs, tiny_model_dir,
     two = run_cli(*args, "--workers", "2")
     assert one.returncode == two.returncode == 1
     assert "Traceback" not in two.stderr
-    assert two.stdout == one.stdout
+    assert two.stdout == one.stdout and two.stderr == one.stderr
     lines = two.stdout.strip().splitlines()
-    assert len(lines) == len(files) + (0 if as_json else 1)
+    assert len(lines) == len(files) + (0 if as_json else 1 - 1)  # table: header, error on stderr
+    if not as_json:
+        err = two.stderr.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"{bad}: error: ")
     if as_json:
         assert json.loads(lines[len(half)]) == {
             "file": str(bad), "error": json.loads(lines[len(half)])["error"]}

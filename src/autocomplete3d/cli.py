@@ -180,7 +180,7 @@ def _cmd_fly(args: argparse.Namespace) -> int:
 def _print_results(results: Iterable[dict], as_json: bool, format_row: Callable[[dict], str],
                    header: str = "") -> int:
     """Print each result as it comes (one JSON object per line, or a table row after
-    ``header``); 1 if any was an error, else 0."""
+    ``header``, a file's error to stderr); 1 if any was an error, else 0."""
     import json
 
     status = 0
@@ -192,7 +192,8 @@ def _print_results(results: Iterable[dict], as_json: bool, format_row: Callable[
         if as_json:
             print(json.dumps(result), flush=True)
         elif "error" in result:
-            print(f"{result['file']}: error: {result['error']}", flush=True)
+            sys.stdout.flush()  # the rows before it first, where both go to one terminal
+            print(f"{result['file']}: error: {result['error']}", file=sys.stderr, flush=True)
         else:
             print(format_row(result), flush=True)
     return status
