@@ -144,3 +144,61 @@ def test_json_errors_stay_in_the_stream(tmp_path, capsys):
     captured = capsys.readouterr()
     assert captured.err == "" and '"error"' in captured.out
 
+
+
+def _predict_rows(argv, capsys) -> list[str]:
+    status = cli.main(["predict", "--workers", "1", *argv])
+    captured = capsys.readouterr()
+    assert status == 0, captured.err
+    return captured.out.strip().splitlines()
+
+
+def test_a_row_without_a_decision_shows_no_probabilities(tmp_path, capsys):
+    """Three rows of a straight line never reach a change point: the table says so instead
+    of the near-certain box that classifying those three samples gives."""
+    import json
+
+    line = tmp_path / "line.csv"
+    line.write_text("t,vx,vy,vz\n0,1,0,0\n0.1,1,0,0\n0.2,1,0,0\n")
+    header, row = _predict_rows([str(line)], capsys)
+    assert header.split()[-1] == "note"
+    words = row.split()
+    assert words[:8] == [str(line), "(abstain)", "-", "-", "-", "-", "0", "no"]
+    assert row.endswith("no decision: too few change points")
+    # The JSON line's contract is unchanged: the samples seen so far, classified at once.
+    obj = json.loads(_predict_rows(["--json", str(line)], capsys)[0])
+    assert set(obj) == {"file", "label", "probabilities", "decided_at", "change_points"}
+    assert obj["label"] is None and max(obj["probabilities"].values()) > 0.9
+
+
+def test_abstentions_are_told_apart_by_code():
+    from autocomplete3d.predict_logs import Abstention, abstention
+    from autocomplete3d.recognise import RecognitionResult
+    from autocomplete3d.types import Shape
+
+    def result(label, probs):
+        return RecognitionResult(label=label, probabilities=probs, decided_at=None,
+                                 change_points=(3, 9))
+
+    assert abstention(result(None, None)) is Abstention.NO_DECISION
+    assert abstention(result(None, np.array([0.5, 0.4, 0.1]))) is Abstention.UNSURE
+    assert abstention(result(Shape.BOX, np.array([0.0, 0.05, 0.95]))) is None
+
+
+def test_an_unsure_row_keeps_its_last_decision(sim_flights, tiny_model_dir, tmp_path, capsys):
+    """A log the recogniser decided on without committing shows the last decision's
+    probabilities (all below the threshold) and says that none reached it."""
+    from autocomplete3d.logs import VELOCITY_COLUMNS
+    from autocomplete3d.predict_logs import Abstention
+
+    paths = []
+    for i, f in enumerate(sim_flights):
+        paths.append(str(tmp_path / f"flight{i}.csv"))
+        write_log(paths[-1], f.t, f.command_world, VELOCITY_COLUMNS)
+    rows = _predict_rows(["--model", str(tiny_model_dir), *paths], capsys)[1:]
+    unsure = [r for r in rows if "(abstain)" in r]
+    assert unsure, "the tiny model committed on every flight"  # it is near uniform on all 6
+    for row in unsure:
+        assert row.endswith(Abstention.UNSURE.value)
+        probs = [float(w) for w in row.split()[2:5]]
+        assert max(probs) < 0.9 and sum(probs) == pytest.approx(1.0, abs=2e-3)

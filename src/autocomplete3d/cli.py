@@ -227,23 +227,28 @@ def _add_predict(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_predict(args: argparse.Namespace) -> int:
-    from autocomplete3d.predict_logs import predict_files
+    from autocomplete3d.per_file import json_fields
+    from autocomplete3d.predict_logs import Abstention, predict_files
 
     results = predict_files(args.files, whole=args.whole, model=args.model,
                             detector=args.detector, workers=args.workers)
 
     def row(r: dict) -> str:
-        p = r["probabilities"]
+        p, why = r["probabilities"], r["abstention"]
+        if why is Abstention.NO_DECISION:  # no decision of the recogniser to show
+            probs = f"{'-':>8} {'-':>8} {'-':>8}"
+        else:
+            probs = f"{p['cylinder']:>8.3f} {p['cone']:>8.3f} {p['box']:>8.3f}"
         decided = "-" if r["decided_at"] is None else str(r["decided_at"])
-        return (
-            f"{r['file']:<40} {str(r['label'] or '(abstain)'):<10} {p['cylinder']:>8.3f} "
-            f"{p['cone']:>8.3f} {p['box']:>8.3f} {decided:>8} {len(r['change_points']):>4}"
-        )
+        return (f"{r['file']:<40} {str(r['label'] or '(abstain)'):<10} {probs} {decided:>8} "
+                f"{len(r['change_points']):>4}  {why.value if why else ''}").rstrip()
 
     header = (
         f"{'file':<40} {'label':<10} {'cylinder':>8} {'cone':>8} {'box':>8} {'decided':>8} "
-        f"{'cps':>4}"
+        f"{'cps':>4}  note"
     )
+    if args.json:
+        results = (json_fields(r) for r in results)
     return _print_results(results, args.json, row, header)
 
 
@@ -279,7 +284,8 @@ def _axis_vector(text: str):
 
 
 def _cmd_complete(args: argparse.Namespace) -> int:
-    from autocomplete3d.complete_logs import complete_files, json_fields
+    from autocomplete3d.complete_logs import complete_files
+    from autocomplete3d.per_file import json_fields
 
     results = complete_files(args.files, args.shape, revolutions=args.revolutions,
                              axis=args.axis)

@@ -2,9 +2,9 @@
 ``complete`` prints.
 
 A result is ``{"file", "shape", "params", "rotation", "translation", "rmse", "reliable",
-"completion", "reason"}`` or ``{"file", "error"}`` (:mod:`autocomplete3d.per_file`);
-:func:`json_fields` is the result without ``reason`` (the fit's reliability sentences, which
-the table shows), the JSON line's contract.
+"completion", "reason"}`` (``reason``: why the fit is not reliable, ``""`` if it is; not part
+of the JSON line, :func:`~autocomplete3d.per_file.json_fields`) or ``{"file", "error"}``
+(:mod:`autocomplete3d.per_file`).
 """
 
 from __future__ import annotations
@@ -84,7 +84,3 @@ def complete_files(
 
     return results_per_file(paths, handle)
 
-
-def json_fields(result: dict) -> dict:
-    """The fields of a result's JSON line: all but ``reason``."""
-    return {k: v for k, v in result.items() if k != "reason"}

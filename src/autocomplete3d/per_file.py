@@ -3,7 +3,10 @@ the others.
 
 A result is a dict ``{"file": path, ...}``; a file that cannot be used (``ValueError``, which
 includes :class:`~autocomplete3d.logs.LogError`) gives ``{"file": path, "error": message}``
-instead, the message on one line. ``predict`` and ``complete`` are built on these.
+instead, the message on one line. A result may also carry :data:`TABLE_ONLY` fields for a
+person reading a table (why there is no answer, or why it is not to be trusted);
+:func:`json_fields` is the result without them, the JSON line's contract. ``predict`` and
+``complete`` are built on these.
 """
 
 from __future__ import annotations
@@ -16,6 +19,15 @@ from typing import Any
 def error_message(exc: Exception) -> str:
     """``exc``'s message on one line (its class name if it has none)."""
     return " ".join(str(exc).split()) or exc.__class__.__name__
+
+
+#: Fields of a result that a table shows and its JSON line leaves out.
+TABLE_ONLY = ("reason", "abstention")
+
+
+def json_fields(result: dict) -> dict:
+    """The fields of a result's JSON line: all but :data:`TABLE_ONLY`."""
+    return {k: v for k, v in result.items() if k not in TABLE_ONLY}
 
 
 def results_per_file(paths: Sequence[str], handle: Callable[[str], dict]) -> Iterator[dict]:

@@ -3,13 +3,16 @@
 Each log is streamed through the recogniser as if live (:func:`~autocomplete3d.recognise.
 recognise_many`, decisions batched across logs), or with ``whole`` classified at once
 (:func:`~autocomplete3d.recognise.classify_whole`, with the model's geometric evidence).
-A result is ``{"file", "label", "probabilities", "decided_at", "change_points"}`` or
-``{"file", "error"}`` (:mod:`autocomplete3d.per_file`).
+A result is ``{"file", "label", "probabilities", "decided_at", "change_points",
+"abstention"}`` or ``{"file", "error"}`` (:mod:`autocomplete3d.per_file`). ``abstention``
+(:class:`Abstention`, ``None`` with a label) says why a streamed log has none; it is not part
+of the JSON line (:func:`~autocomplete3d.per_file.json_fields`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
+from enum import Enum
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -21,6 +24,16 @@ if TYPE_CHECKING:
 PREDICT_LEAST = 8
 #: Detectors ``predict_files`` accepts (:class:`~autocomplete3d.recognise.RecogniserConfig`).
 DETECTORS = ("turn", "thesis")
+
+
+class Abstention(Enum):
+    """Why a streamed log has no label."""
+
+    #: The motion never reached the change point of the first decision: its probabilities
+    #: are only the samples seen so far classified at once, no decision of the recogniser.
+    NO_DECISION = "no decision: too few change points"
+    #: The recogniser decided, but no decision reached its confidence threshold.
+    UNSURE = "no decision reached the threshold"
 
 
 def _as_dict(probs: np.ndarray) -> dict[str, float]:
@@ -39,6 +52,7 @@ def _whole(log, classifier, config) -> dict:
         "probabilities": _as_dict(probs),
         "decided_at": len(log) - 1,
         "change_points": list(change_points_of(log.t, log.values, config)),
+        "abstention": None,
     }
 
 
@@ -56,8 +70,17 @@ def _streamed(logs: list, classifier, config) -> list[dict]:
             "probabilities": _as_dict(probs),
             "decided_at": result.decided_at,
             "change_points": list(result.change_points),
+            "abstention": abstention(result),
         })
     return out
+
+
+def abstention(result) -> Abstention | None:
+    """Why a :class:`~autocomplete3d.recognise.RecognitionResult` has no label (``None`` if
+    it has one)."""
+    if result.label is not None:
+        return None
+    return Abstention.NO_DECISION if result.probabilities is None else Abstention.UNSURE
 
 
 def predict_files(
