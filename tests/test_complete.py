@@ -208,3 +208,74 @@ def test_cli_complete_bad_axis_is_one_line(bad, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert "--axis" in err[-1] and "Traceback" not in "\n".join(err)
+
+
+# ------------------------------------------------------------------ shape picked
+def _log(tmp_path, name, t, x):
+    path = tmp_path / name
+    write_log(path, t - t[0], x, ("t", "x", "y", "z"))
+    return str(path)
+
+
+def test_complete_without_a_shape_picks_it_and_says_how_sure(tmp_path, capsys):
+    """The headline use: a partial circle and a partial box orbit, no --shape."""
+    _, t, x = _orbit(shape=Shape.CYLINDER, climb=0.0)
+    _, tb, xb = _orbit(shape=Shape.BOX, climb=0.0)
+    files = [_log(tmp_path, "circle.csv", t, x), _log(tmp_path, "box.csv", tb, xb)]
+    assert cli.main(["complete", "--json", *files]) == 0
+    circle, box = (json.loads(s) for s in capsys.readouterr().out.strip().splitlines())
+    for obj in (circle, box):
+        assert list(obj)[:3] == ["file", "shape", "shape_probabilities"]
+        probs = obj["shape_probabilities"]
+        assert set(probs) == {"cylinder", "cone", "box"}
+        assert sum(probs.values()) == pytest.approx(1.0, abs=1e-5)
+        assert obj["reliable"] is True
+    assert circle["shape"] == "cylinder" and circle["params"]["radius_m"] == pytest.approx(4.0,
+                                                                                         abs=0.05)
+    assert box["shape"] == "box" and max(box["shape_probabilities"],
+                                         key=box["shape_probabilities"].get) == "box"
+    assert box["params"]["half_size_a_m"] + box["params"]["half_size_b_m"] == pytest.approx(
+        7.0, abs=0.2)
+
+
+def test_a_circle_is_never_a_box(tmp_path, capsys):
+    """``--shape box`` on a circle fits a box whose corners are its whole half size: that
+    fit is flagged, with the reason in the table; a genuine box is not."""
+    from autocomplete3d.complete_logs import is_round_box
+
+    _, t, x = _orbit(shape=Shape.CYLINDER, climb=0.0)
+    circle = _log(tmp_path, "circle.csv", t, x)
+    _, tb, xb = _orbit(shape=Shape.BOX, climb=0.0)
+    box = _log(tmp_path, "box.csv", tb, xb)
+    assert cli.main(["complete", "--json", "--shape", "box", circle, box]) == 0
+    as_box, real_box = (json.loads(s) for s in capsys.readouterr().out.strip().splitlines())
+    p = as_box["params"]
+    assert p["corner_radius_m"] == pytest.approx(min(p["half_size_a_m"], p["half_size_b_m"]),
+                                                 rel=0.05)
+    assert as_box["reliable"] is False and "shape_probabilities" not in as_box
+    assert real_box["reliable"] is True
+    assert cli.main(["complete", "--shape", "box", circle]) == 0
+    row = capsys.readouterr().out.strip().splitlines()[1]
+    assert "no: " in row and "the fitted box is a circle" in row
+    fit = complete_motion(t, x, "box").fit
+    assert is_round_box(fit.params) and not is_round_box(complete_motion(tb, xb, "box").fit.params)
+    assert not is_round_box(complete_motion(t, x, "cylinder").fit.params)  # not a box at all
+
+
+def test_a_picked_box_that_is_a_circle_is_completed_round(tmp_path):
+    """Whatever the classifier says, a box pick whose fit is round is completed with the
+    round shape of the higher probability."""
+    from autocomplete3d.complete_logs import ShapePick, complete_positions
+
+    _, t, x = _orbit(shape=Shape.CYLINDER, climb=0.0)
+
+    class SaysBox:  # sure of the wrong shape (the shipped model is not, on this circle)
+        evidence_ = None
+
+        def predict_proba(self, motions):
+            return np.tile([0.02, 0.03, 0.95], (len(motions), 1))
+
+    c, pick = complete_positions(t, x, classifier=SaysBox())
+    assert isinstance(pick, ShapePick) and pick.shape is Shape.BOX and pick.committed
+    assert c.fit.params.shape is Shape.CONE  # cone 0.03 > cylinder 0.02
+    assert c.fit.reliable

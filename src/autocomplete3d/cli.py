@@ -262,7 +262,8 @@ def _add_complete(sub: argparse._SubParsersAction) -> None:
     p.add_argument("files", nargs="+", metavar="FILE", help="position logs (CSV t,x,y,z)")
     p.add_argument("--json", action="store_true", help="one JSON object per file, per line")
     p.add_argument("--shape", choices=["cylinder", "cone", "box"], default=None,
-                   help="motion type (default: the recogniser's label)")
+                   help="motion type (default: picked from the positions, its probabilities "
+                        "in the JSON line's shape_probabilities)")
     p.add_argument("--revolutions", type=_number(float, above=0, at_most=100), default=1.0,
                    help="revolutions to complete")
     p.add_argument("--axis", type=_axis_vector, default=None, metavar="X,Y,Z", help=(
@@ -296,10 +297,13 @@ def _cmd_complete(args: argparse.Namespace) -> int:
         if size is None:
             size = 0.5 * (r["params"]["half_size_a_m"] + r["params"]["half_size_b_m"])
         note = "yes" if r["reliable"] else f"no: {r['reason']}"
-        return (f"{path:<28} {r['shape']:<8} {size:8.2f} {r['params']['climb_per_rev_m']:9.2f} "
+        shape = r["shape"]
+        if "shape_probabilities" in r:  # picked: how sure
+            shape = f"{shape} {r['shape_probabilities'][shape]:.2f}"
+        return (f"{path:<28} {shape:<13} {size:8.2f} {r['params']['climb_per_rev_m']:9.2f} "
                 f"{r['rmse']:7.3f} {len(r['completion']):6d}  {note}")
 
-    header = (f"{'file':<28} {'shape':<8} {'size_m':>8} {'climb_m':>9} {'rmse_m':>7} "
+    header = (f"{'file':<28} {'shape':<13} {'size_m':>8} {'climb_m':>9} {'rmse_m':>7} "
               f"{'points':>6}  reliable")
     if args.json:
         results = (json_fields(r) for r in results)
