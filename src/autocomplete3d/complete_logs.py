@@ -30,10 +30,10 @@ if TYPE_CHECKING:
     from autocomplete3d.geometry.helices import HelixParams
 
 #: A box fit is a circle when its corner radius is at least this fraction of its smaller
-#: half size and its half sizes differ by at most :data:`ROUND_BOX_ASPECT` of their sum: the
-#: fit of a round orbit (corner radius = half size, a = b within the noise; measured on
-#: `dataset generate --n 200 --seed 2` cut at 200-300 deg: 0.99 and at most 0.09 for 90 % of
-#: the round orbits whose box corner reached 0.99, while no box orbit's fit was that round).
+#: half size and its half sizes differ by at most :data:`ROUND_BOX_ASPECT` of their sum. The
+#: box fit of a round orbit runs its corners up to the half size with a = b within the noise;
+#: on `dataset generate --n 200 --seed 2` cut after 200-300 deg, 1 of 66 box orbits' fits is
+#: that round (benchmarks/bench_complete_shape.py).
 ROUND_BOX_CORNER_FRACTION = 0.95
 ROUND_BOX_ASPECT = 0.1
 
