@@ -33,6 +33,16 @@ def _add_dataset(sub: argparse._SubParsersAction) -> None:
         "--revolutions", type=float, nargs=2, metavar=("LOW", "HIGH"), default=(1.0, 1.25),
         help="range of revolutions each motion covers (default 1 1.25)",
     )
+    g.add_argument(
+        "--family", choices=["project", "human", "autopilot", "mix"], default="project",
+        help="who flies: the project's pilots (default), human-like or autopilot-like "
+             "operators (sim/operators), or the three in turn",
+    )
+    g.add_argument(
+        "--approach-share", type=float, default=0.0, metavar="F",
+        help="share of flights that take off, hover or fly to the object before the orbit "
+             "(default 0: every flight starts on its orbit)",
+    )
     g.set_defaults(func=_cmd_dataset_generate)
 
 
@@ -41,7 +51,8 @@ def _cmd_dataset_generate(args: argparse.Namespace) -> int:
 
     generate_dataset(
         n=args.n, seed=args.seed, out=args.out, balance=args.balance, workers=args.workers,
-        config=GenerationConfig(balance=args.balance, revolutions=tuple(args.revolutions)),
+        config=GenerationConfig(balance=args.balance, revolutions=tuple(args.revolutions),
+                                family=args.family, approach_share=args.approach_share),
     )
     return 0
 

@@ -8,6 +8,12 @@ at a random joystick rate in 10-50 Hz. Every motion's randomness comes from
 ``SeedSequence([seed, index, attempt])``, so the output does not depend on ``workers``;
 a flight that collides or does not finish is drawn again with the next attempt and counted
 in the manifest.
+
+``family`` picks who flies (:data:`FAMILIES`): the project's own pilots (the default), the
+human-like or autopilot-like operators of :mod:`autocomplete3d.sim.operators`, or a mix of
+all three in turn; ``approach_share`` is the share of flights that fly an approach first
+(take-off, hover, transit, out from the object's foot), whose truth holds the sample where
+the orbit begins. The project's pilots without approaches are flown exactly as before.
 """
 
 from __future__ import annotations
@@ -21,6 +27,19 @@ from pathlib import Path
 import numpy as np
 
 from autocomplete3d.dataset.io import MotionWriter, init_dataset
+from autocomplete3d.sim.operators import (
+    APPROACH_KINDS,
+    AutopilotParams,
+    AutopilotStyle,
+    HumanParams,
+    LogParams,
+    OperatorFlight,
+    Strategy,
+    fly_operator,
+    no_approach,
+    operator_to_dict,
+    random_approach,
+)
 from autocomplete3d.sim.orbits import OrbitTask, random_task
 from autocomplete3d.sim.pilots import PILOT_STYLES, SKILLS, PilotParams
 from autocomplete3d.sim.runner import Flight, fly
@@ -35,12 +54,20 @@ __all__ = [
     "make_cohort",
     "simulate_motion",
     "flight_truth",
+    "operator_flight_truth",
+    "orbit_span",
+    "motion_family",
     "generate_dataset",
 ]
 
 #: Class counts of the thesis's dataset (section 3.1.2.1): 295 cylinder, 217 cone, 279 box.
 THESIS_COUNTS: dict[Shape, int] = {Shape.CYLINDER: 295, Shape.CONE: 217, Shape.BOX: 279}
 BALANCES = ("balanced", "thesis")
+#: Who flies a generated dataset: one family of :class:`~autocomplete3d.sim.operators.Family`,
+#: or ``"mix"``, the three in turn.
+FAMILIES = ("project", "human", "autopilot", "mix")
+#: Time allowed for an approach on top of ``max_time_s``, s.
+APPROACH_TIME_S = 90.0
 MAX_ATTEMPTS = 25
 
 
@@ -85,6 +112,8 @@ class GenerationConfig:
     max_time_s : longest flight, s.
     pilot_styles : styles of the cohort's pilots (``autocomplete3d.sim.pilots.PILOT_STYLES``),
         given in turn to each block of one pilot per skill.
+    family : who flies, one of :data:`FAMILIES`.
+    approach_share : share of flights with an approach before the orbit, 0-1.
     """
 
     balance: str = "balanced"
@@ -95,8 +124,16 @@ class GenerationConfig:
     sim_rate_hz: float = 50.0
     max_time_s: float = 180.0
     pilot_styles: tuple[str, ...] = PILOT_STYLES
+    family: str = "project"
+    approach_share: float = 0.0
 
     def __post_init__(self) -> None:
+        if self.family not in FAMILIES:
+            raise ValueError(f"family must be one of {FAMILIES}, got {self.family!r}")
+        share = float(self.approach_share)
+        if not 0.0 <= share <= 1.0:
+            raise ValueError(f"approach_share must be in [0, 1], got {self.approach_share!r}")
+        object.__setattr__(self, "approach_share", share)
         object.__setattr__(self, "pilot_styles", _check_styles(self.pilot_styles, "pilot_styles"))
         if self.balance not in BALANCES:
             raise ValueError(f"balance must be one of {BALANCES}, got {self.balance!r}")
@@ -117,6 +154,20 @@ class GenerationConfig:
     def vehicle_params(self) -> VehicleParams:
         return PRESETS[self.vehicle]
 
+    @property
+    def as_before(self) -> bool:
+        """Whether the project's pilots fly without approaches (the original recipe)."""
+        return self.family == "project" and self.approach_share == 0.0
+
+    def manifest_dict(self) -> dict:
+        """The config as the manifest records it (the original recipe's fields only, unless
+        another family or approaches are asked for)."""
+        d = {**self.__dict__, "revolutions": list(self.revolutions),
+             "pilot_styles": list(self.pilot_styles)}
+        if self.as_before:
+            del d["family"], d["approach_share"]
+        return d
+
 
 def make_cohort(n_pilots: int, seed: int, styles: tuple[str, ...] = PILOT_STYLES
                 ) -> tuple[PilotParams, ...]:
@@ -134,8 +185,41 @@ def make_cohort(n_pilots: int, seed: int, styles: tuple[str, ...] = PILOT_STYLES
     )
 
 
-def _pilot_id(seed: int, j: int) -> str:
-    return f"sim-s{seed}-p{j:03d}"
+def make_operator_cohort(family: str, n_pilots: int, seed: int,
+                         styles: tuple[str, ...] = PILOT_STYLES) -> tuple:
+    """``n_pilots`` operators of ``family`` (one of :data:`FAMILIES`): the project's cohort
+    (:func:`make_cohort`), human operators (continuous and intermittent in turn), autopilots
+    (PX4-like and ArduPilot-like in turn), or for ``"mix"`` the three families in turn."""
+    if family not in FAMILIES:
+        raise ValueError(f"family must be one of {FAMILIES}, got {family!r}")
+    if family == "project":
+        return make_cohort(n_pilots, seed, styles)
+    if isinstance(n_pilots, bool) or not isinstance(n_pilots, (int, np.integer)) or n_pilots < 1:
+        raise ValueError(f"n_pilots must be a positive integer, got {n_pilots!r}")
+    fams = ("project", "human", "autopilot") if family == "mix" else (family,)
+    project = iter(make_cohort(max(1, -(-int(n_pilots) // len(fams))), seed, styles))
+    seqs = np.random.SeedSequence([int(seed), 2_000_003]).spawn(int(n_pilots))
+    out = []
+    for j, sq in enumerate(seqs):
+        fam = fams[j % len(fams)]
+        turn = (j // len(fams)) % 2
+        gen = np.random.default_rng(sq)
+        if fam == "project":
+            out.append(next(project))
+        elif fam == "human":
+            out.append(HumanParams.random(gen, (Strategy.CONTINUOUS, Strategy.INTERMITTENT)[turn]))
+        else:
+            out.append(AutopilotParams.random(
+                gen, (AutopilotStyle.PX4_ORBIT, AutopilotStyle.ARDUPILOT_CIRCLE)[turn]))
+    return tuple(out)
+
+
+_ID_PREFIX = {PilotParams: "sim", HumanParams: "human", AutopilotParams: "ap"}
+
+
+def _pilot_id(seed: int, j: int, member=None) -> str:
+    prefix = "sim" if member is None else _ID_PREFIX[type(member)]
+    return f"{prefix}-s{seed}-p{j:03d}"
 
 
 def _draw(index: int, seed: int, attempt: int, shape: Shape, cohort, cfg: GenerationConfig):
@@ -151,12 +235,72 @@ def _draw(index: int, seed: int, attempt: int, shape: Shape, cohort, cfg: Genera
     return task, j, pilot, flight_seed
 
 
+def _draw_operator(index: int, seed: int, attempt: int, shape: Shape, cohort,
+                   cfg: GenerationConfig):
+    """The ingredients of motion ``index`` at ``attempt`` flown by any family with perhaps an
+    approach: the task and operator as :func:`_draw` (a project pilot at a random joystick
+    rate), then from a stream of their own the approach and the logger."""
+    rng = np.random.default_rng([int(seed), int(index), int(attempt)])
+    tilt = cfg.max_tilt_rad if rng.uniform() < cfg.tilted_fraction else 0.0
+    prim = random_primitive(rng, shape, np.zeros(3), max_tilt_rad=tilt)
+    revs = float(rng.uniform(*cfg.revolutions))
+    task = random_task(rng, prim, revolutions=revs)
+    j = int(rng.integers(len(cohort)))
+    params = cohort[j]
+    rate = float(rng.uniform(10.0, 50.0))
+    if isinstance(params, PilotParams):
+        params = replace(params, sample_rate_hz=rate)
+    flight_seed = int(rng.integers(2**31))
+    arng = np.random.default_rng([int(seed), int(index), int(attempt), 0xA9])
+    if arng.uniform() < cfg.approach_share:
+        kind = APPROACH_KINDS[int(arng.integers(len(APPROACH_KINDS)))]
+        approach = random_approach(arng, task, kind,
+                                   vehicle_radius_m=cfg.vehicle_params.radius_m)
+    else:
+        approach = no_approach(task)
+    log = None if isinstance(params, PilotParams) else LogParams.random(arng)
+    return task, j, params, flight_seed, approach, log
+
+
+def _sim_rate(cfg: GenerationConfig, params) -> float:
+    """The vehicle's integration rate for ``params``: the config's, or the operator's control
+    rate if that is faster."""
+    rate = params.sample_rate_hz if isinstance(params, PilotParams) else params.control_rate_hz
+    return max(cfg.sim_rate_hz, float(rate))
+
+
+def _simulate_operator_motion(index: int, seed: int, shape: Shape, cohort,
+                              cfg: GenerationConfig):
+    redrawn = {"collided": 0, "incomplete": 0, "unplaceable": 0}
+    for attempt in range(MAX_ATTEMPTS):
+        try:
+            task, j, params, flight_seed, approach, log = _draw_operator(
+                index, seed, attempt, shape, cohort, cfg)
+        except ValueError:  # no orbit or approach clears the ground and the object
+            redrawn["unplaceable"] += 1
+            continue
+        flight = fly_operator(
+            task, params, approach, log=log, vehicle_params=cfg.vehicle_params,
+            seed=flight_seed, max_time_s=cfg.max_time_s + (APPROACH_TIME_S if approach.legs
+                                                           else 0.0),
+            sim_rate_hz=_sim_rate(cfg, params))
+        if flight.collided:
+            redrawn["collided"] += 1
+        elif not flight.completed:
+            redrawn["incomplete"] += 1
+        else:
+            return flight, j, redrawn
+    raise RuntimeError(f"motion {index}: no flight succeeded in {MAX_ATTEMPTS} attempts")
+
+
 def simulate_motion(
-    index: int, seed: int, shape: Shape, cohort: tuple[PilotParams, ...],
+    index: int, seed: int, shape: Shape, cohort: tuple,
     cfg: GenerationConfig = GenerationConfig(),  # noqa: B008 (frozen, so safe)
-) -> tuple[Flight, int, dict[str, int]]:
+) -> tuple[Flight | OperatorFlight, int, dict[str, int]]:
     """Fly motion ``index`` of a dataset: the flight, its pilot's cohort index, and how many
     attempts were redrawn because they collided, did not finish or could not be placed."""
+    if not cfg.as_before:
+        return _simulate_operator_motion(index, seed, shape, cohort, cfg)
     redrawn = {"collided": 0, "incomplete": 0, "unplaceable": 0}
     for attempt in range(MAX_ATTEMPTS):
         try:
@@ -209,6 +353,46 @@ def flight_truth(flight: Flight, sim_rate_hz: float, max_time_s: float = 180.0) 
     }
 
 
+def operator_flight_truth(flight: OperatorFlight, sim_rate_hz: float, max_time_s: float
+                          ) -> dict:
+    """JSON-ready truth of a flight of any family (see SCHEMA.md): the task, the family and
+    operator, the approach, the samples where the orbit begins and ends, the logger."""
+    params = flight.operator
+    truth = {**task_truth(flight.task), "family": flight.family.value,
+             "operator": operator_to_dict(params)}
+    if isinstance(params, PilotParams):
+        truth.update(pilot=params.to_dict(), skill=params.skill.value)
+    truth.update({
+        "vehicle": flight.vehicle,
+        "seed": flight.seed,
+        "sim_rate_hz": float(sim_rate_hz),
+        "max_time_s": float(max_time_s),
+        "collided": flight.collided,
+        "completed": flight.completed,
+        "duration_s": flight.duration_s,
+        "path_length_m": flight.path_length_m,
+        "approach": flight.approach.to_dict(),
+        "orbit_start_index": int(flight.orbit_start_index),
+        "orbit_end_index": int(flight.orbit_end_index),
+        "log": None if flight.log is None else flight.log.to_dict(),
+    })
+    return truth
+
+
+def orbit_span(motion) -> tuple[int, int]:
+    """``(start, end)``: the samples of a dataset motion where its orbit begins and ends (the
+    whole motion when its truth does not say, as for motions without an approach)."""
+    truth = motion.truth if isinstance(motion.truth, dict) else {}
+    n = len(motion)
+    return int(truth.get("orbit_start_index", 0)), int(truth.get("orbit_end_index", n - 1))
+
+
+def motion_family(motion) -> str:
+    """The family that flew a dataset motion (``"project"`` when its truth does not say)."""
+    truth = motion.truth if isinstance(motion.truth, dict) else {}
+    return str(truth.get("family", "project"))
+
+
 def _job(args):
     return simulate_motion(*args)
 
@@ -246,11 +430,13 @@ def generate_dataset(
     counts = class_counts(n, cfg.balance)
     if pilots is None or isinstance(pilots, (int, np.integer)):
         n_pilots = max(6, round(n / 10)) if pilots is None else int(pilots)
-        cohort = make_cohort(n_pilots, seed, cfg.pilot_styles)
+        cohort = make_operator_cohort(cfg.family, n_pilots, seed, cfg.pilot_styles)
     else:
         cohort = tuple(pilots)
-        if not cohort or not all(isinstance(p, PilotParams) for p in cohort):
-            raise ValueError("pilots must be a positive count or a sequence of PilotParams")
+        kinds = (PilotParams,) if cfg.as_before else (PilotParams, HumanParams, AutopilotParams)
+        if not cohort or not all(isinstance(p, kinds) for p in cohort):
+            raise ValueError("pilots must be a positive count or a sequence of operator "
+                             "parameters (PilotParams for the project's recipe)")
     out = Path(out)
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise ValueError(f"out {str(out)!r} already exists and is not an empty directory")
@@ -261,19 +447,25 @@ def generate_dataset(
 
     # The command that regenerates this dataset (custom cohorts or configs cannot be).
     command = None
-    plain = GenerationConfig(balance=cfg.balance, revolutions=cfg.revolutions)
+    plain = GenerationConfig(balance=cfg.balance, revolutions=cfg.revolutions,
+                             family=cfg.family, approach_share=cfg.approach_share)
     if (config is None or config == plain) and pilots is None:  # what the command can set
         command = (f"autocomplete3d dataset generate --n {int(n)} --seed {int(seed)} "
                    f"--out {shlex.quote(str(out))} --balance {cfg.balance}")
         if cfg.revolutions != GenerationConfig().revolutions:
             command += " --revolutions {:g} {:g}".format(*cfg.revolutions)
+        if cfg.family != "project":
+            command += f" --family {cfg.family}"
+        if cfg.approach_share != 0.0:
+            command += f" --approach-share {cfg.approach_share:g}"
     init_dataset(out, seed=int(seed), n=int(n), balance=cfg.balance,
                  class_counts={s.value: counts[s] for s in SHAPES}, complete=False,
                  source="sim", created_by_command=command,
-                 config={**cfg.__dict__, "revolutions": list(cfg.revolutions),
-                         "pilot_styles": list(cfg.pilot_styles)},
+                 config=cfg.manifest_dict(),
                  n_pilots=len(cohort),
-                 pilots={_pilot_id(seed, j): p.to_dict() for j, p in enumerate(cohort)})
+                 pilots={_pilot_id(seed, j, None if cfg.as_before else p):
+                         p.to_dict() if cfg.as_before else operator_to_dict(p)
+                         for j, p in enumerate(cohort)})
 
     from tqdm import tqdm
 
@@ -285,10 +477,16 @@ def generate_dataset(
         for i, (flight, j, red) in enumerate(results):
             for k, v in red.items():
                 redrawn[k] += v
+            if isinstance(flight, OperatorFlight):
+                pid = _pilot_id(seed, j, cohort[j])
+                max_time = cfg.max_time_s + (APPROACH_TIME_S if flight.approach.legs else 0.0)
+                truth = operator_flight_truth(flight, _sim_rate(cfg, flight.operator), max_time)
+            else:
+                pid = _pilot_id(seed, j)
+                truth = flight_truth(flight, cfg.sim_rate_hz, cfg.max_time_s)
             with MotionWriter(
-                out, f"m{i:06d}", flight.shape, source="sim", pilot_id=_pilot_id(seed, j),
-                sample_rate_hz=flight.sample_rate_hz,
-                truth=flight_truth(flight, cfg.sim_rate_hz, cfg.max_time_s),
+                out, f"m{i:06d}", flight.shape, source="sim", pilot_id=pid,
+                sample_rate_hz=flight.sample_rate_hz, truth=truth,
             ) as w:
                 w.write_flight(flight.t, flight.command_world, flight.position,
                                flight.orbit_angle)
