@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from autocomplete3d.sim.world import Box, Cone, Cylinder, Pose, Primitive
+from autocomplete3d.geometry.primitives import Box, Cone, Cylinder, Pose, Primitive
 from autocomplete3d.types import Shape
 
 __all__ = [

@@ -361,7 +361,7 @@ def test_scene_distance_nearest_and_collides():
         (lambda: Pose([0, 0], np.eye(3)), "position"),
         (lambda: Pose([0, 0, np.nan], np.eye(3)), "position"),
         (lambda: Pose([0, 0, 0], 2 * np.eye(3)), "orthonormal"),
-        (lambda: Pose([0, 0, 0], np.diag([1.0, 1.0, -1.0])), "determinant"),
+        (lambda: Pose([0, 0, 0], np.diag([1.0, 1.0, -1.0])), "proper rotation"),
         (lambda: Pose([0, 0, 0], np.full((3, 3), np.nan)), "rotation"),
         (lambda: Pose.from_axis([0, 0, 0], [0, 0, 0]), "axis"),
         (lambda: Pose.random(np.random.default_rng(0), [0, 0, 0], -0.1), "max_tilt_rad"),

@@ -1,7 +1,9 @@
 """Rotation helpers: matrices ``world_from_x`` (3, 3), proper (det +1), right-handed.
 
 Names follow pytransform3d: ``rotation_from_*`` builds a matrix, ``*_from_rotation`` reads
-one, ``check_rotation`` validates, ``random_rotation`` draws one uniformly (seeded).
+one, ``check_rotation`` / ``check_vector3`` validate, ``random_rotation`` draws one uniformly
+(seeded), ``rot_z`` is the rotation about z by a heading, ``wrap_angle`` brings an angle to
+[-pi, pi).
 Euler angles are intrinsic ZYX (yaw, pitch, roll) in rad: ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``.
 """
 
@@ -32,6 +34,34 @@ def check_rotation(rotation: np.ndarray, name: str = "rotation") -> np.ndarray:
     if abs(det - 1.0) > ROTATION_TOL:
         raise ValueError(f"{name} is not a proper rotation (det = {det:.6g}, expected +1)")
     return r
+
+
+def check_vector3(value, name: str = "vector") -> np.ndarray:
+    """Return ``value`` as a new finite float array of shape (3,); raise ``ValueError`` naming
+    ``name`` otherwise."""
+    try:
+        v = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a numeric vector of shape (3,)") from None
+    if v.shape != (3,):
+        raise ValueError(f"{name} must have shape (3,), got shape {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} contains NaN or infinite values: {v.tolist()}")
+    return v
+
+
+def rot_z(angle: float) -> np.ndarray:
+    """Rotation (3, 3) by ``angle`` rad about +z (anticlockwise seen from above)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def wrap_angle(angle: float) -> float:
+    """``angle`` rad wrapped to [-pi, pi); an angle already in that range is returned as it is
+    (the modulo would round it)."""
+    if -math.pi <= angle < math.pi:
+        return angle
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def orthonormalize(matrix: np.ndarray) -> np.ndarray:
