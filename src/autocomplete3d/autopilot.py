@@ -36,13 +36,13 @@ from typing import Any
 
 import numpy as np
 
-from autocomplete3d.sim.vehicle import (
+from autocomplete3d.types import check_times
+from autocomplete3d.vehicle import (
     Command,
     VehicleParams,
     VehicleState,
     command_from_world_velocity,
 )
-from autocomplete3d.types import check_times
 
 __all__ = [
     "Trajectory",

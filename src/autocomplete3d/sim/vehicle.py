@@ -37,193 +37,60 @@ from typing import TYPE_CHECKING
 import numpy as np
 import scipy.linalg
 
+from autocomplete3d.geometry.frames import check_vector3, wrap_angle
+from autocomplete3d.vehicle import (
+    ARDRONE2,
+    GRAVITY_MPS2,
+    PRESETS,
+    TUM_SIMULATOR,
+    Command,
+    VehicleParams,
+    VehicleState,
+    _check_finite,
+    _check_positive,
+    _read_only_vector3,
+    body_from_world,
+    command_from_world_velocity,
+    world_from_body,
+)
+
 if TYPE_CHECKING:
     from autocomplete3d.sim.world import Scene
 
-#: Standard gravity, m/s^2.
-GRAVITY_MPS2 = 9.81
-
-
-def _check_finite(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return value
-
-
-def _check_positive(name: str, value: float) -> float:
-    value = _check_finite(name, value)
-    if value <= 0.0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-    return value
-
-
-def _vector3(name: str, value) -> np.ndarray:
-    """Return ``value`` as a read-only finite float array of shape (3,)."""
-    arr = np.array(value, dtype=float)
-    if arr.shape != (3,):
-        raise ValueError(f"{name} must have shape (3,), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
-    arr.flags.writeable = False
-    return arr
-
-
-@dataclass(frozen=True)
-class VehicleParams:
-    """Limits and response of a velocity-controlled quadrotor (SI units, named in fields).
-
-    Parameters
-    ----------
-    name : preset name.
-    max_horizontal_speed_mps : limit on the norm of the horizontal command, m/s.
-    max_vertical_speed_mps : limit on the vertical command, m/s.
-    max_yaw_rate_radps : limit on the yaw-rate command, rad/s.
-    max_tilt_rad : maximum roll/pitch, rad; limits horizontal acceleration to g tan(tilt).
-    horizontal_time_constant_s : lag of the velocity loop, s (alone, 95 % in 3 tau).
-    vertical_time_constant_s : first-order lag of vertical velocity, s.
-    yaw_time_constant_s : first-order lag of yaw rate, s.
-    drag_per_s : linear drag coefficient per unit mass, 1/s (acceleration = -k * airspeed).
-    radius_m : collision radius of the airframe, m.
-    camera_hfov_deg, camera_vfov_deg : front camera field of view, degrees.
-    max_landing_speed_mps : fastest downward speed at ground contact that is not a crash, m/s.
-    tilt_time_constant_s : lag of the attitude (tilt, hence horizontal thrust), s.
-    """
-
-    name: str
-    max_horizontal_speed_mps: float
-    max_vertical_speed_mps: float
-    max_yaw_rate_radps: float
-    max_tilt_rad: float
-    horizontal_time_constant_s: float
-    vertical_time_constant_s: float
-    yaw_time_constant_s: float
-    drag_per_s: float
-    radius_m: float
-    camera_hfov_deg: float = 73.5
-    camera_vfov_deg: float = 58.5
-    max_landing_speed_mps: float = 1.0
-    tilt_time_constant_s: float = 0.1
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise ValueError(f"name must be a non-empty string, got {self.name!r}")
-        for f in (
-            "max_horizontal_speed_mps",
-            "max_vertical_speed_mps",
-            "max_yaw_rate_radps",
-            "horizontal_time_constant_s",
-            "vertical_time_constant_s",
-            "yaw_time_constant_s",
-            "radius_m",
-            "max_landing_speed_mps",
-            "tilt_time_constant_s",
-        ):
-            object.__setattr__(self, f, _check_positive(f, getattr(self, f)))
-        tilt = _check_positive("max_tilt_rad", self.max_tilt_rad)
-        if tilt >= math.pi / 2:
-            raise ValueError(f"max_tilt_rad must be < pi/2, got {tilt!r}")
-        object.__setattr__(self, "max_tilt_rad", tilt)
-        drag = _check_finite("drag_per_s", self.drag_per_s)
-        if drag < 0.0:
-            raise ValueError(f"drag_per_s must be >= 0, got {drag!r}")
-        object.__setattr__(self, "drag_per_s", drag)
-        for f in ("camera_hfov_deg", "camera_vfov_deg"):
-            fov = _check_positive(f, getattr(self, f))
-            if fov >= 180.0:
-                raise ValueError(f"{f} must be < 180 degrees, got {fov!r}")
-            object.__setattr__(self, f, fov)
-
-    @property
-    def max_horizontal_accel_mps2(self) -> float:
-        """Largest horizontal thrust acceleration the tilt limit allows, m/s^2."""
-        return GRAVITY_MPS2 * math.tan(self.max_tilt_rad)
-
-
-#: The Gazebo ``tum_simulator`` AR.Drone the thesis flew (its cmd_vel limits); its simulated
-#: velocity controller answers faster than the real drone.
-TUM_SIMULATOR = VehicleParams(
-    name="tum_simulator",
-    max_horizontal_speed_mps=2.0,
-    max_vertical_speed_mps=0.5,
-    max_yaw_rate_radps=1.5,
-    max_tilt_rad=0.5,
-    horizontal_time_constant_s=0.25,
-    vertical_time_constant_s=0.2,
-    yaw_time_constant_s=0.1,
-    drag_per_s=0.5,
-    radius_m=0.3,
-    tilt_time_constant_s=0.05,
-)
-
-#: The real AR.Drone 2.0 with its default firmware limits: 12 deg tilt, 0.7 m/s climb,
-#: 100 deg/s yaw; a 0 -> 1 m/s step reaches 95 % in 1.7 s (``horizontal_time_constant_s``
-#: was solved for that with the 0.1 s tilt lag and the drag below). The 2 m/s command ceiling
-#: is our choice (as in the simulator), well under the 12 deg terminal speed of ~4.6 m/s.
-ARDRONE2 = VehicleParams(
-    name="ardrone2",
-    max_horizontal_speed_mps=2.0,
-    max_vertical_speed_mps=0.7,
-    max_yaw_rate_radps=math.radians(100.0),
-    max_tilt_rad=math.radians(12.0),
-    horizontal_time_constant_s=0.6127,
-    vertical_time_constant_s=0.3,
-    yaw_time_constant_s=0.2,
-    drag_per_s=0.45,
-    radius_m=0.3,
-    tilt_time_constant_s=0.1,
-)
-
-PRESETS: dict[str, VehicleParams] = {p.name: p for p in (TUM_SIMULATOR, ARDRONE2)}
-
-
-@dataclass(frozen=True)
-class Command:
-    """A ``cmd_vel``: velocity in the BODY frame (x forward, y left, z up), m/s, and yaw rate,
-    rad/s (anticlockwise seen from above)."""
-
-    vx: float = 0.0
-    vy: float = 0.0
-    vz: float = 0.0
-    yaw_rate: float = 0.0
-
-    def __post_init__(self) -> None:
-        for f in ("vx", "vy", "vz", "yaw_rate"):
-            object.__setattr__(self, f, _check_finite(f"command {f}", getattr(self, f)))
-
-    @staticmethod
-    def hover() -> Command:
-        """The zero command: hold position."""
-        return Command()
-
-    def as_array(self) -> np.ndarray:
-        """``(4,)`` array ``[vx, vy, vz, yaw_rate]`` (m/s, m/s, m/s, rad/s)."""
-        return np.array([self.vx, self.vy, self.vz, self.yaw_rate], dtype=float)
+__all__ = [
+    # the vehicle interface, re-exported (the same objects as autocomplete3d.vehicle's)
+    "GRAVITY_MPS2",
+    "VehicleParams",
+    "TUM_SIMULATOR",
+    "ARDRONE2",
+    "PRESETS",
+    "Command",
+    "VehicleState",
+    "world_from_body",
+    "body_from_world",
+    "command_from_world_velocity",
+    # the simulator
+    "SimState",
+    "Wind",
+    "Quadrotor",
+    "SimulatedVehicle",
+    "integration_steps",
+]
 
 
 @dataclass(frozen=True, eq=False)
-class VehicleState:
-    """State of the vehicle at time ``t``.
+class SimState(VehicleState):
+    """The simulated vehicle's state: the interface's :class:`VehicleState` plus what only the
+    simulator knows.
 
     Parameters
     ----------
-    t : time, s.
-    position : (3,) airframe centre in the world, m.
-    velocity : (3,) world velocity, m/s.
-    yaw : heading of body x from world x, anticlockwise, rad, wrapped to [-pi, pi).
-    yaw_rate : rad/s.
+    t, position, velocity, yaw, yaw_rate : as in :class:`VehicleState`.
     collided : True once it hit something; it then stays stopped.
     wind_mps : (3,) air velocity at the vehicle (mean wind plus gust), m/s.
     horizontal_thrust_mps2 : (2,) world x, y thrust acceleration the tilt produces, m/s^2.
-
-    Arrays are stored as read-only copies; equality is identity (compare fields with NumPy).
     """
 
-    t: float
-    position: np.ndarray
-    velocity: np.ndarray
-    yaw: float
-    yaw_rate: float = 0.0
     collided: bool = False
     wind_mps: np.ndarray = field(default_factory=lambda: np.zeros(3))
     horizontal_thrust_mps2: np.ndarray = field(default_factory=lambda: np.zeros(2))
@@ -236,13 +103,20 @@ class VehicleState:
             )
         a.flags.writeable = False
         object.__setattr__(self, "horizontal_thrust_mps2", a)
-        object.__setattr__(self, "t", _check_finite("t", self.t))
-        object.__setattr__(self, "position", _vector3("position", self.position))
-        object.__setattr__(self, "velocity", _vector3("velocity", self.velocity))
-        object.__setattr__(self, "yaw", _wrap_angle(_check_finite("yaw", self.yaw)))
-        object.__setattr__(self, "yaw_rate", _check_finite("yaw_rate", self.yaw_rate))
+        super().__post_init__()
         object.__setattr__(self, "collided", bool(self.collided))
-        object.__setattr__(self, "wind_mps", _vector3("wind_mps", self.wind_mps))
+        object.__setattr__(self, "wind_mps", _read_only_vector3("wind_mps", self.wind_mps))
+
+    @staticmethod
+    def from_state(state: VehicleState) -> SimState:
+        """``state`` as a simulator state: itself if it is one, else in still air, not
+        collided, with no thrust (how a state read from elsewhere enters the simulator)."""
+        if isinstance(state, SimState):
+            return state
+        if not isinstance(state, VehicleState):
+            raise ValueError(f"state must be a VehicleState, got {type(state).__name__}")
+        return SimState(t=state.t, position=state.position, velocity=state.velocity,
+                        yaw=state.yaw, yaw_rate=state.yaw_rate)
 
     @property
     def roll_rad(self) -> float:
@@ -257,61 +131,6 @@ class VehicleState:
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         ax, ay = self.horizontal_thrust_mps2
         return math.atan2(c * ax + s * ay, GRAVITY_MPS2)
-
-
-def _wrap_angle(angle: float) -> float:
-    """Wrap an angle in rad to [-pi, pi)."""
-    if -math.pi <= angle < math.pi:
-        return angle
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def world_from_body(v_body, yaw) -> np.ndarray:
-    """Rotate body-frame vectors to the world frame by the yaw angle.
-
-    Parameters
-    ----------
-    v_body : (..., 3) vectors in the body frame (e.g. m/s).
-    yaw : rad, a scalar or an array broadcasting against ``v_body[..., 0]``.
-
-    Returns
-    -------
-    (..., 3) the same vectors in the world frame.
-    """
-    v = np.asarray(v_body, dtype=float)
-    if v.ndim == 0 or v.shape[-1] != 3:
-        raise ValueError(f"v_body must have shape (..., 3), got {v.shape}")
-    yaw = np.asarray(yaw, dtype=float)
-    if not np.all(np.isfinite(yaw)):
-        raise ValueError("yaw must be finite")
-    c, s = np.cos(yaw), np.sin(yaw)
-    try:
-        out = np.stack(
-            np.broadcast_arrays(c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1],
-                                v[..., 2] + 0.0 * yaw),
-            axis=-1,
-        )
-    except ValueError:
-        raise ValueError(
-            f"yaw of shape {yaw.shape} does not broadcast against vectors of shape {v.shape}"
-        ) from None
-    return out
-
-
-def body_from_world(v_world, yaw) -> np.ndarray:
-    """Rotate world-frame vectors to the body frame by the yaw angle (inverse of
-    :func:`world_from_body`); ``v_world`` is (..., 3), ``yaw`` in rad."""
-    return world_from_body(v_world, -np.asarray(yaw, dtype=float))
-
-
-def command_from_world_velocity(v_world, yaw: float, yaw_rate: float = 0.0) -> Command:
-    """The :class:`Command` that asks for world velocity ``v_world`` (3,) m/s at heading
-    ``yaw`` rad, with ``yaw_rate`` rad/s. Not clipped to any vehicle's limits."""
-    v = np.asarray(v_world, dtype=float)
-    if v.shape != (3,):
-        raise ValueError(f"v_world must have shape (3,), got {v.shape}")
-    b = body_from_world(v, float(yaw))
-    return Command(vx=float(b[0]), vy=float(b[1]), vz=float(b[2]), yaw_rate=float(yaw_rate))
 
 
 @dataclass(frozen=True, eq=False)
@@ -330,7 +149,7 @@ class Wind:
     gust_time_constant_s: float = 2.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "mean_mps", _vector3("mean_mps", self.mean_mps))
+        object.__setattr__(self, "mean_mps", _read_only_vector3("mean_mps", self.mean_mps))
         std = _check_finite("gust_std_mps", self.gust_std_mps)
         if std < 0.0:
             raise ValueError(f"gust_std_mps must be >= 0, got {std!r}")
@@ -342,9 +161,9 @@ class Wind:
         )
 
 
-def _new_state(t, position, velocity, yaw, yaw_rate, collided, wind, thrust) -> VehicleState:
+def _new_state(t, position, velocity, yaw, yaw_rate, collided, wind, thrust) -> SimState:
     """Build a state from values :meth:`Quadrotor.step` has already checked (fast path)."""
-    state = object.__new__(VehicleState)
+    state = object.__new__(SimState)
     position.flags.writeable = False
     velocity.flags.writeable = False
     thrust.flags.writeable = False
@@ -476,12 +295,12 @@ class Quadrotor:
         return gust * rho + (w.gust_std_mps * math.sqrt(1.0 - rho * rho)) * self._rng.standard_normal(3)
 
     # --------------------------------------------------------------------------- public API
-    def initial_state(self, position, yaw: float = 0.0, t: float = 0.0) -> VehicleState:
+    def initial_state(self, position, yaw: float = 0.0, t: float = 0.0) -> SimState:
         """Hovering state at ``position`` (3,) m with heading ``yaw`` rad at time ``t`` s.
 
         Raises ``ValueError`` if the airframe there is below ground or overlaps an obstacle.
         """
-        p = _vector3("position", position)
+        p = check_vector3(position, "position")
         if p[2] < self.ground_z:
             raise ValueError(f"initial position z={p[2]} is below the ground z={self.ground_z}")
         if self.scene is not None:
@@ -494,17 +313,18 @@ class Quadrotor:
         wind = np.zeros(3)
         if self.wind is not None:
             wind = self.wind.mean_mps + self.wind.gust_std_mps * self._rng.standard_normal(3)
-        return VehicleState(t=t, position=p, velocity=np.zeros(3), yaw=yaw, wind_mps=wind)
+        return SimState(t=t, position=p, velocity=np.zeros(3), yaw=yaw, wind_mps=wind)
 
-    def step(self, state: VehicleState, command: Command, dt: float) -> VehicleState:
+    def step(self, state: VehicleState, command: Command, dt: float) -> SimState:
         """Advance ``state`` by ``dt`` s under ``command`` held constant.
 
         The command is clipped to the limits of :attr:`params` (horizontal by its norm).
         A collision stops the vehicle at the last safe point with zero velocity and
-        ``collided=True``; a collided vehicle stays where it is.
+        ``collided=True``; a collided vehicle stays where it is. A :class:`VehicleState`
+        that is not a :class:`SimState` starts in still air (:meth:`SimState.from_state`).
         """
-        if not isinstance(state, VehicleState):
-            raise ValueError(f"state must be a VehicleState, got {type(state).__name__}")
+        if not isinstance(state, SimState):
+            state = SimState.from_state(state)
         if not isinstance(command, Command):
             raise ValueError(f"command must be a Command, got {type(command).__name__}")
         vx_b, vy_b, vz_c, r_c = command.vx, command.vy, command.vz, command.yaw_rate
@@ -533,7 +353,7 @@ class Quadrotor:
         e_r = math.exp(-dt / p.yaw_time_constant_s)
         r1 = r_c + (r0 - r_c) * e_r
         dyaw = r_c * dt + (r0 - r_c) * p.yaw_time_constant_s * (1.0 - e_r)
-        yaw1 = _wrap_angle(state.yaw + dyaw)
+        yaw1 = wrap_angle(state.yaw + dyaw)
 
         # The body command turns with the drone during the step: rotate it by the mid-step yaw.
         yaw_mid = state.yaw + 0.5 * dyaw
@@ -658,3 +478,54 @@ class Quadrotor:
                 lo = mid
         q = a + lo * (b - a)
         return True, (float(q[0]), float(q[1]), float(q[2]))
+
+
+def integration_steps(duration_s: float, sim_rate_hz: float) -> tuple[int, float]:
+    """How a simulator integrates ``duration_s`` s at ``sim_rate_hz``: the number of equal
+    steps (at least 1, none longer than ``1 / sim_rate_hz`` beyond rounding) and their length,
+    s."""
+    n = max(1, math.ceil(duration_s * sim_rate_hz - 1e-9))
+    return n, duration_s / n
+
+
+class SimulatedVehicle:
+    """The simulator as a :class:`~autocomplete3d.vehicle.SimulatedBackend`: a
+    :class:`Quadrotor` and its state, flying the last command sent while time is advanced.
+
+    Parameters
+    ----------
+    quadrotor : the simulated vehicle (its ``params`` are the backend's).
+    state : where it starts (e.g. :meth:`Quadrotor.initial_state`).
+    sim_rate_hz : integration rate, Hz (see :func:`integration_steps`).
+    """
+
+    def __init__(self, quadrotor: Quadrotor, state: VehicleState,
+                 sim_rate_hz: float = 100.0) -> None:
+        if not isinstance(quadrotor, Quadrotor):
+            raise ValueError(f"quadrotor must be a Quadrotor, got {type(quadrotor).__name__}")
+        self.quadrotor = quadrotor
+        self.params = quadrotor.params
+        self.sim_rate_hz = _check_positive("sim_rate_hz", sim_rate_hz)
+        self._state = SimState.from_state(state)
+        self._command = Command.hover()
+
+    def state(self) -> SimState:
+        """The vehicle's state now."""
+        return self._state
+
+    def send(self, command: Command) -> None:
+        """Fly ``command`` (held) from now on."""
+        if not isinstance(command, Command):
+            raise ValueError(f"command must be a Command, got {type(command).__name__}")
+        self._command = command
+
+    def advance(self, duration_s: float) -> None:
+        """Integrate ``duration_s`` s (> 0) under the last command sent."""
+        duration_s = float(duration_s)
+        if not (math.isfinite(duration_s) and duration_s > 0.0):
+            raise ValueError(f"duration_s must be finite and > 0, got {duration_s!r}")
+        n, dt = integration_steps(duration_s, self.sim_rate_hz)
+        state, cmd, step = self._state, self._command, self.quadrotor.step
+        for _ in range(n):
+            state = step(state, cmd, dt)
+        self._state = state
