@@ -36,11 +36,19 @@ from autocomplete3d.assistant import (
     EventKind,
     Suggestion,
 )
+from autocomplete3d.loop import ControlLoop, Tick
 from autocomplete3d.metrics import FlightMetrics, flight_metrics
 from autocomplete3d.sim.orbits import OrbitTask
 from autocomplete3d.sim.pilots import PilotParams, SimulatedPilot
 from autocomplete3d.sim.runner import ClearanceScene, seeds_for, start_state_for
-from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command, Quadrotor, VehicleParams
+from autocomplete3d.sim.vehicle import (
+    TUM_SIMULATOR,
+    Command,
+    Quadrotor,
+    SimulatedVehicle,
+    VehicleParams,
+    integration_steps,
+)
 from autocomplete3d.sim.world import Scene
 
 __all__ = ["PilotBehaviour", "AssistedFlight", "AssistedPilot", "FlightLog", "fly_assisted",
@@ -177,9 +185,9 @@ class AssistedFlight:
 
 def substeps(t: float, t_next: float, sim_rate_hz: float) -> tuple[int, float]:
     """Integration steps from one pilot sample at ``t`` to the next at ``t_next`` (s): their
-    number (at least 1, at most ``sim_rate_hz`` apart) and their equal length, s."""
-    n_sub = max(1, math.ceil((t_next - t) * sim_rate_hz - 1e-9))
-    return n_sub, (t_next - t) / n_sub
+    number (at least 1, at most ``sim_rate_hz`` apart) and their equal length, s
+    (:func:`~autocomplete3d.sim.vehicle.integration_steps`)."""
+    return integration_steps(t_next - t, sim_rate_hz)
 
 
 class AssistedPilot:
@@ -299,6 +307,11 @@ class FlightLog:
         rows["pilot"].append(np.full(4, np.nan) if pilot_in is None else pilot_in.as_array())
         rows["state"].append(STATE_CODES[AssistantState(out.state)])
 
+    def record(self, tick: Tick) -> None:
+        """One tick of the :class:`~autocomplete3d.loop.ControlLoop` (its ``note``: whether
+        a new suggestion appeared, from :meth:`AssistedPilot.observe`)."""
+        self.add(tick.t, tick.state, tick.output, tick.pilot, bool(tick.note))
+
     def flight(self, assistant: Any, state: Any, *, tasks: Sequence[OrbitTask], scene: Scene,
                pilot: PilotParams, vehicle_params: VehicleParams, seed: int,
                done_index: int | None, task_starts: tuple[int, ...]) -> AssistedFlight:
@@ -315,6 +328,40 @@ class FlightLog:
             vehicle_radius_m=vehicle_params.radius_m, dropped=assistant.dropped,
             done_index=done_index, tasks=tuple(tasks), task_starts=tuple(task_starts),
         )
+
+
+class _Progress:
+    """When an assisted flight of several tasks moves to the next task and when it ends: the
+    loop's ``stop`` (after each tick, before time passes)."""
+
+    def __init__(self, agent: AssistedPilot, assistant: Assistant, tasks: tuple[OrbitTask, ...],
+                 pilot: PilotParams, vehicle_params: VehicleParams, pilot_seed: int,
+                 hover_after_s: float) -> None:
+        self.agent, self.assistant, self.tasks = agent, assistant, tasks
+        self.pilot, self.vehicle_params, self.pilot_seed = pilot, vehicle_params, pilot_seed
+        self.hover_after_s = hover_after_s
+        self.j_task = 0
+        self.starts = [0]
+        self.done_at: float | None = None
+        self.done_index: int | None = None
+
+    def stop(self, tick: Tick) -> bool:
+        """Whether the flight ends after ``tick``; starts the next task when one is covered."""
+        if tick.state.collided:
+            return True
+        if (self.done_at is None and self.agent.done
+                and self.assistant.state is AssistantState.MANUAL):
+            if self.j_task + 1 < len(self.tasks):  # the next motion starts from here
+                self.j_task += 1
+                task = self.tasks[self.j_task]
+                sub_seed = int(np.random.default_rng([self.pilot_seed, self.j_task])
+                               .integers(2**31))
+                self.agent.start_task(task, SimulatedPilot(self.pilot, task, self.vehicle_params,
+                                                           seed=sub_seed))
+                self.starts.append(tick.index + 1)
+            else:
+                self.done_at, self.done_index = tick.t, tick.index
+        return self.done_at is not None and tick.t - self.done_at >= self.hover_after_s
 
 
 def fly_assisted(
@@ -399,7 +446,7 @@ def fly_assisted_sequence(
     pilot_seed, vehicle_seed = seeds_for(seed)
     quad = Quadrotor(vehicle_params, scene=ClearanceScene(scene, vehicle_params.radius_m + 1.0),
                      seed=vehicle_seed)
-    state = start_state_for(task, pilot, quad)
+    backend = SimulatedVehicle(quad, start_state_for(task, pilot, quad), sim_rate_hz)
     sim = SimulatedPilot(pilot, task, vehicle_params, seed=pilot_seed)
     if assistant is None:
         assistant = Assistant(vehicle_params, scene=scene, config=config, seed=seed,
@@ -407,36 +454,13 @@ def fly_assisted_sequence(
     assistant.reset()
 
     fs = pilot.sample_rate_hz
-    t0 = state.t
+    t0 = backend.state().t
     agent = AssistedPilot(sim, task, beh, t0)
     log = FlightLog()
-    done_at: float | None = None
-    done_index: int | None = None
-    j_task, starts = 0, [0]
-    n_max = int(math.floor(max_time_s * fs)) + 1
-    for k in range(n_max):
-        t = t0 + k / fs
-        pilot_in, accept, reject = agent.decide(t, state, assistant)
-        out = assistant.step(t, pilot_in, state, accept=accept, reject=reject)
-        new_suggestion = agent.observe(t, out, assistant)
-        log.add(t, state, out, pilot_in, new_suggestion)
-        if state.collided:
-            break
-        if done_at is None and agent.done and assistant.state is AssistantState.MANUAL:
-            if j_task + 1 < len(tasks):  # the next motion starts from here
-                j_task += 1
-                task = tasks[j_task]
-                sub_seed = int(np.random.default_rng([pilot_seed, j_task]).integers(2**31))
-                agent.start_task(task, SimulatedPilot(pilot, task, vehicle_params, seed=sub_seed))
-                starts.append(k + 1)
-            else:
-                done_at, done_index = t, k
-        if done_at is not None and t - done_at >= hover_after_s:
-            break
-        n_sub, dt = substeps(t, t0 + (k + 1) / fs, sim_rate_hz)
-        for _ in range(n_sub):
-            state = quad.step(state, out.command, dt)
-    return log.flight(assistant, state, tasks=tasks, scene=scene, pilot=pilot,
-                      vehicle_params=vehicle_params, seed=seed, done_index=done_index,
-                      task_starts=tuple(starts))
-
+    progress = _Progress(agent, assistant, tasks, pilot, vehicle_params, pilot_seed,
+                         hover_after_s)
+    loop = ControlLoop(backend, agent, assistant, record=log.record)
+    loop.run(t0, fs, int(math.floor(max_time_s * fs)) + 1, stop=progress.stop)
+    return log.flight(assistant, backend.state(), tasks=tasks, scene=scene, pilot=pilot,
+                      vehicle_params=vehicle_params, seed=seed, done_index=progress.done_index,
+                      task_starts=tuple(progress.starts))

@@ -9,15 +9,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from autocomplete3d.loop import ControlLoop, Tick
 from autocomplete3d.sim.orbits import OrbitTask
 from autocomplete3d.sim.pilots import PilotParams, SimulatedPilot
 from autocomplete3d.sim.vehicle import (
     TUM_SIMULATOR,
     Command,
     Quadrotor,
+    SimulatedVehicle,
     VehicleParams,
     VehicleState,
 )
@@ -157,6 +160,44 @@ class ClearanceScene:
         return float(d[0]) if single else d
 
 
+class _ManualPilot:
+    """The simulated pilot flying by hand (the loop's pilot without an assistant)."""
+
+    def __init__(self, sim: SimulatedPilot) -> None:
+        self.sim = sim
+
+    def decide(self, t: float, state: VehicleState, assistant: Any) -> tuple[Command, bool, bool]:
+        cmd = self.sim.step(t, state)
+        if cmd is None:  # the pilot is never handed over here; hold position
+            cmd = Command.hover()
+        return cmd, False, False
+
+    def observe(self, t: float, output: Any, assistant: Any) -> None:
+        return None
+
+
+class _ManualLog:
+    """The rows of a hand-flown :class:`Flight`, one per tick."""
+
+    def __init__(self) -> None:
+        self.t: list[float] = []
+        self.command_body: list[np.ndarray] = []
+        self.command_world: list[tuple[float, float, float]] = []
+        self.position: list[np.ndarray] = []
+        self.velocity: list[np.ndarray] = []
+        self.yaw: list[float] = []
+
+    def add(self, tick: Tick) -> None:
+        state, cb = tick.state, tick.command.as_array()
+        c, sn = math.cos(state.yaw), math.sin(state.yaw)
+        self.t.append(tick.t)
+        self.command_body.append(cb)
+        self.command_world.append((c * cb[0] - sn * cb[1], sn * cb[0] + c * cb[1], cb[2]))
+        self.position.append(state.position)
+        self.velocity.append(state.velocity)
+        self.yaw.append(state.yaw)
+
+
 def seeds_for(seed: int) -> tuple[int, int]:
     """The pilot's and the vehicle's seeds derived from a flight ``seed``."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -225,40 +266,22 @@ def fly(
     fast = ClearanceScene(scene, exact_below_m=vehicle_params.radius_m + 1.0)
     quad = Quadrotor(vehicle_params, scene=fast, seed=vehicle_seed)
     state = start_state_for(task, pilot, quad) if start_state is None else start_state
+    backend = SimulatedVehicle(quad, state, sim_rate_hz)
     sim = SimulatedPilot(pilot, task, vehicle_params, seed=pilot_seed)
-
     fs = pilot.sample_rate_hz
-    t0 = state.t
-    n_max = int(math.floor(max_time_s * fs)) + 1
-    rows_t, rows_cb, rows_cw, rows_p, rows_v, rows_yaw = [], [], [], [], [], []
-    for k in range(n_max):
-        t = t0 + k / fs
-        cmd = sim.step(t, state)
-        if cmd is None:  # the pilot is never handed over here; hold position
-            cmd = Command.hover()
-        cb = cmd.as_array()
-        rows_t.append(t)
-        rows_cb.append(cb)
-        c, sn = math.cos(state.yaw), math.sin(state.yaw)
-        rows_cw.append((c * cb[0] - sn * cb[1], sn * cb[0] + c * cb[1], cb[2]))
-        rows_p.append(state.position)
-        rows_v.append(state.velocity)
-        rows_yaw.append(state.yaw)
-        if sim.done or state.collided:
-            break
-        t_next = t0 + (k + 1) / fs
-        n_sub = max(1, math.ceil((t_next - t) * sim_rate_hz - 1e-9))
-        dt = (t_next - t) / n_sub
-        for _ in range(n_sub):  # a collided vehicle just stays where it stopped
-            state = quad.step(state, cmd, dt)
-    position = np.array(rows_p)
+    log = _ManualLog()
+    loop = ControlLoop(backend, _ManualPilot(sim), record=log.add)
+    loop.run(backend.state().t, fs, int(math.floor(max_time_s * fs)) + 1,
+             stop=lambda tick: sim.done or tick.state.collided)
+    state = backend.state()  # a collided vehicle just stays where it stopped
+    position = np.array(log.position)
     return Flight(
-        t=np.array(rows_t),
-        command_world=np.array(rows_cw),
-        command_body=np.array(rows_cb),
+        t=np.array(log.t),
+        command_world=np.array(log.command_world),
+        command_body=np.array(log.command_body),
         position=position,
-        velocity=np.array(rows_v),
-        yaw=np.array(rows_yaw),
+        velocity=np.array(log.velocity),
+        yaw=np.array(log.yaw),
         orbit_angle=task.orbit_angle(position),
         collided=bool(state.collided),
         completed=bool(sim.done and not state.collided),

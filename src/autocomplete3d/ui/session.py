@@ -20,10 +20,13 @@ from typing import Any
 
 import numpy as np
 
+from autocomplete3d.loop import ControlLoop, Tick
 from autocomplete3d.sim.vehicle import (
     TUM_SIMULATOR,
     Command,
     Quadrotor,
+    SimState,
+    SimulatedVehicle,
     VehicleParams,
 )
 from autocomplete3d.sim.world import Scene
@@ -238,6 +241,41 @@ def start_pose(scene: Scene, radius_m: float, altitude_m: float = 2.0,
 
 
 # --------------------------------------------------------------------------- session
+class _SessionInput:
+    """The loop's pilot in a fly session: the browser's input that arrived since the last tick
+    (its command only on ticks an input arrived, ``None`` otherwise, as the assistant
+    expects: the pipeline holds it and runs the input-loss failsafe), or the scripted pilot's
+    with a non-centred browser stick overriding it."""
+
+    def __init__(self, session: FlySession) -> None:
+        self.session = session
+        self._state: Any = None
+        self._pilot: Command | None = None
+
+    def decide(self, t: float, state: Any, assistant: Any) -> tuple[Command | None, bool, bool]:
+        s = self.session
+        pilot, s._pilot = s._pilot, None
+        accept, reject = s._accept, s._reject
+        s._accept = s._reject = False
+        if s.scripted is not None:
+            own, a, r = s.scripted.decide(t, state, assistant)
+            if pilot is None or not np.any(pilot.as_array()):  # centred browser sticks
+                pilot = own
+            accept, reject = accept or a, reject or r
+            if pilot is not None:
+                s._last_input_t = t
+        self._state, self._pilot = state, pilot
+        return pilot, accept, reject
+
+    def observe(self, t: float, output: Any, assistant: Any) -> tuple[int, float] | None:
+        """The scripted pilot's integration steps to its next sample, else ``None``."""
+        s = self.session
+        if s.scripted is None:
+            return None
+        return s.scripted.observe(t, self._state, output, self._pilot, assistant,
+                                  s.config.sim_rate_hz)
+
+
 class FlySession:
     """One simulated flight: feed it messages, step it at the fixed rate, read its state.
 
@@ -312,11 +350,14 @@ class FlySession:
         position, yaw = pose if pose is not None else (self._start, self._start_yaw)
         if self.scripted is not None:  # the scripted run again, from its start, new gusts
             self.vehicle = self.scripted.vehicle()
-            self.state = self.scripted.start_state(self.vehicle, t=t)
+            state = self.scripted.start_state(self.vehicle, t=t)
             self.scripted.reset(t)
         else:
-            self.state = self.vehicle.initial_state(position, yaw, t=t)
-        self._sub, self._sub_dt, self._held = 0, self.dt, Command.hover()
+            state = self.vehicle.initial_state(position, yaw, t=t)
+        self.backend = SimulatedVehicle(self.vehicle, state, self.config.sim_rate_hz)
+        self.loop = ControlLoop(self.backend, _SessionInput(self), self.pipeline,
+                                record=self._record_tick)
+        self._sub, self._sub_dt = 0, self.dt
         self.pipeline.reset()
         self._pilot: Command | None = None
         self._last_input_t = -math.inf
@@ -334,9 +375,14 @@ class FlySession:
         self._completion_msg: m.Completion | None = None
 
     @property
+    def state(self) -> SimState:
+        """The simulated drone's state now."""
+        return self.backend.state()
+
+    @property
     def t(self) -> float:
         """Sim time (s)."""
-        return self.state.t
+        return self.backend.state().t
 
     @property
     def assistant_state(self) -> str:
@@ -440,32 +486,16 @@ class FlySession:
         if self.scripted is not None and self._sub > 0:
             # between two samples of the scripted pilot: the vehicle flies on, as in fly_assisted
             self._sub -= 1
-            self.state = self.vehicle.step(self.state, self._held, self._sub_dt)
+            self.backend.advance(self._sub_dt)
             self.counters["ticks"] += 1
             return out
-        t = self.t
-        # the pilot's command only on ticks an input arrived (None otherwise, as the assistant
-        # expects): the pipeline holds it and runs the input-loss failsafe
-        pilot, self._pilot = self._pilot, None
-        accept, reject = self._accept, self._reject
-        self._accept = self._reject = False
+        # the scripted pilot is stepped at its own sample times, the browser's every tick
+        tick = self.loop.step(self.scripted.next_time() if self.scripted is not None else self.t)
+        res, dt = tick.output, self.dt
         if self.scripted is not None:
-            t = self.scripted.next_time()
-            own, a, r = self.scripted.decide(t, self.state, self.pipeline)
-            if pilot is None or not np.any(pilot.as_array()):  # centred browser sticks
-                pilot = own
-            accept, reject = accept or a, reject or r
-            if pilot is not None:
-                self._last_input_t = t
-        res = self.pipeline.step(t, pilot, self.state, accept=accept, reject=reject)
-        dt = self.dt
-        if self.scripted is not None:
-            n_sub, dt = self.scripted.observe(t, self.state, res, pilot, self.pipeline,
-                                              self.config.sim_rate_hz)
-            self._sub, self._sub_dt, self._held = n_sub - 1, dt, res.command
-        if self.recorder.active:
-            self.recorder.add(self.state, res.command, _name(res.state))
-        self.state = self.vehicle.step(self.state, res.command, dt)
+            n_sub, dt = tick.note
+            self._sub, self._sub_dt = n_sub - 1, dt
+        self.backend.advance(dt)
         self.counters["ticks"] += 1
         self._assistant_state = _name(res.state)
         for ev in res.events:
@@ -477,6 +507,10 @@ class FlySession:
             self._change_points.append(_vec(cp, 2))
         out.extend(self._overlays(res))
         return out
+
+    def _record_tick(self, tick: Tick) -> None:
+        if self.recorder.active:
+            self.recorder.add(tick.state, tick.command, _name(tick.output.state))
 
     def _overlays(self, res: Any) -> list[Any]:
         out: list[Any] = []
