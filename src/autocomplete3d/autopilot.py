@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from autocomplete3d.geometry.frames import wrap_angle
 from autocomplete3d.types import check_times
 from autocomplete3d.vehicle import (
     Command,
@@ -67,10 +68,6 @@ def _frozen(a: Any, shape_tail: tuple[int, ...], name: str) -> np.ndarray:
         raise ValueError(f"{name} must be finite")
     arr.flags.writeable = False
     return arr
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclass(frozen=True, eq=False)
@@ -493,7 +490,7 @@ class Autopilot:
             if math.hypot(v_cmd[0], v_cmd[1]) < 0.2:
                 return 0.0
             goal = math.atan2(v_cmd[1], v_cmd[0])
-        r = cfg.yaw_gain_per_s * _wrap(goal - state.yaw)
+        r = cfg.yaw_gain_per_s * wrap_angle(goal - state.yaw)
         lim = self.params.max_yaw_rate_radps
         return min(max(r, -lim), lim)
 

@@ -37,6 +37,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from autocomplete3d.geometry.frames import wrap_angle
 from autocomplete3d.sim.orbits import OrbitTask
 from autocomplete3d.sim.vehicle import (
     TUM_SIMULATOR,
@@ -354,10 +355,6 @@ def _joystick_scalar(u: float, deadzone: float, levels: int) -> float:
     return math.copysign((a - deadzone) / (1.0 - deadzone), q)
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % _TWO_PI - math.pi
-
-
 # ----------------------------------------------------------------------- the pilot
 class SimulatedPilot:
     """A streaming simulated pilot: one :meth:`step` per joystick sample.
@@ -481,9 +478,9 @@ class SimulatedPilot:
         # Local x and y: rotation^T (p - origin).
         theta = math.atan2(r01 * dx + r11 * dy + r21 * dz, r00 * dx + r10 * dy + r20 * dz)
         if self._phi is None:
-            self._phi = _wrap(task.direction * (theta - task.start_angle_rad))
+            self._phi = wrap_angle(task.direction * (theta - task.start_angle_rad))
         else:
-            self._phi += task.direction * _wrap(theta - self._theta_last)
+            self._phi += task.direction * wrap_angle(theta - self._theta_last)
         self._theta_last = theta
         # The margin is the pilot's doubt about its own flying: a revolution an autopilot
         # completed and reported is not in doubt.
@@ -586,7 +583,7 @@ class SimulatedPilot:
                 vh = math.hypot(float(v[0]), float(v[1]))
                 self._dir = math.atan2(float(v[1]), float(v[0])) if vh > 0.2 else heading
             step = pp.max_turn_rate_radps * dt
-            self._dir = _wrap(self._dir + min(max(_wrap(heading - self._dir), -step), step))
+            self._dir = wrap_angle(self._dir + min(max(wrap_angle(heading - self._dir), -step), step))
             wx, wy = h * math.cos(self._dir), h * math.sin(self._dir)
         # Yaw: keep the nose along the travel or on the object's axis.
         if pp.yaw_mode == "face_travel" and h > 1e-3 and self._dir is not None:
@@ -595,7 +592,7 @@ class SimulatedPilot:
             ax, ay, az = r02, r12, r22
             along = (px - ox) * ax + (py - oy) * ay + (pz - oz) * az
             yaw_goal = math.atan2(oy + along * ay - py, ox + along * ax - px)
-        yaw_rate = pp.yaw_gain * _wrap(yaw_goal - yaw)
+        yaw_rate = pp.yaw_gain * wrap_angle(yaw_goal - yaw)
         c, sn = math.cos(yaw), math.sin(yaw)
         body = np.array([c * wx + sn * wy, -sn * wx + c * wy, wz, yaw_rate])
         return body / self._scale + self._tremor
