@@ -25,6 +25,10 @@ last safe point with zero velocity and ``collided=True``. The ground (``scene.gr
 ``max_landing_speed_mps`` is a landing, faster is a crash.
 
 Frames: world ENU (z up); body x forward, y left, z up, rotated from world by ``yaw`` only.
+
+The simulator is one backend of the vehicle interface (:mod:`autocomplete3d.vehicle`, whose
+types are re-exported here): its states are :class:`SimState` (the interface's state plus
+collision, wind and thrust), and :class:`SimulatedVehicle` is the backend a control loop drives.
 """
 
 from __future__ import annotations
