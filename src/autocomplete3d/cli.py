@@ -94,13 +94,14 @@ def _add_dataset(sub: argparse._SubParsersAction) -> None:
     )
     g.add_argument(
         "--family", choices=["project", "human", "autopilot", "mix"], default="project",
-        help="who flies: the project's pilots (default), human-like or autopilot-like "
+        help="who flies: the project's pilots, human-like or autopilot-like "
              "operators (sim/operators), or the three in turn",
     )
     g.add_argument(
-        "--approach-share", type=float, default=0.0, metavar="F",
+        "--approach-share", type=_number(float, at_least=0, at_most=1), default=0.0,
+        metavar="F",
         help="share of flights that take off, hover or fly to the object before the orbit "
-             "(default 0: every flight starts on its orbit)",
+             "(0: every flight starts on its orbit)",
     )
     g.set_defaults(func=_cmd_dataset_generate)
 

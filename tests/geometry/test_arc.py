@@ -16,7 +16,7 @@ from autocomplete3d.geometry.arc import (
 )
 from autocomplete3d.geometry.frames import (
     check_rotation,
-    rotation_about_z,
+    rot_z,
     rotation_from_euler,
     wrap_angle,
 )
@@ -77,6 +77,6 @@ def test_wrap_angle_keeps_the_angle_and_lands_within_pi():
 
 @pytest.mark.parametrize("yaw", [-3.0, -0.4, 0.0, 1.2, 5.0])
 def test_rotation_about_z_is_the_yaw_rotation(yaw):
-    r = check_rotation(rotation_about_z(yaw))
+    r = check_rotation(rot_z(yaw))
     np.testing.assert_allclose(r, rotation_from_euler(yaw, 0.0, 0.0), atol=1e-15)
     np.testing.assert_allclose(r @ [1.0, 0.0, 0.0], [math.cos(yaw), math.sin(yaw), 0.0], atol=1e-15)

@@ -56,9 +56,12 @@ def rot_z(angle: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def wrap_angle(angle: float) -> float:
-    """``angle`` rad wrapped to [-pi, pi); an angle already in that range is returned as it is
-    (the modulo would round it)."""
+def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
+    """Angle(s) rad wrapped to [-pi, pi) (rounding can give pi for an array element just
+    below it): a float, or an array of any shape element by element. A float already in
+    that range is returned as it is (the modulo would round it)."""
+    if isinstance(angle, np.ndarray):
+        return np.mod(angle + math.pi, 2.0 * math.pi) - math.pi
     if -math.pi <= angle < math.pi:
         return angle
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
@@ -177,15 +180,3 @@ def random_rotation(rng: np.random.Generator) -> np.ndarray:
             [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
         ]
     )
-
-
-def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
-    """Angle(s) rad wrapped into ``[-pi, pi]`` (``-pi`` and ``pi`` are one angle; rounding
-    can give either): a float or an array of any shape."""
-    return np.mod(angle + math.pi, 2.0 * math.pi) - math.pi
-
-
-def rotation_about_z(angle: float) -> np.ndarray:
-    """Rotation (3, 3) of ``angle`` rad about +z (a yaw)."""
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])

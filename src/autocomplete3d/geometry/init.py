@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from autocomplete3d.geometry.frames import rotation_about_z, rotation_from_axis, wrap_angle
+from autocomplete3d.geometry.frames import rot_z, rotation_from_axis, wrap_angle
 from autocomplete3d.geometry.helices import TWO_PI
 from autocomplete3d.types import Shape
 
@@ -174,11 +174,11 @@ def guess_for_axis(t: np.ndarray, positions: np.ndarray, axis: np.ndarray, shape
     w = np.hypot(v[:, 0], v[:, 1])
     m4 = np.sum(w * np.exp(4j * np.arctan2(v[:, 1], v[:, 0])))
     yaw = float(np.angle(m4)) / 4.0
-    ry = r0 @ rotation_about_z(yaw)
+    ry = r0 @ rot_z(yaw)
     qb = positions @ ry
     guesses = []
     centres = {
-        "circle": (np.array([cx, cy, 0.0]) @ rotation_about_z(yaw))[:2],
+        "circle": (np.array([cx, cy, 0.0]) @ rot_z(yaw))[:2],
         "extent": 0.5 * (qb[:, :2].max(axis=0) + qb[:, :2].min(axis=0)),
     }
     for name, c in centres.items():

@@ -68,6 +68,10 @@ class TrainConfig:
         Which prefixes of each motion become examples.
     max_motions : int, optional
         Use a seeded random subset of at most this many motions.
+    families : tuple of str, optional
+        Train on the motions of these operator families only (``dataset generate --family``:
+        ``project``, ``human``, ``autopilot``); ``None``: all. Leaving a family out is how a
+        model is measured on operators it was not built on.
     threads : int
         torch threads.
     workers : int
@@ -96,6 +100,7 @@ class TrainConfig:
     split: tuple[float, float, float] = (0.7, 0.15, 0.15)
     prefixes: PrefixConfig = field(default_factory=PrefixConfig)
     max_motions: int | None = None
+    families: tuple[str, ...] | None = None
     threads: int = 1
     workers: int = 2
     progress: bool = True
@@ -116,6 +121,11 @@ class TrainConfig:
         if len(split) != 3 or min(split) <= 0 or abs(sum(split) - 1) > 1e-6:
             raise ValueError(f"split must be 3 positive fractions summing to 1, got {self.split!r}")
         object.__setattr__(self, "split", split)
+        if self.families is not None:
+            families = tuple(str(f) for f in self.families)
+            if not families:
+                raise ValueError("families must be None (all) or name at least one family")
+            object.__setattr__(self, "families", families)
         if not isinstance(self.prefixes, PrefixConfig):
             raise ValueError(f"prefixes must be a PrefixConfig, got {type(self.prefixes).__name__}")
         self.feature_config()  # validates resampling / channels / length
@@ -304,7 +314,15 @@ def train(
     ds = load_dataset(data_dir)
     if len(ds) == 0:
         raise ValueError(f"dataset {str(data_dir)!r} holds no motions")
-    motions = _subsample(ds.motions, cfg.max_motions, cfg.seed)
+    motions = ds.motions
+    if cfg.families is not None:
+        from autocomplete3d.dataset.generate import motion_family
+
+        motions = [m for m in motions if motion_family(m) in cfg.families]
+        if not motions:
+            raise ValueError(f"dataset {str(data_dir)!r} holds no motions of the families "
+                             f"{', '.join(cfg.families)}")
+    motions = _subsample(motions, cfg.max_motions, cfg.seed)
     splits = split_by_pilot(motions, fractions=cfg.split, seed=cfg.seed)
     for name, part in zip(("train", "validation", "test"), splits, strict=True):
         if not part:
