@@ -630,6 +630,31 @@ def _cmd_study(args: argparse.Namespace) -> int:
           f"report in {args.out}/report.md")
     return 0
 
+
+def _add_ros(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "ros", help="run the assistant as a ROS 1 node between the pilot and the vehicle",
+        description="A rospy node (ROS 1 from Debian) that reads the pilot's command and the "
+                    "vehicle's state and publishes the vehicle command, the assistant's state "
+                    "and its markers; topic names are ROS private parameters (_NAME:=TOPIC).")
+    p.add_argument("--preset", choices=["tum_simulator", "mavros"], default="tum_simulator")
+    p.add_argument("--rate", type=float, default=50.0, metavar="HZ",
+                   help="step and command rate (default 50; mavros needs >= 20)")
+    p.add_argument("--scene", default=None, metavar="FILE", help="known obstacles (scene JSON)")
+    p.add_argument("--model", default=None, metavar="MODEL", help="classifier directory")
+    p.add_argument("--record", default=None, metavar="BAG",
+                   help="bag to record (default recordings/ros-PRESET-DATE.bag)")
+    p.add_argument("--no-record", action="store_true", help="do not record the session")
+    p.add_argument("ros_args", nargs="*", metavar="NAME:=VALUE", help="ROS remappings, params")
+    p.set_defaults(func=_cmd_ros)
+
+
+def _cmd_ros(args: argparse.Namespace) -> int:
+    from autocomplete3d.ros.node import default_record_path, run
+
+    record = None if args.no_record else (args.record or default_record_path(args.preset))
+    return run(args.preset, args.rate, args.scene, args.model, record, tuple(args.ros_args))
+
 #: Registration functions, in the order shown by ``--help``.
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_add_dataset, _add_predict]
 _COMMANDS.append(_add_fly)
@@ -637,6 +662,7 @@ _COMMANDS.append(_add_complete)
 _COMMANDS.append(_add_train)
 _COMMANDS.append(_add_demo)
 _COMMANDS.append(_add_study)
+_COMMANDS.append(_add_ros)
 
 
 def build_parser() -> argparse.ArgumentParser:
