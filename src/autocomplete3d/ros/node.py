@@ -108,16 +108,21 @@ class NodeConfig:
     record_path: str | None = None
 
     def __post_init__(self) -> None:
-        r = float(self.rate_hz)
-        if not (r == r and self.preset.min_rate_hz <= r <= 1000.0):
-            raise ValueError(f"--rate must be in [{self.preset.min_rate_hz:g}, 1000] Hz for the "
-                             f"{self.preset.name.value} preset, got {self.rate_hz!r}")
-        object.__setattr__(self, "rate_hz", r)
+        object.__setattr__(self, "rate_hz", check_rate(self.preset, self.rate_hz))
         for name in ("state_timeout_s", "input_timeout_s"):
             v = float(getattr(self, name))
             if not (v == v and 0.0 < v < 1e6):
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
             object.__setattr__(self, name, v)
+
+
+def check_rate(ps: NodePreset, rate_hz: float) -> float:
+    """``rate_hz`` as a float if the preset accepts it; ValueError naming the range otherwise."""
+    r = float(rate_hz)
+    if not (ps.min_rate_hz <= r <= 1000.0):  # also false for NaN
+        raise ValueError(f"--rate must be in [{ps.min_rate_hz:g}, 1000] Hz for the "
+                         f"{ps.name.value} preset, got {rate_hz!r}")
+    return r
 
 
 class BagRecorder:
@@ -544,6 +549,7 @@ def run(preset_name: str = "tum_simulator", rate_hz: float = 50.0, scene: str | 
     answers, a parameter or topic is wrong, or the scene file cannot be used.
     """
     ps = preset(preset_name)
+    check_rate(ps, rate_hz)
     scene_obj = _scene(scene)
     ros = import_ros(with_rosbag=record is not None)
     master_reachable(os.environ.get("ROS_MASTER_URI"))
