@@ -52,6 +52,7 @@ from autocomplete3d.ros.convert import (
     Command,
     JoyMapping,
     VehicleState,
+    body_twist_from_state,
     command_from_joy,
     command_from_twist,
     delete_marker,
@@ -155,8 +156,6 @@ class BagRecorder:
         p.position.x, p.position.y, p.position.z = (float(x) for x in state.position)
         (p.orientation.x, p.orientation.y, p.orientation.z,
          p.orientation.w) = quaternion_from_yaw(state.yaw)
-        from autocomplete3d.ros.convert import body_twist_from_state
-
         vb = body_twist_from_state(state)
         tw = odom.twist.twist
         tw.linear.x, tw.linear.y, tw.linear.z = (float(x) for x in vb)
