@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from autocomplete3d.sim.vehicle import (
+from autocomplete3d.vehicle import (
     TUM_SIMULATOR,
     Command,
     VehicleParams,
