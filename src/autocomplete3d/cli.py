@@ -352,6 +352,13 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--quick", action="store_true", help="small network, 240 motions, 4 epochs")
     p.add_argument("--max-motions", type=_POSITIVE_INT, default=None,
                    help="use at most this many motions (default: all)")
+    p.add_argument("--channels", choices=["velocity", "kinematic", "geometric", "axis"],
+                   default=None, help="network input channels (default: the training "
+                   "configuration's; the shipped model uses axis)")
+    p.add_argument("--families", nargs="+", choices=["project", "human", "autopilot"],
+                   default=None, metavar="FAMILY",
+                   help="train on these operator families only (project, human, autopilot; "
+                        "default: every motion of DIR)")
     p.set_defaults(func=_cmd_train)
 
 
@@ -363,6 +370,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
         overrides["epochs"] = args.epochs
     if args.max_motions is not None:
         overrides["max_motions"] = args.max_motions
+    if args.channels is not None:
+        overrides["channels"] = args.channels
+    if args.families is not None:
+        overrides["families"] = tuple(args.families)
     config = TrainConfig.quick(**overrides) if args.quick else TrainConfig(**overrides)
     train(args.data, args.out, config)
     return 0

@@ -118,3 +118,22 @@ def test_ece_of_perfectly_calibrated_and_overconfident():
 def test_config_rejects_bad_values(kwargs, word):
     with pytest.raises(ValueError, match=word):
         TrainConfig(**kwargs)
+
+
+def test_families_filter_what_is_trained_on(data_dir, tmp_path):
+    # the synthetic dataset's motions carry no family: they are the project's own pilots
+    with pytest.raises(ValueError, match="no motions of the families human"):
+        train(data_dir, tmp_path / "m", TrainConfig(**TINY, families=("human",)))
+    res = train(data_dir, tmp_path / "m2", TrainConfig(**TINY, families=("project",)))
+    assert list(res.classifier.provenance_["settings"]["families"]) == ["project"]
+    with pytest.raises(ValueError, match="families"):
+        TrainConfig(families=())
+
+
+def test_cli_train_channels_and_families(data_dir, tmp_path):
+    out = tmp_path / "cli_fam"
+    code = main(["train", "--data", str(data_dir), "--out", str(out), "--quick", "--epochs",
+                 "1", "--channels", "axis", "--families", "project"])  # fmt: skip
+    assert code == 0
+    settings = json.loads((out / "model.json").read_text())["provenance"]["settings"]
+    assert settings["channels"] == "axis" and settings["families"] == ["project"]

@@ -52,14 +52,22 @@ def _table(motions, classifier, desc: str, progress: bool):
 
 def train_evidence(data_dir: str | Path, model_dir: str | Path, seed: int = 0,
                    fractions: tuple[float, float, float] = (0.7, 0.15, 0.15),
-                   progress: bool = True) -> dict:
-    """Fit, evaluate and save the combiner of ``model_dir``; returns its metrics."""
+                   progress: bool = True, families: tuple[str, ...] | None = None) -> dict:
+    """Fit, evaluate and save the combiner of ``model_dir``; returns its metrics.
+
+    ``families``: the operator families the model was trained on
+    (:attr:`TrainConfig.families`; ``None``: all), so that the split is the model's."""
     from autocomplete3d.classify.classifier import MotionClassifier
     from autocomplete3d.dataset.io import load_dataset, split_by_pilot
 
     clf = MotionClassifier.load(model_dir)
     ds = load_dataset(data_dir)
-    _, val, test = split_by_pilot(ds.motions, fractions=fractions, seed=seed)
+    motions = ds.motions
+    if families is not None:
+        from autocomplete3d.dataset.generate import motion_family
+
+        motions = [m for m in motions if motion_family(m) in families]
+    _, val, test = split_by_pilot(motions, fractions=fractions, seed=seed)
     known = clf.provenance_.get("data", {}).get("test_pilots")
     got = sorted({m.pilot_id for m in test})
     if known is not None and sorted(known) != got:
@@ -93,9 +101,12 @@ def main(argv=None) -> int:
     ap.add_argument("--data", required=True, help="dataset directory the model was trained on")
     ap.add_argument("--model", required=True, help="model directory (evidence.json goes there)")
     ap.add_argument("--seed", type=int, default=0, help="the split seed of the model's training")
+    ap.add_argument("--families", nargs="+", default=None, metavar="FAMILY",
+                    help="the operator families the model was trained on (default: all)")
     args = ap.parse_args(argv)
     try:
-        metrics = train_evidence(args.data, args.model, seed=args.seed)
+        metrics = train_evidence(args.data, args.model, seed=args.seed,
+                                 families=None if args.families is None else tuple(args.families))
     except (ValueError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
