@@ -13,10 +13,10 @@ from autocomplete3d.assistant import (
     AssistantConfig,
     AssistantState,
     EventKind,
-    _wandering,
 )
 from autocomplete3d.demo import demo_task
 from autocomplete3d.geometry.fit import ReliabilityConfig
+from autocomplete3d.planning import wandering
 from autocomplete3d.sim.pilots import PilotParams, Skill
 from autocomplete3d.sim.runner import fly
 from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command, Quadrotor, VehicleState
@@ -557,10 +557,10 @@ def test_wandering_is_judged_by_the_thresholds_the_fit_was_judged_by():
 
     default = ReliabilityConfig().max_rmse_ratio
     fit = SimpleNamespace(params=SimpleNamespace(size_m=2.0), rmse=2.0 * 2.5 * default)
-    assert _wandering(fit) and _wandering(fit, ReliabilityConfig())
+    assert wandering(fit) and wandering(fit, ReliabilityConfig())
     relaxed = ReliabilityConfig(max_rmse_ratio=3.0 * default)
-    assert not _wandering(fit, relaxed)
-    assert not _wandering(None, relaxed)
+    assert not wandering(fit, relaxed)
+    assert not wandering(None, relaxed)
 
 
 def test_the_fit_takes_the_circled_objects_axis_line_from_the_scene_when_asked():

@@ -39,13 +39,28 @@ from typing import Any
 
 import numpy as np
 
-from autocomplete3d.autopilot import Autopilot, AutopilotConfig, AutopilotStatus, Trajectory
+from autocomplete3d.autopilot import Autopilot, AutopilotConfig, AutopilotStatus
 from autocomplete3d.geometry.fit import (
     KNOWN_AXIS_PRIOR_RAD,
     KNOWN_CENTRE_PRIOR_M,
     ReliabilityConfig,
 )
-from autocomplete3d.safety import SafetyChecker, SafetyConfig, SafetyReport, estimated_obstacle
+from autocomplete3d.planning import (
+    ROUND_SHAPES,
+    FitOptions,
+    Fitted,
+    Plan,
+    advanced_helix,
+    arc_about,
+    fit_options,
+    moving_part,
+    plan_completion,
+    round_choice,
+    round_probability,
+    subsample_by_arc,
+    wandering,
+)
+from autocomplete3d.safety import SafetyChecker, SafetyConfig
 from autocomplete3d.sim.vehicle import (
     Command,
     VehicleParams,
@@ -73,15 +88,8 @@ __all__ = [
 
 logger = logging.getLogger("autocomplete3d.assistant")
 
-#: Largest shrink (m) of an estimated obstacle to clear the path the pilot flew.
-_MAX_DEMONSTRATED_SHRINK_M = 0.5
-
 #: Values of :attr:`AssistantConfig.speed_mode`.
 SPEED_MODES = ("cruise", "pilot")
-
-#: The round orbits, which a partial motion often cannot tell apart: the cone's model nests
-#: the cylinder's (radius slope 0).
-ROUND_SHAPES: tuple[Shape, ...] = (Shape.CYLINDER, Shape.CONE)
 
 
 class AssistantState(StrEnum):
@@ -323,142 +331,6 @@ class AssistantConfig:
             object.__setattr__(self, "fit_max_points", int(n))
 
 
-@dataclass(frozen=True, eq=False)
-class _Fitted:
-    """A helix fit of the partial motion of motion ``gen`` whose last sample was at ``t`` s;
-    ``fit`` is ``None`` (and ``error`` says why) when the motion could not be fitted."""
-
-    shape: Shape
-    gen: int
-    t: float
-    fit: Any
-    error: str
-    display_angle_deg: int
-    display_axis: np.ndarray
-    covered_rad: float = 0.0
-    round_of: tuple[Shape, ...] = ()  # the round shapes weighed (a round-orbit fit), else ()
-
-
-def round_probability(probabilities: dict[str, float] | None) -> float:
-    """Probability (0 if none) that the motion is a round orbit, a cylinder or a cone."""
-    if not probabilities:
-        return 0.0
-    return float(sum(probabilities.get(s.value, 0.0) for s in ROUND_SHAPES))
-
-
-def _tapered(fit: Any) -> bool:
-    """Whether a cone fit kept its taper: the fit holds it at exactly 0 unless it stands out
-    of the pilot's wander (its evidence test), which is then a cylinder."""
-    par = fit.params
-    return par.shape is Shape.CONE and (par.radius_slope != 0.0 or par.taper_per_rad != 0.0)
-
-
-#: A round-orbit fit whose rms residual exceeds this many times the reliability limit (over
-#: the size) is not followed by the other model's: the cone nests the cylinder, and over the
-#: partial turns of round offers its taper changes the residual by centimetres
-#: (``benchmarks/cone_arc_ambiguity.py``), not by a factor of two.
-WANDER_SKIP_FACTOR = 2.0
-
-
-def _wandering(fit: Any, config: ReliabilityConfig | None = None) -> bool:
-    """Whether a fit's residual is far above what a reliable fit allows (by ``config``, the
-    thresholds the fit was judged by; the default ones if ``None``)."""
-    if fit is None:
-        return False
-    size = max(float(fit.params.size_m), 1e-9)
-    return fit.rmse / size > WANDER_SKIP_FACTOR * (config or ReliabilityConfig()).max_rmse_ratio
-
-
-def round_choice(fits: dict[Shape, Any]) -> tuple[Shape, Any]:
-    """The label and fit of a round orbit, from its cylinder and cone fits (``None``: failed).
-
-    The cone model nests the cylinder, so the cone's own evidence test for a taper is the
-    penalty for its extra parameter: a cone fit that kept a taper says cone, one that held it
-    at 0 says cylinder. The label's own fit is used; a cylinder whose fit is unreliable may
-    use the reliable cone fit without taper (the same curve with its climb kept). With only
-    one shape fitted (the other refused by the pilot, or failing), that one.
-    """
-    cyl, cone = fits.get(Shape.CYLINDER), fits.get(Shape.CONE)
-    if cone is None:
-        return Shape.CYLINDER, cyl
-    if cyl is None and Shape.CYLINDER not in fits:
-        return Shape.CONE, cone
-    if _tapered(cone):
-        return Shape.CONE, cone
-    if (cyl is None or not cyl.reliable) and cone.reliable:
-        return Shape.CYLINDER, cone
-    return Shape.CYLINDER, cyl
-
-
-def _arc_about(params: Any, positions: np.ndarray) -> float:
-    """Angle (rad) the positions (n, 3) travel round the helix axis, first to last."""
-    q = (positions - np.asarray(params.translation)) @ np.asarray(params.rotation)
-    return float(abs(np.unwrap(np.arctan2(q[:, 1], q[:, 0]))[[0, -1]] @ [-1, 1]))
-
-
-@dataclass(frozen=True, eq=False)
-class _Plan:
-    """A checked completion: what a suggestion shows and the autopilot would fly."""
-
-    shape: Shape
-    trajectory: Trajectory | None
-    report: SafetyReport | None
-    reliable: bool
-    reason: str
-    estimate: Any
-    display_angle_deg: int
-    display_axis: np.ndarray
-    done: bool = False
-    fitted: _Fitted | None = None
-
-    @property
-    def ok(self) -> bool:
-        return self.trajectory is not None
-
-
-def subsample_by_arc(t: np.ndarray, positions: np.ndarray, max_points: int | None
-                     ) -> tuple[np.ndarray, np.ndarray]:
-    """At most ``max_points`` samples of a motion (``t`` (n,) s, ``positions`` (n, 3) m),
-    evenly spaced in arc length, first and last kept (all of them if ``None`` or n is small).
-    """
-    n = len(t)
-    if max_points is None or n <= max_points:
-        return t, positions
-    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(positions, axis=0), axis=1))])
-    if cum[-1] <= 0.0:
-        idx = np.linspace(0, n - 1, max_points).round().astype(int)
-    else:
-        idx = np.searchsorted(cum, np.linspace(0.0, cum[-1], max_points), side="left")
-        idx = np.clip(idx, 0, n - 1)
-    idx = np.unique(np.concatenate([[0], idx, [n - 1]]))
-    return t[idx], positions[idx]
-
-
-def advanced_helix(params: Any, ds: float) -> Any:
-    """The same helix re-parametrised to start ``ds`` rad further along it:
-    ``advanced_helix(p, ds).points(s) == p.points(s + ds)`` (and ``s = 0`` at the time it
-    reaches that point at its fitted rate)."""
-    from dataclasses import replace
-
-    ds = float(ds)
-    if ds == 0.0:
-        return params
-    rot = np.asarray(params.rotation, dtype=float)
-    kw: dict[str, Any] = {
-        "phase0_rad": params.phase0_rad + params.direction * ds,
-        "translation": np.asarray(params.translation) + rot[:, 2] * params.pitch_m_per_rad * ds,
-    }
-    if params.angular_rate_radps > 0.0:
-        kw["t_ref_s"] = params.t_ref_s + ds / params.angular_rate_radps
-    if params.shape is Shape.CONE:
-        if params.cone_model == "exponential":
-            kw["radius_m"] = params.radius_m * math.exp(-params.taper_per_rad * ds)
-        else:
-            kw["radius_m"] = max(params.radius_m + params.radius_slope * params.pitch_m_per_rad * ds,
-                                 1e-3)
-    return replace(params, **kw)
-
-
 def _smoothstep(x: float) -> float:
     x = min(max(x, 0.0), 1.0)
     return x * x * (3.0 - 2.0 * x)
@@ -534,10 +406,10 @@ class Assistant:
         if not keep_motion or t is None:
             self._pt: list[float] = []
             self._pp: list[np.ndarray] = []
-        self._plan: _Plan | None = None
+        self._plan: Plan | None = None
         self._suggestion: Suggestion | None = None
         self._suggested_at = -math.inf
-        self._flying: _Plan | None = None
+        self._flying: Plan | None = None
         self._motion_start = t
         self._refusal: tuple | None = None
         self._armed_takeover = False
@@ -553,14 +425,7 @@ class Assistant:
     # ------------------------------------------------------------------ planning
     def _partial(self) -> tuple[np.ndarray, np.ndarray]:
         """The partial motion (t, positions), without a stationary lead-in."""
-        t = np.asarray(self._pt)
-        p = np.asarray(self._pp).reshape(-1, 3)
-        if len(p) < 3:
-            return t, p
-        sp = np.linalg.norm(np.gradient(p, t, axis=0), axis=1)
-        moving = np.flatnonzero(sp > 0.2)
-        start = int(moving[0]) if moving.size else 0
-        return t[start:], p[start:]
+        return moving_part(np.asarray(self._pt), np.asarray(self._pp).reshape(-1, 3))
 
     def _fit_data(self) -> tuple[np.ndarray, np.ndarray]:
         """The partial motion to fit: :meth:`_partial`, subsampled by arc length."""
@@ -569,7 +434,7 @@ class Assistant:
 
     @staticmethod
     def _fit(shape: Shape, gen: int, tt: np.ndarray, pp: np.ndarray,
-             t_tail: float | None = None, **fit_kw: Any) -> _Fitted:
+             t_tail: float | None = None, **fit_kw: Any) -> Fitted:
         """Fit ``shape`` to a motion (the expensive part of planning; pure, thread-safe).
 
         If the whole motion does not fit reliably and ``t_tail`` is given, the part from
@@ -598,22 +463,25 @@ class Assistant:
                 except ValueError:
                     pass
         if fit is None:
-            return _Fitted(shape, gen, t_last, None, err, 0, np.array([1.0, 0.0, 0.0]))
-        return _Fitted(shape, gen, t_last, fit, "", int(disp.nearest_deg),
-                       np.asarray(disp.major_axis), _arc_about(fit.params, pp))
+            return Fitted(shape=shape, gen=gen, t=t_last, fit=None, error=err,
+                          display_angle_deg=0, display_axis=np.array([1.0, 0.0, 0.0]))
+        return Fitted(shape=shape, gen=gen, t=t_last, fit=fit, error="",
+                      display_angle_deg=int(disp.nearest_deg),
+                      display_axis=np.asarray(disp.major_axis),
+                      covered_rad=arc_about(fit.params, pp))
 
     @staticmethod
     def _fit_round(shapes: tuple[Shape, ...], gen: int, tt: np.ndarray, pp: np.ndarray,
-                   t_tail: float | None = None, **fit_kw: Any) -> _Fitted:
+                   t_tail: float | None = None, **fit_kw: Any) -> Fitted:
         """Fit each of the round ``shapes`` and keep the label and fit :func:`round_choice`
         picks (pure, thread-safe, like :meth:`_fit`). The cone's slope, where the data do not
         show one, is held at 0 (not a cone's typical slope): that is the nested test of cone
         against cylinder :func:`round_choice` reads."""
-        fitted: dict[Shape, _Fitted] = {}
+        fitted: dict[Shape, Fitted] = {}
         for s in shapes:
             kw = dict(fit_kw, cone_slope_prior=0.0) if s is Shape.CONE else fit_kw
             fitted[s] = Assistant._fit(s, gen, tt, pp, t_tail, **kw)
-            if _wandering(fitted[s].fit, fit_kw.get("config")):
+            if wandering(fitted[s].fit, fit_kw.get("config")):
                 break  # the path strays far from the round orbit: no other model pins it
         shape, fit = round_choice({s: f.fit for s, f in fitted.items()})
         best = fitted[shape] if shape in fitted else None
@@ -623,40 +491,35 @@ class Assistant:
 
     @staticmethod
     def _fit_what(what: Shape | tuple[Shape, ...], gen: int, tt: np.ndarray, pp: np.ndarray,
-                  t_tail: float | None = None, **fit_kw: Any) -> _Fitted:
+                  t_tail: float | None = None, **fit_kw: Any) -> Fitted:
         """Fit ``what``: a shape, or the round shapes of a round-orbit offer."""
         if isinstance(what, tuple):
             return Assistant._fit_round(what, gen, tt, pp, t_tail, **fit_kw)
         return Assistant._fit(what, gen, tt, pp, t_tail, **fit_kw)
 
-    def _fit_kw(self, pp: np.ndarray) -> dict[str, Any]:
-        """Fit options for a motion ``pp`` (n, 3): the reliability thresholds and, if the
-        scene knows the circled obstacle, its axis as the tilt prior's centre
-        (``AssistantConfig.scene_axis_prior_rad``) and its axis line as the centre prior's
-        (``AssistantConfig.scene_centre_prior_m``)."""
-        kw: dict[str, Any] = dict(config=self.config.reliability)
-        sigma, centre = self.config.scene_axis_prior_rad, self.config.scene_centre_prior_m
+    def _fit_kw(self, pp: np.ndarray) -> FitOptions:
+        """Fit options for a motion ``pp`` (n, 3) (:func:`~autocomplete3d.planning.fit_options`):
+        the reliability thresholds and, if the scene knows the circled obstacle, its axis as
+        the tilt prior's centre (``AssistantConfig.scene_axis_prior_rad``) and its axis line as
+        the centre prior's (``AssistantConfig.scene_centre_prior_m``)."""
+        cfg = self.config
+        sigma = cfg.scene_axis_prior_rad
         target = self.safety.target_index(pp) if sigma is not None and len(pp) else None
-        if target is not None:
-            pose = self.scene.primitives[target].pose
-            kw.update(up=np.asarray(pose.rotation, dtype=float)[:, 2], tilt_prior_rad=sigma)
-            if centre is not None:  # the local base centre, on the object's axis
-                kw.update(axis_point=np.asarray(pose.position, dtype=float),
-                          axis_point_sigma_m=centre)
-        return kw
+        pose = self.scene.primitives[target].pose if target is not None else None
+        return fit_options(cfg.reliability, pose, sigma, cfg.scene_centre_prior_m)
 
     def _tail_start(self) -> float | None:
         """Time of this motion's first change point (a fallback start of its helix)."""
         cps = getattr(self.recogniser, "change_points", None) or ()
         return float(cps[0].t) if cps else None
 
-    def _fit_now(self, what: Shape | tuple[Shape, ...]) -> _Fitted:
+    def _fit_now(self, what: Shape | tuple[Shape, ...]) -> Fitted:
         """Fit ``what`` (a shape, or the round shapes of a round-orbit offer) in this step."""
         tt, pp = self._fit_data()
         return self._fit_what(what, self._gen, tt, pp, self._tail_start(), **self._fit_kw(pp))
 
     def _due_fit(self, t: float, what: Shape | tuple[Shape, ...], interval_s: float
-                 ) -> _Fitted | None:
+                 ) -> Fitted | None:
         """A fit of ``what`` (a shape, or the round shapes of a round-orbit offer) to plan
         from at this step, or ``None``: a fit is started at most every ``interval_s``;
         synchronously it is done here, otherwise in the background worker and handed back
@@ -690,120 +553,12 @@ class Assistant:
                                                  **self._fit_kw(pp))
         return done
 
-    def _speeds(self, positions: np.ndarray, pilot_speed: float, state: VehicleState
-                ) -> tuple[np.ndarray, str]:
-        """(m,) speeds along a completion and a phrase saying how they were chosen."""
-        cfg, vp = self.config, self.params
-        v_max = min(vp.max_horizontal_speed_mps, cfg.autopilot.max_speed_mps)
-        if cfg.completion_speed_mps is not None or cfg.speed_mode == "pilot":
-            v = cfg.completion_speed_mps or pilot_speed
-            v = min(max(v, cfg.min_speed_mps), v_max)
-            return np.full(len(positions), v), f"at {v:.2f} m/s"
-        from autocomplete3d.autopilot import cruise_speeds
-
-        cruise = min(max(cfg.cruise_speed_mps, pilot_speed), v_max)
-        v = cruise_speeds(positions, cruise, cfg.max_lateral_accel_mps2, cfg.max_accel_mps2,
-                          float(np.linalg.norm(state.velocity)),
-                          max_vertical_speed_mps=0.9 * min(vp.max_vertical_speed_mps,
-                                                           cfg.autopilot.max_speed_mps),
-                          min_speed_mps=cfg.min_speed_mps)
-        return v, f"cruising at up to {float(v.max()):.2f} m/s"
-
-    def _estimate(self, params: Any, s_range: tuple[float, float], flown: np.ndarray) -> Any:
-        """The obstacle presumed inside the helix (scene does not know it), kept clear of the
-        path the pilot has flown: a pilot who flew somewhere showed there is no obstacle
-        there, so the estimate shrinks until every flown point (the vehicle's position, where
-        the completion starts, included) has ``min_clearance_m``, by at most
-        :data:`_MAX_DEMONSTRATED_SHRINK_M` (a pilot's wobble; a fit the pilot strays much
-        further inside of is suspect and should not be trusted on that account)."""
-        scfg = self.config.safety
-        d = scfg.assumed_standoff_m
-        est = estimated_obstacle(params, s_range, d)
-        if est is None or len(flown) == 0:
-            return est
-        gap = float(np.min(np.asarray(est.signed_distance(flown)).reshape(-1))) \
-            - self.params.radius_m
-        need = scfg.min_clearance_m + 0.05 - gap
-        if need <= 0.0:
-            return est
-        return estimated_obstacle(params, s_range, d + min(need, _MAX_DEMONSTRATED_SHRINK_M))
-
-    def _plan_from(self, fitted: _Fitted, t: float, state: VehicleState,
-                   offer: bool = False) -> _Plan:
+    def _plan_from(self, fitted: Fitted, t: float, state: VehicleState,
+                   offer: bool = False) -> Plan:
         """Complete and check a fit from where the vehicle is now (cheap: no fitting)."""
-        from autocomplete3d.complete import completion_from_fit, current_speed
-
-        cfg = self.config
-        shape, angle, axis = fitted.shape, fitted.display_angle_deg, fitted.display_axis
-
-        def refuse(reason: str, reliable: bool = False) -> _Plan:
-            return _Plan(shape, None, None, reliable, reason, None, angle, axis, fitted=fitted)
-
-        fit = fitted.fit
-        if fit is None:
-            return refuse(f"the motion cannot be fitted yet: {fitted.error}")
-        if not fit.reliable and not cfg.offer_unreliable:
-            return refuse(f"the {shape.value} fit is not reliable yet: {fit.reason}", False)
-        tt, pp = self._partial()
-        pos = np.asarray(state.position, dtype=float)
-        # A fit of samples up to fitted.t: continue it from the vehicle's place on it now.
-        ds = 0.0
-        if t > fitted.t:
-            par = fit.params
-            guess = par.angular_rate_radps * (t - fitted.t)
-            s = np.linspace(-0.25, 2.0 * guess + 0.5, 256)
-            ds = max(float(s[int(np.argmin(np.linalg.norm(par.points(s) - pos, axis=1)))]), 0.0)
-        params = advanced_helix(fit.params, ds)
-        covered = (max(fitted.covered_rad, fit.arc_rad) + ds) / (2.0 * math.pi)
-        if covered >= cfg.revolutions:
-            return _Plan(shape, None, None, fit.reliable, "the pilot has flown the whole motion",
-                         None, angle, axis, done=True, fitted=fitted)
-        if offer and cfg.revolutions - covered < cfg.min_completion_rev:
-            # Nearly flown by hand: a hand-over now would cost the pilot a glance and the
-            # completion's minimum, more than the few metres left.
-            return refuse(f"only {cfg.revolutions - covered:.2f} rev to go, less than "
-                          f"{cfg.min_completion_rev:.2f}: not worth handing over", fit.reliable)
-        revs = max(cfg.revolutions - covered, cfg.min_completion_rev)
-        pilot_speed = current_speed(tt, pp) if len(tt) >= 3 else 0.0
-        fit_now = fit if ds == 0.0 else replace(fit, params=params)
-        try:
-            comp = completion_from_fit(fit_now, pos, max(pilot_speed, cfg.min_speed_mps), t,
-                                       revolutions=revs, spacing_m=cfg.spacing_m)
-        except ValueError as exc:
-            return refuse(f"the {shape.value} fit cannot be completed: {exc}", fit.reliable)
-        s0 = float(params.s_at(np.array([tt[0]]))[0]) if len(tt) else 0.0
-        target = self.safety.target_index(pp) if len(pp) else None
-        estimate = None
-        if target is None:
-            flown = np.vstack([subsample_by_arc(tt, pp, 200)[1], pos[None, :]])
-            estimate = self._estimate(params, (min(s0, 0.0), 2 * math.pi * revs), flown)
-        report = None
-        if target is not None and cfg.keep_standoff_fraction > 0 and fit.reliable and len(pp) >= 2:
-            # The standoff the pilot demonstrated round the known obstacle, kept in part.
-            keep = cfg.keep_standoff_fraction * float(np.median(self.safety.clearance(pp)))
-            if keep > cfg.safety.min_clearance_m:
-                report = self.safety.check(comp.positions, target=target, min_gap_m=keep)
-                if not report.ok:
-                    report = None  # too far to push: the plain minimum decides
-        if report is None:
-            report = self.safety.check(comp.positions, estimate=estimate, target=target)
-        fit_note = "reliable fit" if fit.reliable else f"unreliable fit ({fit.reason})"
-        if not report.ok:
-            return _Plan(shape, None, report, fit.reliable, report.reason, estimate, angle, axis,
-                         fitted=fitted)
-        speeds, how = self._speeds(comp.positions, pilot_speed, state)
-        traj = Trajectory.from_speeds(comp.positions, speeds, t0=t,
-                                      axis_point=params.translation, axis=params.axis)
-        if report.adjusted:  # the same profile, slower where the pushed path bends more
-            traj = traj.retimed(report.positions,
-                                max_lateral_accel_mps2=cfg.max_lateral_accel_mps2)
-        reason = (f"{shape.value}, {fit_note}, {revs:.2f} rev to go {how}; {report.reason}")
-        return _Plan(shape, traj, report, fit.reliable, reason, estimate, angle, axis,
-                     fitted=fitted)
-
-    def _make_plan(self, t: float, shape: Shape, state: VehicleState) -> _Plan:
-        """Fit (now), complete and check the motion flown so far as ``shape``."""
-        return self._plan_from(self._fit_now(shape), t, state)
+        return plan_completion(fitted, t, state.position, state.velocity, self._partial(),
+                               config=self.config, vehicle=self.params, safety=self.safety,
+                               offer=offer)
 
     def close(self) -> None:
         """Stop the background fitting worker (asynchronous mode); a later step restarts it."""
@@ -812,7 +567,7 @@ class Assistant:
             self._executor = None
         self._future = None
 
-    def _report_refusal(self, t: float, plan: _Plan, events: list[Event], what: str) -> None:
+    def _report_refusal(self, t: float, plan: Plan, events: list[Event], what: str) -> None:
         """A NOT_OFFERED event for a refused plan, once per kind of refusal (not every refit)."""
         key = (plan.shape, plan.reason[:24] if plan.report is None else
                (plan.report.status, plan.report.obstacle))
@@ -820,7 +575,7 @@ class Assistant:
             self._refusal = key
             self._event(t, EventKind.NOT_OFFERED, self.state, f"{what}: {plan.reason}", events)
 
-    def _suggest_from(self, plan: _Plan) -> Suggestion:
+    def _suggest_from(self, plan: Plan) -> Suggestion:
         probs = self._probs() or {s.value: float("nan") for s in SHAPES}
         return Suggestion(shape=plan.shape, probabilities=probs,
                           preview=plan.trajectory.positions, display_angle_deg=plan.display_angle_deg,
