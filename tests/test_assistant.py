@@ -15,6 +15,7 @@ from autocomplete3d.assistant import (
     EventKind,
 )
 from autocomplete3d.demo import demo_task
+from autocomplete3d.fitworker import fit_round, fit_shape
 from autocomplete3d.geometry.fit import ReliabilityConfig
 from autocomplete3d.planning import wandering
 from autocomplete3d.sim.pilots import PilotParams, Skill
@@ -211,7 +212,6 @@ def test_synchronous_mode_is_identical_run_to_run(make_recogniser, box_flight):
 def test_asynchronous_mode_never_fits_in_the_step(make_recogniser, box_flight, monkeypatch):
     """``synchronous=False``: every fit runs on the worker thread and its result is used by
     a later step (here each fit is let finish before the next tick, as a slow tick would)."""
-    import concurrent.futures
     import threading
 
     import autocomplete3d.geometry.fit as fitmod
@@ -230,9 +230,9 @@ def test_asynchronous_mode_never_fits_in_the_step(make_recogniser, box_flight, m
     submitted = []
 
     def settle(ass):
-        if ass._future is not None:
+        if ass._fit_worker.busy:
             submitted.append(ass._t_last)
-            concurrent.futures.wait([ass._future])
+            ass._fit_worker.wait()
 
     try:
         _replay(a, box_flight, settle)
@@ -418,14 +418,11 @@ def test_a_rejected_round_offer_keeps_the_recogniser_and_is_not_repeated(cylinde
 
 def test_round_offer_in_asynchronous_mode(cylinder_flight):
     """The round fit also runs on the worker thread and is picked up by a later step."""
-    import concurrent.futures
-
     a = Assistant(TUM_SIMULATOR, config=AssistantConfig(offer_round=True, synchronous=False),
                   recogniser=_fixed_recogniser([0.5, 0.45, 0.05]))
 
     def settle(ass):
-        if ass._future is not None:
-            concurrent.futures.wait([ass._future])
+        ass._fit_worker.wait()
 
     try:
         _replay(a, cylinder_flight, settle)
@@ -462,16 +459,17 @@ def test_round_choice_follows_the_cone_fits_taper():
 def test_round_fit_skips_the_cone_when_the_path_wanders_far(monkeypatch):
     """A round-orbit fit whose cylinder residual is far above a reliable one's does not
     also fit the cone (over a partial turn its taper cannot halve the residual)."""
+    from autocomplete3d import fitworker
     from autocomplete3d.types import Shape
 
     calls: list[Shape] = []
-    fit_one = Assistant._fit
+    fit_one = fitworker.fit_shape
 
     def counting(shape, *args, **kwargs):
         calls.append(shape)
         return fit_one(shape, *args, **kwargs)
 
-    monkeypatch.setattr(Assistant, "_fit", staticmethod(counting))
+    monkeypatch.setattr(fitworker, "fit_shape", counting)
     th = np.linspace(0.0, math.radians(200.0), 200)
     t = th / 0.4
     clean = np.c_[3.0 * np.cos(th), 3.0 * np.sin(th), 2.0 + 0.2 * th]
@@ -479,10 +477,10 @@ def test_round_fit_skips_the_cone_when_the_path_wanders_far(monkeypatch):
     weaving = clean + np.c_[0.9 * np.sin(7 * th), 0.9 * np.cos(5 * th), 0.0 * th]
     weaving += rng.normal(0.0, 0.05, weaving.shape)
     shapes = (Shape.CYLINDER, Shape.CONE)
-    done = Assistant._fit_round(shapes, 0, t, clean)
+    done = fit_round(shapes, 0, t, clean)
     assert calls == [Shape.CYLINDER, Shape.CONE] and done.round_of == shapes
     calls.clear()
-    done = Assistant._fit_round(shapes, 0, t, weaving)
+    done = fit_round(shapes, 0, t, weaving)
     assert calls == [Shape.CYLINDER]
     assert done.shape is Shape.CYLINDER and done.round_of == shapes
     assert done.fit is not None and not done.fit.reliable
@@ -524,7 +522,7 @@ def test_the_fit_takes_the_circled_objects_axis_from_the_scene():
                         config=AssistantConfig(scene_axis_prior_rad=None))
         assert set(off._fit_kw(x)) == {"config"} == set(Assistant(TUM_SIMULATOR)._fit_kw(x))
         for name, opts in (("scene", kw), ("free", {})):
-            fit = Assistant._fit(Shape.CYLINDER, 0, t, x, None, **opts).fit
+            fit = fit_shape(Shape.CYLINDER, 0, t, x, None, **opts).fit
             err[name].append(math.degrees(math.acos(min(1.0, abs(fit.params.rotation[:, 2] @ axis)))))
     assert max(err["scene"]) < 2.0  # measured: 0.1-1.2 deg; free 3-10 deg
     assert np.mean(err["scene"]) < 0.5 * np.mean(err["free"])
@@ -546,7 +544,7 @@ def test_the_assistants_reliability_thresholds_reach_the_fit():
                           (AssistantConfig(reliability=strict), False)):
         a = Assistant(TUM_SIMULATOR, scene=Scene((prim,)), config=cfg)
         assert a._fit_kw(x)["config"] is cfg.reliability
-        assert Assistant._fit(Shape.CYLINDER, 0, t, x, None, **a._fit_kw(x)).fit.reliable is reliable
+        assert fit_shape(Shape.CYLINDER, 0, t, x, None, **a._fit_kw(x)).fit.reliable is reliable
     with pytest.raises(ValueError):
         AssistantConfig(reliability="strict")
 
@@ -586,7 +584,7 @@ def test_the_fit_takes_the_circled_objects_axis_line_from_the_scene_when_asked()
             if sigma is not None:
                 assert np.allclose(kw["axis_point"], [3.0, -2.0, 0.0])
                 assert kw["axis_point_sigma_m"] == sigma
-            fit = Assistant._fit(Shape.CYLINDER, 0, t, x, None, **kw).fit
+            fit = fit_shape(Shape.CYLINDER, 0, t, x, None, **kw).fit
             err[sigma].append(float(np.hypot(*(fit.params.translation[:2] - [3.0, -2.0]))))
     assert np.mean(err[0.1]) < 0.4 * np.mean(err[None])
     assert np.median(err[0.1]) < 0.25 < np.median(err[None])

@@ -33,13 +33,14 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
 
 import numpy as np
 
 from autocomplete3d.autopilot import Autopilot, AutopilotConfig, AutopilotStatus
+from autocomplete3d.fitworker import FitTarget, FitWorker, fit_motion
 from autocomplete3d.geometry.fit import (
     KNOWN_AXIS_PRIOR_RAD,
     KNOWN_CENTRE_PRIOR_M,
@@ -51,14 +52,12 @@ from autocomplete3d.planning import (
     Fitted,
     Plan,
     advanced_helix,
-    arc_about,
     fit_options,
     moving_part,
     plan_completion,
     round_choice,
     round_probability,
     subsample_by_arc,
-    wandering,
 )
 from autocomplete3d.safety import SafetyChecker, SafetyConfig
 from autocomplete3d.sim.vehicle import (
@@ -369,6 +368,7 @@ class Assistant:
         self.autopilot = Autopilot(vehicle_params, self.config.autopilot)
         self.safety = SafetyChecker(vehicle_params.radius_m, scene, self.config.safety)
         self._has_obstacles = bool(getattr(scene, "primitives", ()))
+        self._fit_worker = FitWorker()  # the background fits (asynchronous mode)
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -386,9 +386,7 @@ class Assistant:
         self._fresh_input = False
         self._rejected: dict[Shape, float] = {}
         self._gen = 0
-        self._future = None  # the background fit in flight (asynchronous mode)
-        if not hasattr(self, "_executor"):
-            self._executor = None
+        self._fit_worker.discard()
         self._rearm(None)
 
     def _rearm(self, t: float | None, keep_motion: bool = False,
@@ -401,7 +399,7 @@ class Assistant:
         if not keep_recogniser:
             self.recogniser.rearm()
         self._gen += 1  # a fit of the previous motion still in flight is discarded
-        self._future = None
+        self._fit_worker.discard()
         self._fit_t = -math.inf
         if not keep_motion or t is None:
             self._pt: list[float] = []
@@ -432,71 +430,6 @@ class Assistant:
         tt, pp = self._partial()
         return subsample_by_arc(tt, pp, self.config.fit_max_points)
 
-    @staticmethod
-    def _fit(shape: Shape, gen: int, tt: np.ndarray, pp: np.ndarray,
-             t_tail: float | None = None, **fit_kw: Any) -> Fitted:
-        """Fit ``shape`` to a motion (the expensive part of planning; pure, thread-safe).
-
-        If the whole motion does not fit reliably and ``t_tail`` is given, the part from
-        ``t_tail`` on is fitted too, and used if it does: a motion that began with a
-        transition (climbing from the previous orbit to this one, consecutive motions) is not
-        a helix from its first sample. ``covered_rad`` is the angle of the whole motion round
-        the fit's axis either way. ``fit_kw`` go to :func:`~autocomplete3d.geometry.fit.fit_helix`.
-        """
-        from autocomplete3d.geometry.fit import fit_helix
-        from autocomplete3d.suggest import display_orientation
-
-        t_last = float(tt[-1]) if len(tt) else -math.inf
-        try:
-            fit = fit_helix(tt, pp, shape, **fit_kw)
-            disp = display_orientation(pp)
-        except ValueError as exc:
-            fit, err = None, str(exc)
-        if (fit is None or not fit.reliable) and t_tail is not None:
-            tail = tt >= t_tail
-            if np.count_nonzero(tail) >= 10 and np.count_nonzero(~tail) > 0:
-                try:
-                    f2 = fit_helix(tt[tail], pp[tail], shape, **fit_kw)
-                    if f2.reliable:
-                        fit = f2
-                        disp = display_orientation(pp[tail])
-                except ValueError:
-                    pass
-        if fit is None:
-            return Fitted(shape=shape, gen=gen, t=t_last, fit=None, error=err,
-                          display_angle_deg=0, display_axis=np.array([1.0, 0.0, 0.0]))
-        return Fitted(shape=shape, gen=gen, t=t_last, fit=fit, error="",
-                      display_angle_deg=int(disp.nearest_deg),
-                      display_axis=np.asarray(disp.major_axis),
-                      covered_rad=arc_about(fit.params, pp))
-
-    @staticmethod
-    def _fit_round(shapes: tuple[Shape, ...], gen: int, tt: np.ndarray, pp: np.ndarray,
-                   t_tail: float | None = None, **fit_kw: Any) -> Fitted:
-        """Fit each of the round ``shapes`` and keep the label and fit :func:`round_choice`
-        picks (pure, thread-safe, like :meth:`_fit`). The cone's slope, where the data do not
-        show one, is held at 0 (not a cone's typical slope): that is the nested test of cone
-        against cylinder :func:`round_choice` reads."""
-        fitted: dict[Shape, Fitted] = {}
-        for s in shapes:
-            kw = dict(fit_kw, cone_slope_prior=0.0) if s is Shape.CONE else fit_kw
-            fitted[s] = Assistant._fit(s, gen, tt, pp, t_tail, **kw)
-            if wandering(fitted[s].fit, fit_kw.get("config")):
-                break  # the path strays far from the round orbit: no other model pins it
-        shape, fit = round_choice({s: f.fit for s, f in fitted.items()})
-        best = fitted[shape] if shape in fitted else None
-        if best is None or best.fit is not fit:  # the cylinder flown as the untapered cone
-            best = fitted[Shape.CONE]
-        return replace(best, shape=shape, round_of=tuple(shapes))
-
-    @staticmethod
-    def _fit_what(what: Shape | tuple[Shape, ...], gen: int, tt: np.ndarray, pp: np.ndarray,
-                  t_tail: float | None = None, **fit_kw: Any) -> Fitted:
-        """Fit ``what``: a shape, or the round shapes of a round-orbit offer."""
-        if isinstance(what, tuple):
-            return Assistant._fit_round(what, gen, tt, pp, t_tail, **fit_kw)
-        return Assistant._fit(what, gen, tt, pp, t_tail, **fit_kw)
-
     def _fit_kw(self, pp: np.ndarray) -> FitOptions:
         """Fit options for a motion ``pp`` (n, 3) (:func:`~autocomplete3d.planning.fit_options`):
         the reliability thresholds and, if the scene knows the circled obstacle, its axis as
@@ -513,13 +446,12 @@ class Assistant:
         cps = getattr(self.recogniser, "change_points", None) or ()
         return float(cps[0].t) if cps else None
 
-    def _fit_now(self, what: Shape | tuple[Shape, ...]) -> Fitted:
+    def _fit_now(self, what: FitTarget) -> Fitted:
         """Fit ``what`` (a shape, or the round shapes of a round-orbit offer) in this step."""
         tt, pp = self._fit_data()
-        return self._fit_what(what, self._gen, tt, pp, self._tail_start(), **self._fit_kw(pp))
+        return fit_motion(what, self._gen, tt, pp, self._tail_start(), **self._fit_kw(pp))
 
-    def _due_fit(self, t: float, what: Shape | tuple[Shape, ...], interval_s: float
-                 ) -> Fitted | None:
+    def _due_fit(self, t: float, what: FitTarget, interval_s: float) -> Fitted | None:
         """A fit of ``what`` (a shape, or the round shapes of a round-orbit offer) to plan
         from at this step, or ``None``: a fit is started at most every ``interval_s``;
         synchronously it is done here, otherwise in the background worker and handed back
@@ -530,27 +462,14 @@ class Assistant:
             self._fit_t = t
             return self._fit_now(what)
         done = None
-        fut = self._future
-        if fut is not None and fut.done():
-            self._future = None
-            try:
-                res = fut.result()
-            except Exception as exc:  # noqa: BLE001 - a failed fit is a refusal, not a crash
-                logger.warning("background fit failed: %s", exc)
-                res = None
-            if res is not None and res.gen == self._gen and (res.round_of or res.shape) == what:
-                done = res
-        if self._future is None and t - self._fit_t >= interval_s:
+        res = self._fit_worker.take()
+        if res is not None and res.gen == self._gen and (res.round_of or res.shape) == what:
+            done = res
+        if not self._fit_worker.busy and t - self._fit_t >= interval_s:
             self._fit_t = t
             tt, pp = self._fit_data()
-            if self._executor is None:
-                from concurrent.futures import ThreadPoolExecutor
-
-                self._executor = ThreadPoolExecutor(max_workers=1,
-                                                    thread_name_prefix="autocomplete3d-fit")
-            self._future = self._executor.submit(self._fit_what, what, self._gen, tt.copy(),
-                                                 pp.copy(), self._tail_start(),
-                                                 **self._fit_kw(pp))
+            self._fit_worker.submit(what, self._gen, tt.copy(), pp.copy(), self._tail_start(),
+                                    self._fit_kw(pp))
         return done
 
     def _plan_from(self, fitted: Fitted, t: float, state: VehicleState,
@@ -562,10 +481,7 @@ class Assistant:
 
     def close(self) -> None:
         """Stop the background fitting worker (asynchronous mode); a later step restarts it."""
-        if self._executor is not None:
-            self._executor.shutdown(wait=False, cancel_futures=True)
-            self._executor = None
-        self._future = None
+        self._fit_worker.close()
 
     def _report_refusal(self, t: float, plan: Plan, events: list[Event], what: str) -> None:
         """A NOT_OFFERED event for a refused plan, once per kind of refusal (not every refit)."""
