@@ -88,6 +88,8 @@ def test_settings_are_checked():
         AssistantConfig(completion_speed_mps=-1.0)
     with pytest.raises(ValueError, match="vehicle_params"):
         Assistant("tum", recogniser=object())
+    with pytest.raises(ValueError, match="scene must have primitives"):
+        Assistant(TUM_SIMULATOR, scene=object())
 
 
 def test_a_completion_that_would_clip_an_obstacle_is_not_flown_as_is(make_recogniser):

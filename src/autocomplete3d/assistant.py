@@ -35,7 +35,7 @@ import logging
 import math
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -51,6 +51,7 @@ from autocomplete3d.planning import (
     FitOptions,
     Fitted,
     Plan,
+    SceneLike,
     advanced_helix,
     fit_options,
     moving_part,
@@ -69,6 +70,9 @@ from autocomplete3d.sim.vehicle import (
 )
 from autocomplete3d.types import SHAPES, Shape
 
+if TYPE_CHECKING:
+    from autocomplete3d.recognise import Recogniser
+
 __all__ = [
     "AssistantState",
     "EventKind",
@@ -77,6 +81,7 @@ __all__ = [
     "AssistantOutput",
     "AssistantConfig",
     "Assistant",
+    "SceneLike",
     "SPEED_MODES",
     "subsample_by_arc",
     "advanced_helix",
@@ -122,7 +127,7 @@ class Event:
     """A transition of the state machine (or a decision within a state) at time ``t`` s."""
 
     t: float
-    kind: str
+    kind: EventKind
     state_from: AssistantState
     state_to: AssistantState
     reason: str
@@ -172,7 +177,7 @@ class AssistantOutput:
     clearance_m: float | None
 
 
-def _check(name: str, value: Any, *, positive: bool = True, allow_zero: bool = False) -> float:
+def _check(name: str, value: float, *, positive: bool = True, allow_zero: bool = False) -> float:
     v = float(value)
     if not math.isfinite(v) or v < 0.0 or (v == 0.0 and positive and not allow_zero):
         raise ValueError(f"{name} must be finite and {'>' if not allow_zero else '>='} 0, "
@@ -341,22 +346,26 @@ class Assistant:
     Parameters
     ----------
     vehicle_params : the vehicle's limits (stick scaling, autopilot limits, airframe radius).
-    scene : known obstacles (a :class:`~autocomplete3d.sim.world.Scene`), or ``None``.
+    scene : known obstacles and ground (a :class:`~autocomplete3d.sim.world.Scene`; anything
+        :class:`~autocomplete3d.planning.SceneLike`), or ``None``.
     config : settings; defaults if ``None``.
     seed : recorded for reproducibility (the pipeline itself draws no random numbers).
     recogniser : a :class:`~autocomplete3d.recognise.Recogniser`; default: one with the
         shipped classifier.
     """
 
-    def __init__(self, vehicle_params: VehicleParams, scene: Any = None,
+    def __init__(self, vehicle_params: VehicleParams, scene: SceneLike | None = None,
                  config: AssistantConfig | None = None, seed: int = 0,
-                 recogniser: Any = None) -> None:
+                 recogniser: Recogniser | None = None) -> None:
         if not isinstance(vehicle_params, VehicleParams):
             raise ValueError(
                 f"vehicle_params must be a VehicleParams, got {type(vehicle_params).__name__}")
         self.config = AssistantConfig() if config is None else config
         if not isinstance(self.config, AssistantConfig):
             raise ValueError(f"config must be an AssistantConfig, got {type(config).__name__}")
+        if scene is not None and not isinstance(scene, SceneLike):
+            raise ValueError("scene must have primitives and ground_z (a Scene), got "
+                             f"{type(scene).__name__}")
         if recogniser is None:
             from autocomplete3d.recognise import Recogniser
 
@@ -367,7 +376,7 @@ class Assistant:
         self.recogniser = recogniser
         self.autopilot = Autopilot(vehicle_params, self.config.autopilot)
         self.safety = SafetyChecker(vehicle_params.radius_m, scene, self.config.safety)
-        self._has_obstacles = bool(getattr(scene, "primitives", ()))
+        self._has_obstacles = scene is not None and len(scene.primitives) > 0
         self._fit_worker = FitWorker()  # the background fits (asynchronous mode)
         self.reset()
 
@@ -408,8 +417,7 @@ class Assistant:
         self._suggestion: Suggestion | None = None
         self._suggested_at = -math.inf
         self._flying: Plan | None = None
-        self._motion_start = t
-        self._refusal: tuple | None = None
+        self._refusal: tuple[object, ...] | None = None  # the last refusal reported
         self._armed_takeover = False
 
     def _event(self, t: float, kind: EventKind, to: AssistantState, reason: str,
@@ -438,12 +446,13 @@ class Assistant:
         cfg = self.config
         sigma = cfg.scene_axis_prior_rad
         target = self.safety.target_index(pp) if sigma is not None and len(pp) else None
-        pose = self.scene.primitives[target].pose if target is not None else None
+        pose = (self.scene.primitives[target].pose
+                if target is not None and self.scene is not None else None)
         return fit_options(cfg.reliability, pose, sigma, cfg.scene_centre_prior_m)
 
     def _tail_start(self) -> float | None:
         """Time of this motion's first change point (a fallback start of its helix)."""
-        cps = getattr(self.recogniser, "change_points", None) or ()
+        cps = self.recogniser.change_points
         return float(cps[0].t) if cps else None
 
     def _fit_now(self, what: FitTarget) -> Fitted:
@@ -499,7 +508,7 @@ class Assistant:
                           reason=plan.reason)
 
     def _probs(self) -> dict[str, float] | None:
-        p = getattr(self.recogniser, "probabilities", None)
+        p = self.recogniser.probabilities
         if p is None:
             return None
         return {s.value: float(x) for s, x in zip(SHAPES, np.asarray(p).reshape(-1), strict=True)}
@@ -608,17 +617,15 @@ class Assistant:
         recogniser has not committed, but its last decision puts the probabilities of a
         cylinder and a cone together at its threshold; shapes the pilot refused recently are
         left out."""
-        if not self.config.offer_round or getattr(self.recogniser, "label", None) is not None:
+        if not self.config.offer_round or self.recogniser.label is not None:
             return ()
-        rcfg = getattr(self.recogniser, "config", None)
-        threshold = float(getattr(rcfg, "threshold", 0.9))
-        if round_probability(self._probs()) < threshold:
+        if round_probability(self._probs()) < self.recogniser.config.threshold:
             return ()
         return tuple(s for s in ROUND_SHAPES
                      if t - self._rejected.get(s, -math.inf) >= self.config.reject_memory_s)
 
     def _step_manual(self, t: float, state: VehicleState, events: list[Event]) -> None:
-        label = getattr(self.recogniser, "label", None)
+        label = self.recogniser.label
         if label is None:
             what: Shape | tuple[Shape, ...] = self._round_shapes(t)
             if not what:
@@ -743,7 +750,9 @@ class Assistant:
         self._rearm(t)
 
     # ------------------------------------------------------------------ output
-    def _last_command(self, state: Any) -> Command:
+    def _last_command(self, state: object) -> Command:
+        """The last command again, in the body frame of ``state`` (a malformed sample's: its
+        yaw if it has one, else 0)."""
         yaw = getattr(state, "yaw", 0.0)
         try:
             return self._command(self._cmd_last_world, float(yaw))
@@ -770,8 +779,8 @@ class Assistant:
                                probabilities=self._probs(), change_points=cps,
                                completion=completion, clearance_m=clearance)
 
-    def _output(self, cmd: Command, events: list[Event], cps: tuple, clearance: float | None
-                ) -> AssistantOutput:
+    def _output(self, cmd: Command, events: list[Event], cps: tuple[np.ndarray, ...],
+                clearance: float | None) -> AssistantOutput:
         return AssistantOutput(command=cmd, state=self.state, events=tuple(events),
                                suggestion=(self._suggestion
                                            if self.state is AssistantState.SUGGESTING else None),

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Protocol, TypedDict
+from typing import TYPE_CHECKING, Protocol, TypedDict, runtime_checkable
 
 import numpy as np
 
@@ -69,6 +69,7 @@ ROUND_SHAPES: tuple[Shape, ...] = (Shape.CYLINDER, Shape.CONE)
 WANDER_SKIP_FACTOR = 2.0
 
 
+@runtime_checkable
 class SceneLike(Protocol):
     """What the assistant reads from a scene of known obstacles
     (:class:`~autocomplete3d.sim.world.Scene` is one): its primitives and its ground."""
