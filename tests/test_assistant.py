@@ -13,6 +13,7 @@ from autocomplete3d.assistant import (
     AssistantConfig,
     AssistantState,
     EventKind,
+    RefusalCode,
 )
 from autocomplete3d.demo import demo_task
 from autocomplete3d.fitworker import fit_round, fit_shape
@@ -22,6 +23,7 @@ from autocomplete3d.sim.pilots import PilotParams, Skill
 from autocomplete3d.sim.runner import fly
 from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command, Quadrotor, VehicleState
 from autocomplete3d.sim.world import Cylinder, Pose, Scene
+from autocomplete3d.types import Shape
 
 
 @pytest.fixture(scope="module")
@@ -95,29 +97,34 @@ def test_settings_are_checked():
 def test_a_completion_that_would_clip_an_obstacle_is_not_flown_as_is(make_recogniser):
     """Replay a manual box orbit; the assistant's scene has a pole standing on the rest of
     the orbit. Every suggestion it offers keeps clear of the pole (pushed out), or it is
-    not offered, and the reason says so."""
+    refused as unsafe; without the pole nothing is refused as unsafe."""
     task = demo_task(1, "box")
     flight = fly(task, PilotParams.preset(Skill.INTERMEDIATE), seed=1)
     on_path = task.intended_point(0.85 * 2 * math.pi)
     pole = Cylinder(0.3, 12.0, Pose([on_path[0], on_path[1], 0.0], np.eye(3)))
-    scene = Scene((task.primitive, pole))
     cfg = AssistantConfig()
-    a = Assistant(TUM_SIMULATOR, scene=scene, config=cfg, recogniser=make_recogniser())
-    previews, reasons = [], []
-    for i in range(len(flight)):
-        st = VehicleState(t=float(flight.t[i]), position=flight.position[i],
-                          velocity=flight.velocity[i], yaw=float(flight.yaw[i]))
-        c = flight.command_body[i]
-        out = a.step(float(flight.t[i]), Command(*map(float, c)), st)
-        reasons += [e.reason for e in out.events]
-        if out.suggestion is not None:
-            previews.append(out.suggestion.preview)
-            reasons.append(out.suggestion.reason)
-    assert previews or any("not offered" in r for r in reasons), reasons
+    reports = []
+
+    def on_offer(ass):
+        if ass.state is AssistantState.SUGGESTING:
+            reports.append(ass._plan.report)
+
+    def unsafe(ass):
+        return [e for e in ass.events
+                if e.kind == EventKind.NOT_OFFERED and e.code is RefusalCode.UNSAFE]
+
+    a = Assistant(TUM_SIMULATOR, scene=Scene((task.primitive, pole)), config=cfg,
+                  recogniser=make_recogniser())
+    outs = _replay(a, flight, on_offer)
+    previews = [o.suggestion.preview for o in outs if o.suggestion is not None]
     for p in previews:
         gap = float(np.min(pole.signed_distance(p))) - TUM_SIMULATOR.radius_m
         assert gap >= cfg.safety.min_clearance_m - 1e-3
-    assert any("cylinder" in r and ("moved" in r or "not offered" in r) for r in reasons), reasons
+    assert unsafe(a) or any(r.adjusted for r in reports), [e.reason for e in a.events]
+    free = Assistant(TUM_SIMULATOR, scene=Scene((task.primitive,)), config=cfg,
+                     recogniser=make_recogniser())
+    _replay(free, flight)
+    assert not unsafe(free), [e.reason for e in free.events]
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -173,7 +180,6 @@ def test_advanced_helix_is_the_same_curve_further_on(kind):
     from autocomplete3d.assistant import advanced_helix
     from autocomplete3d.geometry.frames import rotation_from_rotvec
     from autocomplete3d.geometry.helices import HelixParams
-    from autocomplete3d.types import Shape
 
     rot = rotation_from_rotvec(np.array([0.2, -0.1, 0.7]))
     common = dict(rotation=rot, translation=np.array([1.0, -2.0, 3.0]), pitch_m_per_rad=0.3,
@@ -302,8 +308,8 @@ def test_unknown_box_is_estimated_with_its_rounded_corners(make_recogniser, box_
     inside it). Now the box completion is offered, and it keeps clear of the true box."""
     a = Assistant(TUM_SIMULATOR, scene=None, recogniser=make_recogniser())
     outs = _replay(a, box_flight)
-    refusals = [e.reason for e in a.events if e.kind == EventKind.NOT_OFFERED]
-    assert not any("estimated box" in r for r in refusals), refusals
+    refusals = [e for e in a.events if e.kind == EventKind.NOT_OFFERED]
+    assert not any(e.code is RefusalCode.UNSAFE for e in refusals), refusals  # the estimate
     previews = [o.suggestion.preview for o in outs if o.suggestion is not None]
     assert previews, refusals
     box = box_flight.task.primitive
@@ -353,10 +359,8 @@ def test_an_uncommitted_round_orbit_is_offered_only_with_offer_round(cylinder_fl
     on = Assistant(TUM_SIMULATOR, scene=scene, config=AssistantConfig(offer_round=True),
                    recogniser=_fixed_recogniser(probs))
     outs = _replay(on, cylinder_flight)
-    assert on.recogniser.label is None  # it never committed
-    sugg = _suggested(on)
-    assert sugg and "round orbit (p(cylinder)+p(cone)=0.95)" in sugg[0].reason, \
-        [e.reason for e in on.events]
+    assert on.recogniser.label is None  # it never committed: a round-orbit offer
+    assert _suggested(on), [e.reason for e in on.events]
     first = next(o.suggestion for o in outs if o.suggestion is not None)
     assert first.shape.value == "cylinder" and first.reliable
     gap = cylinder_flight.task.primitive.signed_distance(first.preview) - TUM_SIMULATOR.radius_m
@@ -400,21 +404,25 @@ def test_a_rejected_round_offer_keeps_the_recogniser_and_is_not_repeated(cylinde
     a = Assistant(TUM_SIMULATOR, config=AssistantConfig(offer_round=True),
                   recogniser=_fixed_recogniser([0.5, 0.45, 0.05]))
     rejected_at = None
+    offered = []  # (t, shape) of each new suggestion
     for i in range(len(cylinder_flight)):
         f = cylinder_flight
         st = VehicleState(t=float(f.t[i]), position=f.position[i], velocity=f.velocity[i],
                           yaw=float(f.yaw[i]))
         reject = a.state is AssistantState.SUGGESTING and rejected_at is None
+        if reject:
+            refused = a._plan.shape
         n_dec = len(a.recogniser.recognitions)
         out = a.step(float(f.t[i]), Command(*map(float, f.command_body[i])), st, reject=reject)
+        if any(e.kind == EventKind.SUGGESTED for e in out.events):
+            offered.append((float(f.t[i]), out.suggestion.shape))
         if reject:
             rejected_at = float(f.t[i])
             assert out.state is AssistantState.MANUAL
             assert len(a.recogniser.recognitions) >= n_dec > 0  # not re-armed
     assert rejected_at is not None
-    later = [e for e in _suggested(a) if e.t > rejected_at]
     memory = AssistantConfig().reject_memory_s
-    assert not any("a cylinder" in e.reason for e in later if e.t - rejected_at < memory)
+    assert not any(shape is refused for t, shape in offered if 0.0 < t - rejected_at < memory)
     assert any(e.kind == EventKind.REJECTED for e in a.events)
 
 
@@ -427,10 +435,11 @@ def test_round_offer_in_asynchronous_mode(cylinder_flight):
         ass._fit_worker.wait()
 
     try:
-        _replay(a, cylinder_flight, settle)
+        outs = _replay(a, cylinder_flight, settle)
     finally:
         a.close()
-    assert any("round orbit" in e.reason and "a cylinder" in e.reason for e in _suggested(a))
+    assert a.recogniser.label is None and _suggested(a)  # a round-orbit offer
+    assert any(o.suggestion is not None and o.suggestion.shape is Shape.CYLINDER for o in outs)
 
 
 def test_round_choice_follows_the_cone_fits_taper():
@@ -440,7 +449,6 @@ def test_round_choice_follows_the_cone_fits_taper():
     from types import SimpleNamespace
 
     from autocomplete3d.assistant import round_choice
-    from autocomplete3d.types import Shape
 
     def fit(shape, reliable, slope=0.0):
         return SimpleNamespace(reliable=reliable, params=SimpleNamespace(
@@ -462,7 +470,6 @@ def test_round_fit_skips_the_cone_when_the_path_wanders_far(monkeypatch):
     """A round-orbit fit whose cylinder residual is far above a reliable one's does not
     also fit the cone (over a partial turn its taper cannot halve the residual)."""
     from autocomplete3d import fitworker
-    from autocomplete3d.types import Shape
 
     calls: list[Shape] = []
     fit_one = fitworker.fit_shape
@@ -511,7 +518,6 @@ def test_the_fit_takes_the_circled_objects_axis_from_the_scene():
     axis centres the tilt prior, and the fitted axis follows the object instead of the
     vertical."""
     from autocomplete3d.geometry.fit import KNOWN_AXIS_PRIOR_RAD
-    from autocomplete3d.types import Shape
 
     err = {"scene": [], "free": []}
     for seed in range(4):
@@ -538,7 +544,6 @@ def test_scene_axis_prior_is_checked():
 
 def test_the_assistants_reliability_thresholds_reach_the_fit():
     from autocomplete3d.geometry.fit import ReliabilityConfig
-    from autocomplete3d.types import Shape
 
     prim, t, x = _tilted_cylinder_flight(2)
     strict = ReliabilityConfig(max_rmse_ratio=1e-6)
@@ -568,7 +573,6 @@ def test_the_fit_takes_the_circled_objects_axis_line_from_the_scene_when_asked()
     0.5-4 m off); with ``scene_centre_prior_m`` the fit's axis line is held near the
     object's, which the scene knows (measured: 0.01-2.1 m, median 0.07)."""
     from autocomplete3d.sim.orbits import random_task
-    from autocomplete3d.types import Shape
 
     err = {None: [], 0.1: []}
     for seed in range(6):

@@ -51,6 +51,7 @@ from autocomplete3d.planning import (
     FitOptions,
     Fitted,
     Plan,
+    RefusalCode,
     SceneLike,
     advanced_helix,
     fit_options,
@@ -77,6 +78,7 @@ __all__ = [
     "AssistantState",
     "EventKind",
     "Event",
+    "RefusalCode",
     "Suggestion",
     "AssistantOutput",
     "AssistantConfig",
@@ -124,13 +126,18 @@ class EventKind(StrEnum):
 
 @dataclass(frozen=True)
 class Event:
-    """A transition of the state machine (or a decision within a state) at time ``t`` s."""
+    """A transition of the state machine (or a decision within a state) at time ``t`` s.
+
+    ``reason`` is a sentence for the pilot and the log; ``code`` says why a completion was
+    not offered or not flown (NOT_OFFERED, NOT_FLOWN; ``None`` for other kinds).
+    """
 
     t: float
     kind: EventKind
     state_from: AssistantState
     state_to: AssistantState
     reason: str
+    code: RefusalCode | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -421,8 +428,9 @@ class Assistant:
         self._armed_takeover = False
 
     def _event(self, t: float, kind: EventKind, to: AssistantState, reason: str,
-               out: list[Event]) -> None:
-        ev = Event(t=t, kind=kind, state_from=self.state, state_to=to, reason=reason)
+               out: list[Event], code: RefusalCode | None = None) -> None:
+        ev = Event(t=t, kind=kind, state_from=self.state, state_to=to, reason=reason,
+                   code=code)
         self.events.append(ev)
         out.append(ev)
         logger.info("t=%.2f %s: %s -> %s: %s", t, kind.value, self.state.value, to.value, reason)
@@ -493,12 +501,19 @@ class Assistant:
         self._fit_worker.close()
 
     def _report_refusal(self, t: float, plan: Plan, events: list[Event], what: str) -> None:
-        """A NOT_OFFERED event for a refused plan, once per kind of refusal (not every refit)."""
-        key = (plan.shape, plan.reason[:24] if plan.report is None else
-               (plan.report.status, plan.report.obstacle))
+        """A NOT_OFFERED event for a refused plan, once per refusal (not at every refit): again
+        only when its shape or code changes, an unsafe one's verdict or obstacle, or the
+        revolutions left that a TOO_LITTLE_LEFT refusal quotes."""
+        detail: object = None
+        if plan.code is RefusalCode.UNSAFE and plan.report is not None:
+            detail = (plan.report.status, plan.report.obstacle)
+        elif plan.code is RefusalCode.TOO_LITTLE_LEFT and plan.to_go_rev is not None:
+            detail = f"{plan.to_go_rev:.2f}"  # as the reason quotes it
+        key = (plan.shape, plan.code, detail)
         if key != self._refusal:
             self._refusal = key
-            self._event(t, EventKind.NOT_OFFERED, self.state, f"{what}: {plan.reason}", events)
+            self._event(t, EventKind.NOT_OFFERED, self.state, f"{what}: {plan.reason}", events,
+                        code=plan.code)
 
     def _suggest_from(self, plan: Plan) -> Suggestion:
         probs = self._probs() or {s.value: float("nan") for s in SHAPES}
@@ -683,7 +698,7 @@ class Assistant:
             if not plan.ok:
                 self._event(t, EventKind.NOT_FLOWN, AssistantState.MANUAL,
                             f"accepted, but the {shape.value} completion is not flown: "
-                            f"{plan.reason}", events)
+                            f"{plan.reason}", events, code=plan.code)
                 self._rejected[shape] = t
                 self._rearm(t)
                 return

@@ -6,7 +6,7 @@ fit's options from a known scene (:func:`fit_options`), the fitted helix continu
 the vehicle is (:func:`advanced_helix`), the obstacle presumed inside an unknown orbit
 (:func:`estimate_clear_of_flown`), the completion's speeds (:func:`completion_speeds`) and the
 whole plan (:func:`plan_completion`): completed, safety-checked and timed, or refused with a
-sentence saying why. :class:`~autocomplete3d.assistant.Assistant`
+:class:`RefusalCode` and a sentence saying why. :class:`~autocomplete3d.assistant.Assistant`
 decides when to plan and what to do with the plan.
 """
 
@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from enum import StrEnum
 from typing import TYPE_CHECKING, Protocol, TypedDict, runtime_checkable
 
 import numpy as np
@@ -30,6 +31,7 @@ if TYPE_CHECKING:  # types only: the assistant's settings, the scene's obstacles
     from autocomplete3d.sim.world import Pose, Primitive
 
 __all__ = [
+    "RefusalCode",
     "SceneLike",
     "VehicleLimits",
     "FitOptions",
@@ -67,6 +69,24 @@ ROUND_SHAPES: tuple[Shape, ...] = (Shape.CYLINDER, Shape.CONE)
 #: partial turns of round offers its taper changes the residual by centimetres
 #: (``benchmarks/cone_arc_ambiguity.py``), not by a factor of two.
 WANDER_SKIP_FACTOR = 2.0
+
+
+class RefusalCode(StrEnum):
+    """Why a plan has no completion to offer or fly (the plan's ``reason`` says it in words).
+    """
+
+    #: The partial motion cannot be fitted (too short, degenerate).
+    NOT_FITTED = "not_fitted"
+    #: The fit is not reliable (and ``AssistantConfig.offer_unreliable`` is off).
+    UNRELIABLE = "unreliable"
+    #: The pilot has flown the whole motion by hand: nothing is left to complete.
+    ALREADY_FLOWN = "already_flown"
+    #: Less than ``AssistantConfig.min_completion_rev`` is left: not worth a hand-over.
+    TOO_LITTLE_LEFT = "too_little_left"
+    #: The fitted helix cannot be turned into a completion from where the vehicle is.
+    NOT_COMPLETABLE = "not_completable"
+    #: The completion fails the safety check (its report says how).
+    UNSAFE = "unsafe"
 
 
 @runtime_checkable
@@ -129,9 +149,10 @@ class Fitted:
 class Plan:
     """A checked completion: what a suggestion shows and the autopilot would fly.
 
-    ``trajectory`` is ``None`` when the plan is refused (``reason`` says why); ``done`` when
-    the pilot has already flown the whole motion. ``estimate`` is the obstacle presumed
-    inside the orbit when the scene does not know it.
+    ``trajectory`` is ``None`` when the plan is refused: ``code`` says why and ``reason`` in
+    a sentence (for an offered plan ``code`` is ``None`` and ``reason`` describes it).
+    ``to_go_rev`` is what the motion still has to go, revolutions (``None`` without a fit).
+    ``estimate`` is the obstacle presumed inside the orbit when the scene does not know it.
     """
 
     shape: Shape
@@ -142,12 +163,19 @@ class Plan:
     estimate: Primitive | None
     display_angle_deg: int
     display_axis: np.ndarray
-    done: bool = False
+    code: RefusalCode | None = None
+    to_go_rev: float | None = None
     fitted: Fitted | None = None
 
     @property
     def ok(self) -> bool:
+        """Whether there is a completion to offer or fly."""
         return self.trajectory is not None
+
+    @property
+    def done(self) -> bool:
+        """Whether the pilot has flown the whole motion by hand."""
+        return self.code is RefusalCode.ALREADY_FLOWN
 
 
 # ---------------------------------------------------------------------------- round orbits
@@ -336,16 +364,19 @@ def plan_completion(fitted: Fitted, t: float, position: np.ndarray, velocity: np
     cfg = config
     shape, angle, axis = fitted.shape, fitted.display_angle_deg, fitted.display_axis
 
-    def refuse(reason: str, reliable: bool = False) -> Plan:
-        return Plan(shape=shape, trajectory=None, report=None, reliable=reliable,
-                    reason=reason, estimate=None, display_angle_deg=angle, display_axis=axis,
-                    fitted=fitted)
+    def refuse(code: RefusalCode, reason: str, reliable: bool = False,
+               to_go_rev: float | None = None, report: SafetyReport | None = None,
+               estimate: Primitive | None = None) -> Plan:
+        return Plan(shape=shape, trajectory=None, report=report, reliable=reliable,
+                    reason=reason, estimate=estimate, display_angle_deg=angle,
+                    display_axis=axis, code=code, to_go_rev=to_go_rev, fitted=fitted)
 
     fit = fitted.fit
     if fit is None:
-        return refuse(f"the motion cannot be fitted yet: {fitted.error}")
+        return refuse(RefusalCode.NOT_FITTED, f"the motion cannot be fitted yet: {fitted.error}")
     if not fit.reliable and not cfg.offer_unreliable:
-        return refuse(f"the {shape.value} fit is not reliable yet: {fit.reason}", False)
+        return refuse(RefusalCode.UNRELIABLE,
+                      f"the {shape.value} fit is not reliable yet: {fit.reason}", False)
     tt, pp = partial
     pos = np.asarray(position, dtype=float)
     # A fit of samples up to fitted.t: continue it from the vehicle's place on it now.
@@ -357,15 +388,16 @@ def plan_completion(fitted: Fitted, t: float, position: np.ndarray, velocity: np
         ds = max(float(s[int(np.argmin(np.linalg.norm(par.points(s) - pos, axis=1)))]), 0.0)
     params = advanced_helix(fit.params, ds)
     covered = (max(fitted.covered_rad, fit.arc_rad) + ds) / (2.0 * math.pi)
+    to_go = cfg.revolutions - covered
     if covered >= cfg.revolutions:
-        return Plan(shape=shape, trajectory=None, report=None, reliable=fit.reliable,
-                    reason="the pilot has flown the whole motion", estimate=None,
-                    display_angle_deg=angle, display_axis=axis, done=True, fitted=fitted)
-    if offer and cfg.revolutions - covered < cfg.min_completion_rev:
+        return refuse(RefusalCode.ALREADY_FLOWN, "the pilot has flown the whole motion",
+                      fit.reliable, to_go)
+    if offer and to_go < cfg.min_completion_rev:
         # Nearly flown by hand: a hand-over now would cost the pilot a glance and the
         # completion's minimum, more than the few metres left.
-        return refuse(f"only {cfg.revolutions - covered:.2f} rev to go, less than "
-                      f"{cfg.min_completion_rev:.2f}: not worth handing over", fit.reliable)
+        return refuse(RefusalCode.TOO_LITTLE_LEFT,
+                      f"only {to_go:.2f} rev to go, less than "
+                      f"{cfg.min_completion_rev:.2f}: not worth handing over", fit.reliable, to_go)
     revs = max(cfg.revolutions - covered, cfg.min_completion_rev)
     pilot_speed = current_speed(tt, pp) if len(tt) >= 3 else 0.0
     fit_now = fit if ds == 0.0 else replace(fit, params=params)
@@ -373,7 +405,8 @@ def plan_completion(fitted: Fitted, t: float, position: np.ndarray, velocity: np
         comp = completion_from_fit(fit_now, pos, max(pilot_speed, cfg.min_speed_mps), t,
                                    revolutions=revs, spacing_m=cfg.spacing_m)
     except ValueError as exc:
-        return refuse(f"the {shape.value} fit cannot be completed: {exc}", fit.reliable)
+        return refuse(RefusalCode.NOT_COMPLETABLE,
+                      f"the {shape.value} fit cannot be completed: {exc}", fit.reliable, to_go)
     s0 = float(params.s_at(np.array([tt[0]]))[0]) if len(tt) else 0.0
     target = safety.target_index(pp) if len(pp) else None
     estimate = None
@@ -394,9 +427,7 @@ def plan_completion(fitted: Fitted, t: float, position: np.ndarray, velocity: np
         report = safety.check(comp.positions, estimate=estimate, target=target)
     fit_note = "reliable fit" if fit.reliable else f"unreliable fit ({fit.reason})"
     if not report.ok:
-        return Plan(shape=shape, trajectory=None, report=report, reliable=fit.reliable,
-                    reason=report.reason, estimate=estimate, display_angle_deg=angle,
-                    display_axis=axis, fitted=fitted)
+        return refuse(RefusalCode.UNSAFE, report.reason, fit.reliable, to_go, report, estimate)
     speeds, how = completion_speeds(comp.positions, pilot_speed,
                                     float(np.linalg.norm(velocity)), cfg, vehicle)
     traj = Trajectory.from_speeds(comp.positions, speeds, t0=t,
@@ -406,4 +437,4 @@ def plan_completion(fitted: Fitted, t: float, position: np.ndarray, velocity: np
     reason = (f"{shape.value}, {fit_note}, {revs:.2f} rev to go {how}; {report.reason}")
     return Plan(shape=shape, trajectory=traj, report=report, reliable=fit.reliable,
                 reason=reason, estimate=estimate, display_angle_deg=angle, display_axis=axis,
-                fitted=fitted)
+                to_go_rev=to_go, fitted=fitted)

@@ -19,6 +19,7 @@ from autocomplete3d.sim.pilots import PilotParams, Skill
 from autocomplete3d.sim.runner import fly
 from autocomplete3d.sim.vehicle import Command, world_from_body
 from autocomplete3d.sim.world import Cone, Cylinder, Pose, Scene
+from autocomplete3d.types import Shape
 
 #: The recogniser's commit threshold in these tests. The shipped classifier separates boxes
 #: well (p ~ 1) but splits level orbits between cylinder and cone at p ~ 0.6-0.8, so at the
@@ -223,7 +224,9 @@ def test_consecutive_motions_round_a_tree(make_recogniser):
     assert len(acc) == len(done) >= 2, f.event_kinds()
     t_second = f.t[f.task_starts[1]]
     assert done[0].t <= t_second < acc[1].t  # one motion, then the next
-    assert "cylinder" in acc[0].reason and all("cone" in a.reason for a in acc[1:])
+    # the shape accepted: the suggestion on offer when it was
+    flown = [[s.shape for ts, s in f.suggestions if ts <= e.t][-1] for e in acc]
+    assert flown[0] is Shape.CYLINDER and all(s is Shape.CONE for s in flown[1:]), flown
     for i, task in enumerate(f.tasks):
         sl = f.task_slice(i)
         assert task.orbit_angle(f.position[sl]).max() >= 0.9 * 2 * math.pi
