@@ -213,13 +213,11 @@ class AssistantConfig:
     offer_round : while the recogniser has not committed but is sure the motion is a round
         orbit (its probabilities of cylinder and cone together reach its threshold: over
         half a turn the two look alike), fit both and offer the better reliable one under
-        its own label (the "round orbit" offer; see :func:`round_choice`). On by default:
-        in the simulated study (steady pilots, 70 pairs, seeds 0 and 1) it raised the time
-        saved from 5.8 and 4.5 % to 11.7 and 11.3 % and the turning saved from 4.6 and 3.2 %
-        to 8.6 and 6.9 %, no collisions either way; but over half a turn the fits cannot
-        tell a cone from a cylinder either, so most cone orbits are first offered as
-        cylinders (and rejected): the first suggestion was right in 66 and 65 % of the
-        flights offered one, against 91 and 89 % without.
+        its own label (the "round orbit" offer; see :func:`round_choice`). On by default: an
+        offer comes earlier in the motion, so more of it is flown by the autopilot; the cost
+        is that over half a turn the fits cannot tell a cone from a cylinder either, so a
+        cone orbit is often first offered as a cylinder (and rejected). The simulated study
+        (``autocomplete3d study``) measures both sides.
     speed_mode : how fast the completion is flown. ``"cruise"`` (default): the autopilot
         tracks far better than a hand on a stick, so it flies at ``cruise_speed_mps`` (never
         slower than the pilot was flying), bounded by the vehicle's and the autopilot's speed
