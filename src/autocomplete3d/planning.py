@@ -20,14 +20,14 @@ from typing import TYPE_CHECKING, Protocol, TypedDict, runtime_checkable
 
 import numpy as np
 
+from autocomplete3d.assistant_config import AssistantConfig
 from autocomplete3d.autopilot import Trajectory
 from autocomplete3d.geometry.fit import FitResult, ReliabilityConfig
 from autocomplete3d.geometry.helices import HelixParams
 from autocomplete3d.safety import SafetyChecker, SafetyReport, estimated_obstacle
 from autocomplete3d.types import Shape
 
-if TYPE_CHECKING:  # types only: the assistant's settings, the scene's obstacles
-    from autocomplete3d.assistant import AssistantConfig
+if TYPE_CHECKING:  # types only: the scene's obstacles
     from autocomplete3d.sim.world import Pose, Primitive
 
 __all__ = [
@@ -308,7 +308,7 @@ def completion_speeds(positions: np.ndarray, pilot_speed_mps: float, vehicle_spe
                       ) -> tuple[np.ndarray, str]:
     """(m,) speeds (m/s) along a completion ``positions`` (m, 3) and a phrase saying how they
     were chosen (see :attr:`AssistantConfig.speed_mode
-    <autocomplete3d.assistant.AssistantConfig>`); ``vehicle_speed_mps`` is the vehicle's
+    <autocomplete3d.assistant_config.AssistantConfig>`); ``vehicle_speed_mps`` is the vehicle's
     speed at the hand-over."""
     cfg = config
     v_max = min(vehicle.max_horizontal_speed_mps, cfg.autopilot.max_speed_mps)
