@@ -620,21 +620,14 @@ class Assistant:
             estimate = self._plan.estimate
         if self._has_obstacles or estimate is not None:
             clearance = float(self.safety.clearance(state.position, estimate)[0])
-        completion = None
-        if self.state is AssistantState.AUTOPILOT and self._flying is not None:
-            completion = self._flying.trajectory.positions
-        return AssistantOutput(command=cmd, state=self.state, events=tuple(events),
-                               suggestion=(self._suggestion
-                                           if self.state is AssistantState.SUGGESTING else None),
-                               probabilities=self._probs(), change_points=cps,
-                               completion=completion, clearance_m=clearance)
+        return self._output(cmd, events, cps, clearance)
 
     def _output(self, cmd: Command, events: list[Event], cps: tuple[np.ndarray, ...],
                 clearance: float | None) -> AssistantOutput:
+        flying = self._flying if self.state is AssistantState.AUTOPILOT else None
         return AssistantOutput(command=cmd, state=self.state, events=tuple(events),
                                suggestion=(self._suggestion
                                            if self.state is AssistantState.SUGGESTING else None),
                                probabilities=self._probs(), change_points=cps,
-                               completion=(self._flying.trajectory.positions
-                                           if self._flying is not None else None),
+                               completion=None if flying is None else flying.trajectory.positions,
                                clearance_m=clearance)
