@@ -23,8 +23,11 @@ Fed one joystick sample and the vehicle state per tick (time passed in), it
 * **HOVER** (failsafe): no pilot input for ``input_timeout_s`` from any state -> hover; when
   input returns, MANUAL, blended from the hover command.
 
-Every transition is an :class:`Event` with a reason sentence, kept in :attr:`Assistant.events`
-and logged (``logging`` logger ``autocomplete3d.assistant``). A malformed sample (time not
+Every transition is an :class:`Event` with a reason sentence (and, for a completion not
+offered or not flown, a :class:`~autocomplete3d.planning.RefusalCode`), kept in
+:attr:`Assistant.events` and logged (``logging`` logger ``autocomplete3d.assistant``).
+Planning lives in :mod:`autocomplete3d.planning`, the fits and their background worker in
+:mod:`autocomplete3d.fitworker`, the settings in :mod:`autocomplete3d.assistant_config`. A malformed sample (time not
 increasing or not finite, a state that is not a VehicleState) never raises: it is dropped,
 counted in :attr:`Assistant.dropped`, and the last command is repeated.
 """

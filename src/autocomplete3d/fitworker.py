@@ -1,11 +1,11 @@
 """The assistant's helix fits of a partial motion, and the worker that runs them off the step.
 
-A fit is the expensive part of planning (tens of milliseconds, more than a 50 Hz tick), so
-:class:`~autocomplete3d.assistant.Assistant` either runs it inside its step (synchronous:
-deterministic, for simulation, replay and tests) or hands it to a :class:`FitWorker`, which
-runs one fit at a time on a background thread and gives the result back to a later step
-(for live flight and the UI). The fit functions are pure and thread-safe: they read only
-their arguments.
+A fit (nonlinear least squares, up to two fits per round orbit and a second one on the tail
+of the motion) is the expensive part of planning, so :class:`~autocomplete3d.assistant.Assistant`
+either runs it inside its step (synchronous: deterministic, for simulation, replay and tests)
+or hands it to a :class:`FitWorker`, which runs one fit at a time on a background thread and
+gives the result back to a later step (for live flight and the UI). The fit functions are
+pure and thread-safe: they read only their arguments.
 """
 
 from __future__ import annotations
