@@ -27,9 +27,11 @@ Every transition is an :class:`Event` with a reason sentence (and, for a complet
 offered or not flown, a :class:`~autocomplete3d.planning.RefusalCode`), kept in
 :attr:`Assistant.events` and logged (``logging`` logger ``autocomplete3d.assistant``).
 Planning lives in :mod:`autocomplete3d.planning`, the fits and their background worker in
-:mod:`autocomplete3d.fitworker`, the settings in :mod:`autocomplete3d.assistant_config`. A malformed sample (time not
-increasing or not finite, a state that is not a VehicleState) never raises: it is dropped,
-counted in :attr:`Assistant.dropped`, and the last command is repeated.
+:mod:`autocomplete3d.fitworker`, the settings in :mod:`autocomplete3d.assistant_config`.
+
+A malformed sample (time not increasing or not finite, a state that is not a VehicleState, a
+command that is not a Command) never raises: it is dropped, counted in
+:attr:`Assistant.dropped`, and the last command is repeated.
 """
 
 from __future__ import annotations
