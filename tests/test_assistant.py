@@ -531,7 +531,8 @@ def test_the_fit_takes_the_circled_objects_axis_from_the_scene():
         assert set(off._fit_kw(x)) == {"config"} == set(Assistant(TUM_SIMULATOR)._fit_kw(x))
         for name, opts in (("scene", kw), ("free", {})):
             fit = fit_shape(Shape.CYLINDER, 0, t, x, None, **opts).fit
-            err[name].append(math.degrees(math.acos(min(1.0, abs(fit.params.rotation[:, 2] @ axis)))))
+            cos = min(1.0, abs(fit.params.rotation[:, 2] @ axis))
+            err[name].append(math.degrees(math.acos(cos)))
     assert max(err["scene"]) < 2.0  # measured: 0.1-1.2 deg; free 3-10 deg
     assert np.mean(err["scene"]) < 0.5 * np.mean(err["free"])
 

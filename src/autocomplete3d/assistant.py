@@ -358,7 +358,8 @@ class Assistant:
     def _suggest_from(self, plan: Plan) -> Suggestion:
         probs = self._probs() or {s.value: float("nan") for s in SHAPES}
         return Suggestion(shape=plan.shape, probabilities=probs,
-                          preview=plan.trajectory.positions, display_angle_deg=plan.display_angle_deg,
+                          preview=plan.trajectory.positions,
+                          display_angle_deg=plan.display_angle_deg,
                           display_axis=plan.display_axis, reliable=plan.reliable,
                           reason=plan.reason)
 

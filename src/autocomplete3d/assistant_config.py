@@ -55,10 +55,11 @@ class AssistantConfig:
     offer_round : while the recogniser has not committed but is sure the motion is a round
         orbit (its probabilities of cylinder and cone together reach its threshold: over
         half a turn the two look alike), fit both and offer the better reliable one under
-        its own label (the "round orbit" offer; see :func:`~autocomplete3d.planning.round_choice`). On by default: an
-        offer comes earlier in the motion, so more of it is flown by the autopilot; the cost
-        is that over half a turn the fits cannot tell a cone from a cylinder either, so a
-        cone orbit is often first offered as a cylinder (and rejected). The simulated study
+        its own label (the "round orbit" offer; see
+        :func:`~autocomplete3d.planning.round_choice`). On by default: an offer comes earlier
+        in the motion, so more of it is flown by the autopilot; the cost is that over half a
+        turn the fits cannot tell a cone from a cylinder either, so a cone orbit is often
+        first offered as a cylinder (and rejected). The simulated study
         (``autocomplete3d study``) measures both sides.
     speed_mode : how fast the completion is flown. ``"cruise"`` (default): the autopilot
         tracks far better than a hand on a stick, so it flies at ``cruise_speed_mps`` (never
@@ -72,10 +73,12 @@ class AssistantConfig:
     cruise_speed_mps, max_lateral_accel_mps2, max_accel_mps2 : see ``speed_mode``.
     min_speed_mps : slowest completion speed, m/s.
     spacing_m : point spacing of the completion, m.
-    synchronous : fit the helix inside :meth:`Assistant.step <autocomplete3d.assistant.Assistant.step>` (default: deterministic, for
-        simulation, replay and tests). ``False``: fits run in a background thread and their
-        result is picked up by a later step, so no step waits for a fit (for live flight
-        and the UI; results then depend on the machine's timing).
+    synchronous : fit the helix inside
+        :meth:`Assistant.step <autocomplete3d.assistant.Assistant.step>` (default:
+        deterministic, for simulation, replay and tests). ``False``: fits run in a background
+        thread (:class:`~autocomplete3d.fitworker.FitWorker`) and their result is picked up
+        by a later step, so no step waits for a fit (for live flight and the UI; results
+        then depend on the machine's timing).
     fit_max_points : the partial motion is subsampled evenly in arc length to at most this
         many samples before fitting (the fit's cost grows with the samples; 50 Hz input gives
         far more than a helix's handful of parameters need); ``None`` = every sample.
@@ -150,7 +153,8 @@ class AssistantConfig:
         object.__setattr__(self, "keep_standoff_fraction", keep)
         thr = float(self.takeover_threshold)
         if not 0.0 < thr < 1.0:
-            raise ValueError(f"takeover_threshold must be in (0, 1), got {self.takeover_threshold!r}")
+            raise ValueError(
+                f"takeover_threshold must be in (0, 1), got {self.takeover_threshold!r}")
         object.__setattr__(self, "takeover_threshold", thr)
         if self.completion_speed_mps is not None:
             object.__setattr__(self, "completion_speed_mps",

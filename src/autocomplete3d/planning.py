@@ -298,8 +298,8 @@ def advanced_helix(params: HelixParams, ds: float) -> HelixParams:
         if params.cone_model == "exponential":
             kw["radius_m"] = params.radius_m * math.exp(-params.taper_per_rad * ds)
         else:
-            kw["radius_m"] = max(params.radius_m + params.radius_slope * params.pitch_m_per_rad * ds,
-                                 1e-3)
+            grown = params.radius_slope * params.pitch_m_per_rad * ds
+            kw["radius_m"] = max(params.radius_m + grown, 1e-3)
     return replace(params, **kw)
 
 
