@@ -23,29 +23,46 @@ Fed one joystick sample and the vehicle state per tick (time passed in), it
 * **HOVER** (failsafe): no pilot input for ``input_timeout_s`` from any state -> hover; when
   input returns, MANUAL, blended from the hover command.
 
-Every transition is an :class:`Event` with a reason sentence, kept in :attr:`Assistant.events`
-and logged (``logging`` logger ``autocomplete3d.assistant``). A malformed sample (time not
-increasing or not finite, a state that is not a VehicleState) never raises: it is dropped,
-counted in :attr:`Assistant.dropped`, and the last command is repeated.
+Every transition is an :class:`Event` with a reason sentence (and, for a completion not
+offered or not flown, a :class:`~autocomplete3d.planning.RefusalCode`), kept in
+:attr:`Assistant.events` and logged (``logging`` logger ``autocomplete3d.assistant``).
+Planning lives in :mod:`autocomplete3d.planning`, the fits and their background worker in
+:mod:`autocomplete3d.fitworker`, the settings in :mod:`autocomplete3d.assistant_config`.
+
+A malformed sample (time not increasing or not finite, a state that is not a VehicleState, a
+command that is not a Command) never raises: it is dropped, counted in
+:attr:`Assistant.dropped`, and the last command is repeated.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from enum import StrEnum
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from autocomplete3d.autopilot import Autopilot, AutopilotConfig, AutopilotStatus, Trajectory
-from autocomplete3d.geometry.fit import (
-    KNOWN_AXIS_PRIOR_RAD,
-    KNOWN_CENTRE_PRIOR_M,
-    ReliabilityConfig,
+from autocomplete3d.assistant_config import SPEED_MODES, AssistantConfig
+from autocomplete3d.autopilot import Autopilot, AutopilotStatus
+from autocomplete3d.fitworker import FitTarget, FitWorker, fit_motion
+from autocomplete3d.planning import (
+    ROUND_SHAPES,
+    FitOptions,
+    Fitted,
+    Plan,
+    RefusalCode,
+    SceneLike,
+    advanced_helix,
+    fit_options,
+    moving_part,
+    plan_completion,
+    round_choice,
+    round_probability,
+    subsample_by_arc,
 )
-from autocomplete3d.safety import SafetyChecker, SafetyConfig, SafetyReport, estimated_obstacle
+from autocomplete3d.safety import SafetyChecker
 from autocomplete3d.sim.vehicle import (
     Command,
     VehicleParams,
@@ -55,14 +72,19 @@ from autocomplete3d.sim.vehicle import (
 )
 from autocomplete3d.types import SHAPES, Shape
 
+if TYPE_CHECKING:
+    from autocomplete3d.recognise import Recogniser
+
 __all__ = [
     "AssistantState",
     "EventKind",
     "Event",
+    "RefusalCode",
     "Suggestion",
     "AssistantOutput",
     "AssistantConfig",
     "Assistant",
+    "SceneLike",
     "SPEED_MODES",
     "subsample_by_arc",
     "advanced_helix",
@@ -72,16 +94,6 @@ __all__ = [
 ]
 
 logger = logging.getLogger("autocomplete3d.assistant")
-
-#: Largest shrink (m) of an estimated obstacle to clear the path the pilot flew.
-_MAX_DEMONSTRATED_SHRINK_M = 0.5
-
-#: Values of :attr:`AssistantConfig.speed_mode`.
-SPEED_MODES = ("cruise", "pilot")
-
-#: The round orbits, which a partial motion often cannot tell apart: the cone's model nests
-#: the cylinder's (radius slope 0).
-ROUND_SHAPES: tuple[Shape, ...] = (Shape.CYLINDER, Shape.CONE)
 
 
 class AssistantState(StrEnum):
@@ -112,13 +124,18 @@ class EventKind(StrEnum):
 
 @dataclass(frozen=True)
 class Event:
-    """A transition of the state machine (or a decision within a state) at time ``t`` s."""
+    """A transition of the state machine (or a decision within a state) at time ``t`` s.
+
+    ``reason`` is a sentence for the pilot and the log; ``code`` says why a completion was
+    not offered or not flown (NOT_OFFERED, NOT_FLOWN; ``None`` for other kinds).
+    """
 
     t: float
-    kind: str
+    kind: EventKind
     state_from: AssistantState
     state_to: AssistantState
     reason: str
+    code: RefusalCode | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -165,300 +182,6 @@ class AssistantOutput:
     clearance_m: float | None
 
 
-def _check(name: str, value: Any, *, positive: bool = True, allow_zero: bool = False) -> float:
-    v = float(value)
-    if not math.isfinite(v) or v < 0.0 or (v == 0.0 and positive and not allow_zero):
-        raise ValueError(f"{name} must be finite and {'>' if not allow_zero else '>='} 0, "
-                         f"got {value!r}")
-    return v
-
-
-@dataclass(frozen=True)
-class AssistantConfig:
-    """Settings of :class:`Assistant` (SI units).
-
-    Parameters
-    ----------
-    revolutions : revolutions of one motion round its object; the completion flies the rest.
-    min_completion_rev : least the completion flies, revolutions; a motion with less than
-        this to go is not offered (the pilot is nearly done: a hand-over would only add the
-        difference).
-    suggestion_timeout_s : an unanswered suggestion is withdrawn after this, s.
-    refresh_interval_s : the preview is refitted this often while on offer, s.
-    refit_interval_s : a recognised motion with no safe reliable fit is refitted this often, s.
-    reject_memory_s : a rejected (or ignored) shape is not offered again for this long, s.
-    takeover_threshold : stick deflection (fraction of full) that takes control back.
-    takeover_blend_s : how long the command blends from autopilot (or hover) to the pilot, s.
-    input_timeout_s : no pilot input for this long -> HOVER, s.
-    offer_unreliable : offer suggestions whose fit is flagged unreliable.
-    offer_round : while the recogniser has not committed but is sure the motion is a round
-        orbit (its probabilities of cylinder and cone together reach its threshold: over
-        half a turn the two look alike), fit both and offer the better reliable one under
-        its own label (the "round orbit" offer; see :func:`round_choice`). On by default:
-        in the simulated study (steady pilots, 70 pairs, seeds 0 and 1) it raised the time
-        saved from 5.8 and 4.5 % to 11.7 and 11.3 % and the turning saved from 4.6 and 3.2 %
-        to 8.6 and 6.9 %, no collisions either way; but over half a turn the fits cannot
-        tell a cone from a cylinder either, so most cone orbits are first offered as
-        cylinders (and rejected): the first suggestion was right in 66 and 65 % of the
-        flights offered one, against 91 and 89 % without.
-    speed_mode : how fast the completion is flown. ``"cruise"`` (default): the autopilot
-        tracks far better than a hand on a stick, so it flies at ``cruise_speed_mps`` (never
-        slower than the pilot was flying), bounded by the vehicle's and the autopilot's speed
-        limits, by ``v^2 kappa <= max_lateral_accel_mps2`` on the completion's curvature
-        (box corners, tight cones), by the vehicle's climb rate, and changing speed at most
-        ``max_accel_mps2`` (from the vehicle's speed at the hand-over, down to a stop at the
-        end). ``"pilot"``: at the pilot's current speed (the thesis's behaviour).
-    completion_speed_mps : a fixed completion speed instead (m/s, bounded by the vehicle);
-        ``None`` = as ``speed_mode`` says.
-    cruise_speed_mps, max_lateral_accel_mps2, max_accel_mps2 : see ``speed_mode``.
-    min_speed_mps : slowest completion speed, m/s.
-    spacing_m : point spacing of the completion, m.
-    synchronous : fit the helix inside :meth:`Assistant.step` (default: deterministic, for
-        simulation, replay and tests). ``False``: fits run in a background thread and their
-        result is picked up by a later step, so no step waits for a fit (for live flight
-        and the UI; results then depend on the machine's timing).
-    fit_max_points : the partial motion is subsampled evenly in arc length to at most this
-        many samples before fitting (the fit's cost grows with the samples; 50 Hz input gives
-        far more than a helix's handful of parameters need); ``None`` = every sample.
-    refit_on_accept : on *accept*, fit again on everything flown so far (the step blocks on
-        the fit in synchronous mode). Default: the fit behind the preview the pilot saw is
-        used, advanced along the helix to where the vehicle is now.
-    keep_standoff_fraction : with the circled obstacle in the scene and a reliable fit, the
-        completion keeps at least this fraction of the pilot's median clearance on the
-        partial motion (the standoff the pilot chose), not only ``safety.min_clearance_m``: a
-        side the pilot has not flown is placed from the fit and its prior, and may come
-        closer than the pilot would. When that would push the completion further than
-        ``safety.max_adjust_m``, the plain minimum applies; an unreliable fit's completion
-        (offered only with ``offer_unreliable``) is a guess and is not pushed. 0 turns it off.
-    scene_axis_prior_rad : with the circled obstacle in the scene (the simulator; a mixed-
-        reality scene of known objects), the fit's tilt prior is centred on that obstacle's
-        axis with this sigma (rad), not on the vertical: over a partial turn a tilted axis and
-        a climb look alike, and the object says which it is. Radius, centre, climb and phase
-        still come from the partial motion. ``None``: the vertical prior, as without a scene.
-    scene_centre_prior_m : with the circled obstacle in the scene, a Gaussian prior with this
-        sigma (m) on the fitted axis line's offset from the obstacle's axis line (a pilot
-        circles the object, so the orbit's axis passes through it; ``fit_helix(axis_point=)``),
-        with the tilt prior on the obstacle's axis (``scene_axis_prior_rad``, which it needs:
-        the line runs along that axis, so without it this is ``None``; default
-        :data:`~autocomplete3d.geometry.fit.KNOWN_CENTRE_PRIOR_M`). ``None``: the centre
-        comes from the partial motion alone.
-    reliability : the fit's thresholds of :attr:`FitResult.reliable
-        <autocomplete3d.geometry.fit.FitResult>`: what is reliable enough to offer (unless
-        ``offer_unreliable``).
-    autopilot, safety : settings of those stages.
-    """
-
-    revolutions: float = 1.0
-    min_completion_rev: float = 0.2
-    suggestion_timeout_s: float = 10.0
-    refresh_interval_s: float = 1.0
-    refit_interval_s: float = 2.0
-    reject_memory_s: float = 30.0
-    takeover_threshold: float = 0.3
-    takeover_blend_s: float = 0.6
-    input_timeout_s: float = 0.5
-    offer_unreliable: bool = False
-    offer_round: bool = True
-    speed_mode: str = "cruise"
-    completion_speed_mps: float | None = None
-    cruise_speed_mps: float = 1.6
-    max_lateral_accel_mps2: float = 0.8
-    max_accel_mps2: float = 0.5
-    min_speed_mps: float = 0.3
-    spacing_m: float = 0.1
-    synchronous: bool = True
-    fit_max_points: int | None = 150
-    refit_on_accept: bool = False
-    keep_standoff_fraction: float = 0.7
-    scene_axis_prior_rad: float | None = KNOWN_AXIS_PRIOR_RAD
-    scene_centre_prior_m: float | None = KNOWN_CENTRE_PRIOR_M
-    reliability: ReliabilityConfig = field(default_factory=ReliabilityConfig)
-    autopilot: AutopilotConfig = field(default_factory=AutopilotConfig)
-    safety: SafetyConfig = field(default_factory=SafetyConfig)
-
-    def __post_init__(self) -> None:
-        for name in ("revolutions", "min_completion_rev", "suggestion_timeout_s",
-                     "refresh_interval_s", "refit_interval_s", "input_timeout_s",
-                     "min_speed_mps", "spacing_m", "cruise_speed_mps", "max_lateral_accel_mps2",
-                     "max_accel_mps2"):
-            object.__setattr__(self, name, _check(name, getattr(self, name)))
-        for name in ("reject_memory_s", "takeover_blend_s"):
-            object.__setattr__(self, name, _check(name, getattr(self, name), allow_zero=True))
-        keep = float(self.keep_standoff_fraction)
-        if not (math.isfinite(keep) and 0.0 <= keep <= 1.0):
-            raise ValueError(f"keep_standoff_fraction must be in [0, 1], got "
-                             f"{self.keep_standoff_fraction!r}")
-        object.__setattr__(self, "keep_standoff_fraction", keep)
-        thr = float(self.takeover_threshold)
-        if not 0.0 < thr < 1.0:
-            raise ValueError(f"takeover_threshold must be in (0, 1), got {self.takeover_threshold!r}")
-        object.__setattr__(self, "takeover_threshold", thr)
-        if self.completion_speed_mps is not None:
-            object.__setattr__(self, "completion_speed_mps",
-                               _check("completion_speed_mps", self.completion_speed_mps))
-        if not isinstance(self.autopilot, AutopilotConfig):
-            raise ValueError(f"autopilot must be an AutopilotConfig, got {self.autopilot!r}")
-        if not isinstance(self.safety, SafetyConfig):
-            raise ValueError(f"safety must be a SafetyConfig, got {self.safety!r}")
-        if not isinstance(self.reliability, ReliabilityConfig):
-            raise ValueError(f"reliability must be a ReliabilityConfig, got {self.reliability!r}")
-        object.__setattr__(self, "offer_unreliable", bool(self.offer_unreliable))
-        object.__setattr__(self, "offer_round", bool(self.offer_round))
-        if self.speed_mode not in SPEED_MODES:
-            raise ValueError(f"speed_mode must be one of {SPEED_MODES}, got {self.speed_mode!r}")
-        object.__setattr__(self, "synchronous", bool(self.synchronous))
-        object.__setattr__(self, "refit_on_accept", bool(self.refit_on_accept))
-        if self.scene_axis_prior_rad is not None:
-            object.__setattr__(self, "scene_axis_prior_rad",
-                               _check("scene_axis_prior_rad", self.scene_axis_prior_rad))
-        if self.scene_centre_prior_m is not None:
-            object.__setattr__(self, "scene_centre_prior_m",
-                               _check("scene_centre_prior_m", self.scene_centre_prior_m))
-            if self.scene_axis_prior_rad is None:  # the line runs along the object's axis
-                object.__setattr__(self, "scene_centre_prior_m", None)
-        if self.fit_max_points is not None:
-            n = self.fit_max_points
-            if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 10:
-                raise ValueError(f"fit_max_points must be an integer >= 10 or None, got {n!r}")
-            object.__setattr__(self, "fit_max_points", int(n))
-
-
-@dataclass(frozen=True, eq=False)
-class _Fitted:
-    """A helix fit of the partial motion of motion ``gen`` whose last sample was at ``t`` s;
-    ``fit`` is ``None`` (and ``error`` says why) when the motion could not be fitted."""
-
-    shape: Shape
-    gen: int
-    t: float
-    fit: Any
-    error: str
-    display_angle_deg: int
-    display_axis: np.ndarray
-    covered_rad: float = 0.0
-    round_of: tuple[Shape, ...] = ()  # the round shapes weighed (a round-orbit fit), else ()
-
-
-def round_probability(probabilities: dict[str, float] | None) -> float:
-    """Probability (0 if none) that the motion is a round orbit, a cylinder or a cone."""
-    if not probabilities:
-        return 0.0
-    return float(sum(probabilities.get(s.value, 0.0) for s in ROUND_SHAPES))
-
-
-def _tapered(fit: Any) -> bool:
-    """Whether a cone fit kept its taper: the fit holds it at exactly 0 unless it stands out
-    of the pilot's wander (its evidence test), which is then a cylinder."""
-    par = fit.params
-    return par.shape is Shape.CONE and (par.radius_slope != 0.0 or par.taper_per_rad != 0.0)
-
-
-#: A round-orbit fit whose rms residual exceeds this many times the reliability limit (over
-#: the size) is not followed by the other model's: the cone nests the cylinder, and over the
-#: partial turns of round offers its taper changes the residual by centimetres
-#: (``benchmarks/cone_arc_ambiguity.py``), not by a factor of two.
-WANDER_SKIP_FACTOR = 2.0
-
-
-def _wandering(fit: Any, config: ReliabilityConfig | None = None) -> bool:
-    """Whether a fit's residual is far above what a reliable fit allows (by ``config``, the
-    thresholds the fit was judged by; the default ones if ``None``)."""
-    if fit is None:
-        return False
-    size = max(float(fit.params.size_m), 1e-9)
-    return fit.rmse / size > WANDER_SKIP_FACTOR * (config or ReliabilityConfig()).max_rmse_ratio
-
-
-def round_choice(fits: dict[Shape, Any]) -> tuple[Shape, Any]:
-    """The label and fit of a round orbit, from its cylinder and cone fits (``None``: failed).
-
-    The cone model nests the cylinder, so the cone's own evidence test for a taper is the
-    penalty for its extra parameter: a cone fit that kept a taper says cone, one that held it
-    at 0 says cylinder. The label's own fit is used; a cylinder whose fit is unreliable may
-    use the reliable cone fit without taper (the same curve with its climb kept). With only
-    one shape fitted (the other refused by the pilot, or failing), that one.
-    """
-    cyl, cone = fits.get(Shape.CYLINDER), fits.get(Shape.CONE)
-    if cone is None:
-        return Shape.CYLINDER, cyl
-    if cyl is None and Shape.CYLINDER not in fits:
-        return Shape.CONE, cone
-    if _tapered(cone):
-        return Shape.CONE, cone
-    if (cyl is None or not cyl.reliable) and cone.reliable:
-        return Shape.CYLINDER, cone
-    return Shape.CYLINDER, cyl
-
-
-def _arc_about(params: Any, positions: np.ndarray) -> float:
-    """Angle (rad) the positions (n, 3) travel round the helix axis, first to last."""
-    q = (positions - np.asarray(params.translation)) @ np.asarray(params.rotation)
-    return float(abs(np.unwrap(np.arctan2(q[:, 1], q[:, 0]))[[0, -1]] @ [-1, 1]))
-
-
-@dataclass(frozen=True, eq=False)
-class _Plan:
-    """A checked completion: what a suggestion shows and the autopilot would fly."""
-
-    shape: Shape
-    trajectory: Trajectory | None
-    report: SafetyReport | None
-    reliable: bool
-    reason: str
-    estimate: Any
-    display_angle_deg: int
-    display_axis: np.ndarray
-    done: bool = False
-    fitted: _Fitted | None = None
-
-    @property
-    def ok(self) -> bool:
-        return self.trajectory is not None
-
-
-def subsample_by_arc(t: np.ndarray, positions: np.ndarray, max_points: int | None
-                     ) -> tuple[np.ndarray, np.ndarray]:
-    """At most ``max_points`` samples of a motion (``t`` (n,) s, ``positions`` (n, 3) m),
-    evenly spaced in arc length, first and last kept (all of them if ``None`` or n is small).
-    """
-    n = len(t)
-    if max_points is None or n <= max_points:
-        return t, positions
-    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(positions, axis=0), axis=1))])
-    if cum[-1] <= 0.0:
-        idx = np.linspace(0, n - 1, max_points).round().astype(int)
-    else:
-        idx = np.searchsorted(cum, np.linspace(0.0, cum[-1], max_points), side="left")
-        idx = np.clip(idx, 0, n - 1)
-    idx = np.unique(np.concatenate([[0], idx, [n - 1]]))
-    return t[idx], positions[idx]
-
-
-def advanced_helix(params: Any, ds: float) -> Any:
-    """The same helix re-parametrised to start ``ds`` rad further along it:
-    ``advanced_helix(p, ds).points(s) == p.points(s + ds)`` (and ``s = 0`` at the time it
-    reaches that point at its fitted rate)."""
-    from dataclasses import replace
-
-    ds = float(ds)
-    if ds == 0.0:
-        return params
-    rot = np.asarray(params.rotation, dtype=float)
-    kw: dict[str, Any] = {
-        "phase0_rad": params.phase0_rad + params.direction * ds,
-        "translation": np.asarray(params.translation) + rot[:, 2] * params.pitch_m_per_rad * ds,
-    }
-    if params.angular_rate_radps > 0.0:
-        kw["t_ref_s"] = params.t_ref_s + ds / params.angular_rate_radps
-    if params.shape is Shape.CONE:
-        if params.cone_model == "exponential":
-            kw["radius_m"] = params.radius_m * math.exp(-params.taper_per_rad * ds)
-        else:
-            kw["radius_m"] = max(params.radius_m + params.radius_slope * params.pitch_m_per_rad * ds,
-                                 1e-3)
-    return replace(params, **kw)
-
-
 def _smoothstep(x: float) -> float:
     x = min(max(x, 0.0), 1.0)
     return x * x * (3.0 - 2.0 * x)
@@ -470,22 +193,26 @@ class Assistant:
     Parameters
     ----------
     vehicle_params : the vehicle's limits (stick scaling, autopilot limits, airframe radius).
-    scene : known obstacles (a :class:`~autocomplete3d.sim.world.Scene`), or ``None``.
+    scene : known obstacles and ground (a :class:`~autocomplete3d.sim.world.Scene`; anything
+        :class:`~autocomplete3d.planning.SceneLike`), or ``None``.
     config : settings; defaults if ``None``.
     seed : recorded for reproducibility (the pipeline itself draws no random numbers).
     recogniser : a :class:`~autocomplete3d.recognise.Recogniser`; default: one with the
         shipped classifier.
     """
 
-    def __init__(self, vehicle_params: VehicleParams, scene: Any = None,
+    def __init__(self, vehicle_params: VehicleParams, scene: SceneLike | None = None,
                  config: AssistantConfig | None = None, seed: int = 0,
-                 recogniser: Any = None) -> None:
+                 recogniser: Recogniser | None = None) -> None:
         if not isinstance(vehicle_params, VehicleParams):
             raise ValueError(
                 f"vehicle_params must be a VehicleParams, got {type(vehicle_params).__name__}")
         self.config = AssistantConfig() if config is None else config
         if not isinstance(self.config, AssistantConfig):
             raise ValueError(f"config must be an AssistantConfig, got {type(config).__name__}")
+        if scene is not None and not isinstance(scene, SceneLike):
+            raise ValueError("scene must have primitives and ground_z (a Scene), got "
+                             f"{type(scene).__name__}")
         if recogniser is None:
             from autocomplete3d.recognise import Recogniser
 
@@ -496,7 +223,8 @@ class Assistant:
         self.recogniser = recogniser
         self.autopilot = Autopilot(vehicle_params, self.config.autopilot)
         self.safety = SafetyChecker(vehicle_params.radius_m, scene, self.config.safety)
-        self._has_obstacles = bool(getattr(scene, "primitives", ()))
+        self._has_obstacles = scene is not None and len(scene.primitives) > 0
+        self._fit_worker = FitWorker()  # the background fits (asynchronous mode)
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -514,9 +242,7 @@ class Assistant:
         self._fresh_input = False
         self._rejected: dict[Shape, float] = {}
         self._gen = 0
-        self._future = None  # the background fit in flight (asynchronous mode)
-        if not hasattr(self, "_executor"):
-            self._executor = None
+        self._fit_worker.discard()
         self._rearm(None)
 
     def _rearm(self, t: float | None, keep_motion: bool = False,
@@ -529,22 +255,22 @@ class Assistant:
         if not keep_recogniser:
             self.recogniser.rearm()
         self._gen += 1  # a fit of the previous motion still in flight is discarded
-        self._future = None
+        self._fit_worker.discard()
         self._fit_t = -math.inf
         if not keep_motion or t is None:
             self._pt: list[float] = []
             self._pp: list[np.ndarray] = []
-        self._plan: _Plan | None = None
+        self._plan: Plan | None = None
         self._suggestion: Suggestion | None = None
         self._suggested_at = -math.inf
-        self._flying: _Plan | None = None
-        self._motion_start = t
-        self._refusal: tuple | None = None
+        self._flying: Plan | None = None
+        self._refusal: tuple[object, ...] | None = None  # the last refusal reported
         self._armed_takeover = False
 
     def _event(self, t: float, kind: EventKind, to: AssistantState, reason: str,
-               out: list[Event]) -> None:
-        ev = Event(t=t, kind=kind, state_from=self.state, state_to=to, reason=reason)
+               out: list[Event], code: RefusalCode | None = None) -> None:
+        ev = Event(t=t, kind=kind, state_from=self.state, state_to=to, reason=reason,
+                   code=code)
         self.events.append(ev)
         out.append(ev)
         logger.info("t=%.2f %s: %s -> %s: %s", t, kind.value, self.state.value, to.value, reason)
@@ -553,110 +279,36 @@ class Assistant:
     # ------------------------------------------------------------------ planning
     def _partial(self) -> tuple[np.ndarray, np.ndarray]:
         """The partial motion (t, positions), without a stationary lead-in."""
-        t = np.asarray(self._pt)
-        p = np.asarray(self._pp).reshape(-1, 3)
-        if len(p) < 3:
-            return t, p
-        sp = np.linalg.norm(np.gradient(p, t, axis=0), axis=1)
-        moving = np.flatnonzero(sp > 0.2)
-        start = int(moving[0]) if moving.size else 0
-        return t[start:], p[start:]
+        return moving_part(np.asarray(self._pt), np.asarray(self._pp).reshape(-1, 3))
 
     def _fit_data(self) -> tuple[np.ndarray, np.ndarray]:
         """The partial motion to fit: :meth:`_partial`, subsampled by arc length."""
         tt, pp = self._partial()
         return subsample_by_arc(tt, pp, self.config.fit_max_points)
 
-    @staticmethod
-    def _fit(shape: Shape, gen: int, tt: np.ndarray, pp: np.ndarray,
-             t_tail: float | None = None, **fit_kw: Any) -> _Fitted:
-        """Fit ``shape`` to a motion (the expensive part of planning; pure, thread-safe).
-
-        If the whole motion does not fit reliably and ``t_tail`` is given, the part from
-        ``t_tail`` on is fitted too, and used if it does: a motion that began with a
-        transition (climbing from the previous orbit to this one, consecutive motions) is not
-        a helix from its first sample. ``covered_rad`` is the angle of the whole motion round
-        the fit's axis either way. ``fit_kw`` go to :func:`~autocomplete3d.geometry.fit.fit_helix`.
-        """
-        from autocomplete3d.geometry.fit import fit_helix
-        from autocomplete3d.suggest import display_orientation
-
-        t_last = float(tt[-1]) if len(tt) else -math.inf
-        try:
-            fit = fit_helix(tt, pp, shape, **fit_kw)
-            disp = display_orientation(pp)
-        except ValueError as exc:
-            fit, err = None, str(exc)
-        if (fit is None or not fit.reliable) and t_tail is not None:
-            tail = tt >= t_tail
-            if np.count_nonzero(tail) >= 10 and np.count_nonzero(~tail) > 0:
-                try:
-                    f2 = fit_helix(tt[tail], pp[tail], shape, **fit_kw)
-                    if f2.reliable:
-                        fit = f2
-                        disp = display_orientation(pp[tail])
-                except ValueError:
-                    pass
-        if fit is None:
-            return _Fitted(shape, gen, t_last, None, err, 0, np.array([1.0, 0.0, 0.0]))
-        return _Fitted(shape, gen, t_last, fit, "", int(disp.nearest_deg),
-                       np.asarray(disp.major_axis), _arc_about(fit.params, pp))
-
-    @staticmethod
-    def _fit_round(shapes: tuple[Shape, ...], gen: int, tt: np.ndarray, pp: np.ndarray,
-                   t_tail: float | None = None, **fit_kw: Any) -> _Fitted:
-        """Fit each of the round ``shapes`` and keep the label and fit :func:`round_choice`
-        picks (pure, thread-safe, like :meth:`_fit`). The cone's slope, where the data do not
-        show one, is held at 0 (not a cone's typical slope): that is the nested test of cone
-        against cylinder :func:`round_choice` reads."""
-        fitted: dict[Shape, _Fitted] = {}
-        for s in shapes:
-            kw = dict(fit_kw, cone_slope_prior=0.0) if s is Shape.CONE else fit_kw
-            fitted[s] = Assistant._fit(s, gen, tt, pp, t_tail, **kw)
-            if _wandering(fitted[s].fit, fit_kw.get("config")):
-                break  # the path strays far from the round orbit: no other model pins it
-        shape, fit = round_choice({s: f.fit for s, f in fitted.items()})
-        best = fitted[shape] if shape in fitted else None
-        if best is None or best.fit is not fit:  # the cylinder flown as the untapered cone
-            best = fitted[Shape.CONE]
-        return replace(best, shape=shape, round_of=tuple(shapes))
-
-    @staticmethod
-    def _fit_what(what: Shape | tuple[Shape, ...], gen: int, tt: np.ndarray, pp: np.ndarray,
-                  t_tail: float | None = None, **fit_kw: Any) -> _Fitted:
-        """Fit ``what``: a shape, or the round shapes of a round-orbit offer."""
-        if isinstance(what, tuple):
-            return Assistant._fit_round(what, gen, tt, pp, t_tail, **fit_kw)
-        return Assistant._fit(what, gen, tt, pp, t_tail, **fit_kw)
-
-    def _fit_kw(self, pp: np.ndarray) -> dict[str, Any]:
-        """Fit options for a motion ``pp`` (n, 3): the reliability thresholds and, if the
-        scene knows the circled obstacle, its axis as the tilt prior's centre
-        (``AssistantConfig.scene_axis_prior_rad``) and its axis line as the centre prior's
-        (``AssistantConfig.scene_centre_prior_m``)."""
-        kw: dict[str, Any] = dict(config=self.config.reliability)
-        sigma, centre = self.config.scene_axis_prior_rad, self.config.scene_centre_prior_m
+    def _fit_kw(self, pp: np.ndarray) -> FitOptions:
+        """Fit options for a motion ``pp`` (n, 3) (:func:`~autocomplete3d.planning.fit_options`):
+        the reliability thresholds and, if the scene knows the circled obstacle, its axis as
+        the tilt prior's centre (``AssistantConfig.scene_axis_prior_rad``) and its axis line as
+        the centre prior's (``AssistantConfig.scene_centre_prior_m``)."""
+        cfg = self.config
+        sigma = cfg.scene_axis_prior_rad
         target = self.safety.target_index(pp) if sigma is not None and len(pp) else None
-        if target is not None:
-            pose = self.scene.primitives[target].pose
-            kw.update(up=np.asarray(pose.rotation, dtype=float)[:, 2], tilt_prior_rad=sigma)
-            if centre is not None:  # the local base centre, on the object's axis
-                kw.update(axis_point=np.asarray(pose.position, dtype=float),
-                          axis_point_sigma_m=centre)
-        return kw
+        pose = (self.scene.primitives[target].pose
+                if target is not None and self.scene is not None else None)
+        return fit_options(cfg.reliability, pose, sigma, cfg.scene_centre_prior_m)
 
     def _tail_start(self) -> float | None:
         """Time of this motion's first change point (a fallback start of its helix)."""
-        cps = getattr(self.recogniser, "change_points", None) or ()
+        cps = self.recogniser.change_points
         return float(cps[0].t) if cps else None
 
-    def _fit_now(self, what: Shape | tuple[Shape, ...]) -> _Fitted:
+    def _fit_now(self, what: FitTarget) -> Fitted:
         """Fit ``what`` (a shape, or the round shapes of a round-orbit offer) in this step."""
         tt, pp = self._fit_data()
-        return self._fit_what(what, self._gen, tt, pp, self._tail_start(), **self._fit_kw(pp))
+        return fit_motion(what, self._gen, tt, pp, self._tail_start(), **self._fit_kw(pp))
 
-    def _due_fit(self, t: float, what: Shape | tuple[Shape, ...], interval_s: float
-                 ) -> _Fitted | None:
+    def _due_fit(self, t: float, what: FitTarget, interval_s: float) -> Fitted | None:
         """A fit of ``what`` (a shape, or the round shapes of a round-orbit offer) to plan
         from at this step, or ``None``: a fit is started at most every ``interval_s``;
         synchronously it is done here, otherwise in the background worker and handed back
@@ -667,168 +319,52 @@ class Assistant:
             self._fit_t = t
             return self._fit_now(what)
         done = None
-        fut = self._future
-        if fut is not None and fut.done():
-            self._future = None
-            try:
-                res = fut.result()
-            except Exception as exc:  # noqa: BLE001 - a failed fit is a refusal, not a crash
-                logger.warning("background fit failed: %s", exc)
-                res = None
-            if res is not None and res.gen == self._gen and (res.round_of or res.shape) == what:
-                done = res
-        if self._future is None and t - self._fit_t >= interval_s:
+        res = self._fit_worker.take()
+        if res is not None and res.gen == self._gen and (res.round_of or res.shape) == what:
+            done = res
+        if not self._fit_worker.busy and t - self._fit_t >= interval_s:
             self._fit_t = t
             tt, pp = self._fit_data()
-            if self._executor is None:
-                from concurrent.futures import ThreadPoolExecutor
-
-                self._executor = ThreadPoolExecutor(max_workers=1,
-                                                    thread_name_prefix="autocomplete3d-fit")
-            self._future = self._executor.submit(self._fit_what, what, self._gen, tt.copy(),
-                                                 pp.copy(), self._tail_start(),
-                                                 **self._fit_kw(pp))
+            self._fit_worker.submit(what, self._gen, tt.copy(), pp.copy(), self._tail_start(),
+                                    self._fit_kw(pp))
         return done
 
-    def _speeds(self, positions: np.ndarray, pilot_speed: float, state: VehicleState
-                ) -> tuple[np.ndarray, str]:
-        """(m,) speeds along a completion and a phrase saying how they were chosen."""
-        cfg, vp = self.config, self.params
-        v_max = min(vp.max_horizontal_speed_mps, cfg.autopilot.max_speed_mps)
-        if cfg.completion_speed_mps is not None or cfg.speed_mode == "pilot":
-            v = cfg.completion_speed_mps or pilot_speed
-            v = min(max(v, cfg.min_speed_mps), v_max)
-            return np.full(len(positions), v), f"at {v:.2f} m/s"
-        from autocomplete3d.autopilot import cruise_speeds
-
-        cruise = min(max(cfg.cruise_speed_mps, pilot_speed), v_max)
-        v = cruise_speeds(positions, cruise, cfg.max_lateral_accel_mps2, cfg.max_accel_mps2,
-                          float(np.linalg.norm(state.velocity)),
-                          max_vertical_speed_mps=0.9 * min(vp.max_vertical_speed_mps,
-                                                           cfg.autopilot.max_speed_mps),
-                          min_speed_mps=cfg.min_speed_mps)
-        return v, f"cruising at up to {float(v.max()):.2f} m/s"
-
-    def _estimate(self, params: Any, s_range: tuple[float, float], flown: np.ndarray) -> Any:
-        """The obstacle presumed inside the helix (scene does not know it), kept clear of the
-        path the pilot has flown: a pilot who flew somewhere showed there is no obstacle
-        there, so the estimate shrinks until every flown point (the vehicle's position, where
-        the completion starts, included) has ``min_clearance_m``, by at most
-        :data:`_MAX_DEMONSTRATED_SHRINK_M` (a pilot's wobble; a fit the pilot strays much
-        further inside of is suspect and should not be trusted on that account)."""
-        scfg = self.config.safety
-        d = scfg.assumed_standoff_m
-        est = estimated_obstacle(params, s_range, d)
-        if est is None or len(flown) == 0:
-            return est
-        gap = float(np.min(np.asarray(est.signed_distance(flown)).reshape(-1))) \
-            - self.params.radius_m
-        need = scfg.min_clearance_m + 0.05 - gap
-        if need <= 0.0:
-            return est
-        return estimated_obstacle(params, s_range, d + min(need, _MAX_DEMONSTRATED_SHRINK_M))
-
-    def _plan_from(self, fitted: _Fitted, t: float, state: VehicleState,
-                   offer: bool = False) -> _Plan:
+    def _plan_from(self, fitted: Fitted, t: float, state: VehicleState,
+                   offer: bool = False) -> Plan:
         """Complete and check a fit from where the vehicle is now (cheap: no fitting)."""
-        from autocomplete3d.complete import completion_from_fit, current_speed
-
-        cfg = self.config
-        shape, angle, axis = fitted.shape, fitted.display_angle_deg, fitted.display_axis
-
-        def refuse(reason: str, reliable: bool = False) -> _Plan:
-            return _Plan(shape, None, None, reliable, reason, None, angle, axis, fitted=fitted)
-
-        fit = fitted.fit
-        if fit is None:
-            return refuse(f"the motion cannot be fitted yet: {fitted.error}")
-        if not fit.reliable and not cfg.offer_unreliable:
-            return refuse(f"the {shape.value} fit is not reliable yet: {fit.reason}", False)
-        tt, pp = self._partial()
-        pos = np.asarray(state.position, dtype=float)
-        # A fit of samples up to fitted.t: continue it from the vehicle's place on it now.
-        ds = 0.0
-        if t > fitted.t:
-            par = fit.params
-            guess = par.angular_rate_radps * (t - fitted.t)
-            s = np.linspace(-0.25, 2.0 * guess + 0.5, 256)
-            ds = max(float(s[int(np.argmin(np.linalg.norm(par.points(s) - pos, axis=1)))]), 0.0)
-        params = advanced_helix(fit.params, ds)
-        covered = (max(fitted.covered_rad, fit.arc_rad) + ds) / (2.0 * math.pi)
-        if covered >= cfg.revolutions:
-            return _Plan(shape, None, None, fit.reliable, "the pilot has flown the whole motion",
-                         None, angle, axis, done=True, fitted=fitted)
-        if offer and cfg.revolutions - covered < cfg.min_completion_rev:
-            # Nearly flown by hand: a hand-over now would cost the pilot a glance and the
-            # completion's minimum, more than the few metres left.
-            return refuse(f"only {cfg.revolutions - covered:.2f} rev to go, less than "
-                          f"{cfg.min_completion_rev:.2f}: not worth handing over", fit.reliable)
-        revs = max(cfg.revolutions - covered, cfg.min_completion_rev)
-        pilot_speed = current_speed(tt, pp) if len(tt) >= 3 else 0.0
-        fit_now = fit if ds == 0.0 else replace(fit, params=params)
-        try:
-            comp = completion_from_fit(fit_now, pos, max(pilot_speed, cfg.min_speed_mps), t,
-                                       revolutions=revs, spacing_m=cfg.spacing_m)
-        except ValueError as exc:
-            return refuse(f"the {shape.value} fit cannot be completed: {exc}", fit.reliable)
-        s0 = float(params.s_at(np.array([tt[0]]))[0]) if len(tt) else 0.0
-        target = self.safety.target_index(pp) if len(pp) else None
-        estimate = None
-        if target is None:
-            flown = np.vstack([subsample_by_arc(tt, pp, 200)[1], pos[None, :]])
-            estimate = self._estimate(params, (min(s0, 0.0), 2 * math.pi * revs), flown)
-        report = None
-        if target is not None and cfg.keep_standoff_fraction > 0 and fit.reliable and len(pp) >= 2:
-            # The standoff the pilot demonstrated round the known obstacle, kept in part.
-            keep = cfg.keep_standoff_fraction * float(np.median(self.safety.clearance(pp)))
-            if keep > cfg.safety.min_clearance_m:
-                report = self.safety.check(comp.positions, target=target, min_gap_m=keep)
-                if not report.ok:
-                    report = None  # too far to push: the plain minimum decides
-        if report is None:
-            report = self.safety.check(comp.positions, estimate=estimate, target=target)
-        fit_note = "reliable fit" if fit.reliable else f"unreliable fit ({fit.reason})"
-        if not report.ok:
-            return _Plan(shape, None, report, fit.reliable, report.reason, estimate, angle, axis,
-                         fitted=fitted)
-        speeds, how = self._speeds(comp.positions, pilot_speed, state)
-        traj = Trajectory.from_speeds(comp.positions, speeds, t0=t,
-                                      axis_point=params.translation, axis=params.axis)
-        if report.adjusted:  # the same profile, slower where the pushed path bends more
-            traj = traj.retimed(report.positions,
-                                max_lateral_accel_mps2=cfg.max_lateral_accel_mps2)
-        reason = (f"{shape.value}, {fit_note}, {revs:.2f} rev to go {how}; {report.reason}")
-        return _Plan(shape, traj, report, fit.reliable, reason, estimate, angle, axis,
-                     fitted=fitted)
-
-    def _make_plan(self, t: float, shape: Shape, state: VehicleState) -> _Plan:
-        """Fit (now), complete and check the motion flown so far as ``shape``."""
-        return self._plan_from(self._fit_now(shape), t, state)
+        return plan_completion(fitted, t, state.position, state.velocity, self._partial(),
+                               config=self.config, vehicle=self.params, safety=self.safety,
+                               offer=offer)
 
     def close(self) -> None:
         """Stop the background fitting worker (asynchronous mode); a later step restarts it."""
-        if self._executor is not None:
-            self._executor.shutdown(wait=False, cancel_futures=True)
-            self._executor = None
-        self._future = None
+        self._fit_worker.close()
 
-    def _report_refusal(self, t: float, plan: _Plan, events: list[Event], what: str) -> None:
-        """A NOT_OFFERED event for a refused plan, once per kind of refusal (not every refit)."""
-        key = (plan.shape, plan.reason[:24] if plan.report is None else
-               (plan.report.status, plan.report.obstacle))
+    def _report_refusal(self, t: float, plan: Plan, events: list[Event], what: str) -> None:
+        """A NOT_OFFERED event for a refused plan, once per refusal (not at every refit): again
+        only when its shape or code changes, an unsafe one's verdict or obstacle, or the
+        revolutions left that a TOO_LITTLE_LEFT refusal quotes."""
+        detail: object = None
+        if plan.code is RefusalCode.UNSAFE and plan.report is not None:
+            detail = (plan.report.status, plan.report.obstacle)
+        elif plan.code is RefusalCode.TOO_LITTLE_LEFT and plan.to_go_rev is not None:
+            detail = f"{plan.to_go_rev:.2f}"  # as the reason quotes it
+        key = (plan.shape, plan.code, detail)
         if key != self._refusal:
             self._refusal = key
-            self._event(t, EventKind.NOT_OFFERED, self.state, f"{what}: {plan.reason}", events)
+            self._event(t, EventKind.NOT_OFFERED, self.state, f"{what}: {plan.reason}", events,
+                        code=plan.code)
 
-    def _suggest_from(self, plan: _Plan) -> Suggestion:
+    def _suggest_from(self, plan: Plan) -> Suggestion:
         probs = self._probs() or {s.value: float("nan") for s in SHAPES}
         return Suggestion(shape=plan.shape, probabilities=probs,
-                          preview=plan.trajectory.positions, display_angle_deg=plan.display_angle_deg,
+                          preview=plan.trajectory.positions,
+                          display_angle_deg=plan.display_angle_deg,
                           display_axis=plan.display_axis, reliable=plan.reliable,
                           reason=plan.reason)
 
     def _probs(self) -> dict[str, float] | None:
-        p = getattr(self.recogniser, "probabilities", None)
+        p = self.recogniser.probabilities
         if p is None:
             return None
         return {s.value: float(x) for s, x in zip(SHAPES, np.asarray(p).reshape(-1), strict=True)}
@@ -937,17 +473,15 @@ class Assistant:
         recogniser has not committed, but its last decision puts the probabilities of a
         cylinder and a cone together at its threshold; shapes the pilot refused recently are
         left out."""
-        if not self.config.offer_round or getattr(self.recogniser, "label", None) is not None:
+        if not self.config.offer_round or self.recogniser.label is not None:
             return ()
-        rcfg = getattr(self.recogniser, "config", None)
-        threshold = float(getattr(rcfg, "threshold", 0.9))
-        if round_probability(self._probs()) < threshold:
+        if round_probability(self._probs()) < self.recogniser.config.threshold:
             return ()
         return tuple(s for s in ROUND_SHAPES
                      if t - self._rejected.get(s, -math.inf) >= self.config.reject_memory_s)
 
     def _step_manual(self, t: float, state: VehicleState, events: list[Event]) -> None:
-        label = getattr(self.recogniser, "label", None)
+        label = self.recogniser.label
         if label is None:
             what: Shape | tuple[Shape, ...] = self._round_shapes(t)
             if not what:
@@ -1005,7 +539,7 @@ class Assistant:
             if not plan.ok:
                 self._event(t, EventKind.NOT_FLOWN, AssistantState.MANUAL,
                             f"accepted, but the {shape.value} completion is not flown: "
-                            f"{plan.reason}", events)
+                            f"{plan.reason}", events, code=plan.code)
                 self._rejected[shape] = t
                 self._rearm(t)
                 return
@@ -1072,7 +606,9 @@ class Assistant:
         self._rearm(t)
 
     # ------------------------------------------------------------------ output
-    def _last_command(self, state: Any) -> Command:
+    def _last_command(self, state: object) -> Command:
+        """The last command again, in the body frame of ``state`` (a malformed sample's: its
+        yaw if it has one, else 0)."""
         yaw = getattr(state, "yaw", 0.0)
         try:
             return self._command(self._cmd_last_world, float(yaw))
@@ -1090,21 +626,14 @@ class Assistant:
             estimate = self._plan.estimate
         if self._has_obstacles or estimate is not None:
             clearance = float(self.safety.clearance(state.position, estimate)[0])
-        completion = None
-        if self.state is AssistantState.AUTOPILOT and self._flying is not None:
-            completion = self._flying.trajectory.positions
-        return AssistantOutput(command=cmd, state=self.state, events=tuple(events),
-                               suggestion=(self._suggestion
-                                           if self.state is AssistantState.SUGGESTING else None),
-                               probabilities=self._probs(), change_points=cps,
-                               completion=completion, clearance_m=clearance)
+        return self._output(cmd, events, cps, clearance)
 
-    def _output(self, cmd: Command, events: list[Event], cps: tuple, clearance: float | None
-                ) -> AssistantOutput:
+    def _output(self, cmd: Command, events: list[Event], cps: tuple[np.ndarray, ...],
+                clearance: float | None) -> AssistantOutput:
+        flying = self._flying if self.state is AssistantState.AUTOPILOT else None
         return AssistantOutput(command=cmd, state=self.state, events=tuple(events),
                                suggestion=(self._suggestion
                                            if self.state is AssistantState.SUGGESTING else None),
                                probabilities=self._probs(), change_points=cps,
-                               completion=(self._flying.trajectory.positions
-                                           if self._flying is not None else None),
+                               completion=None if flying is None else flying.trajectory.positions,
                                clearance_m=clearance)
