@@ -31,10 +31,7 @@ STAGES = ("changepoints.py", "recognise.py", "classify/classifier.py", "suggest.
           "autopilot.py", "assistant.py", "vehicle.py", "loop.py", "resample.py", "types.py")
 
 #: Known breaches, each with its reason; strict, so the test fails once one is fixed.
-KNOWN = {
-    "assistant.py": "assistant.py still imports the vehicle types from autocomplete3d.sim.vehicle "
-                    "(to move to autocomplete3d.vehicle with the assistant's split)",
-}
+KNOWN: dict[str, str] = {}
 
 
 def pipeline_modules() -> list[str]:

@@ -63,14 +63,14 @@ from autocomplete3d.planning import (
     subsample_by_arc,
 )
 from autocomplete3d.safety import SafetyChecker
-from autocomplete3d.sim.vehicle import (
+from autocomplete3d.types import SHAPES, Shape
+from autocomplete3d.vehicle import (
     Command,
     VehicleParams,
     VehicleState,
     body_from_world,
     world_from_body,
 )
-from autocomplete3d.types import SHAPES, Shape
 
 if TYPE_CHECKING:
     from autocomplete3d.recognise import Recogniser
@@ -193,8 +193,8 @@ class Assistant:
     Parameters
     ----------
     vehicle_params : the vehicle's limits (stick scaling, autopilot limits, airframe radius).
-    scene : known obstacles and ground (a :class:`~autocomplete3d.sim.world.Scene`; anything
-        :class:`~autocomplete3d.planning.SceneLike`), or ``None``.
+    scene : known obstacles and ground (anything
+        :class:`~autocomplete3d.planning.SceneLike`: the simulator's scene is one), or ``None``.
     config : settings; defaults if ``None``.
     seed : recorded for reproducibility (the pipeline itself draws no random numbers).
     recogniser : a :class:`~autocomplete3d.recognise.Recogniser`; default: one with the

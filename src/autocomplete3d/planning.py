@@ -28,7 +28,7 @@ from autocomplete3d.safety import SafetyChecker, SafetyReport, estimated_obstacl
 from autocomplete3d.types import Shape
 
 if TYPE_CHECKING:  # types only: the scene's obstacles
-    from autocomplete3d.sim.world import Pose, Primitive
+    from autocomplete3d.geometry.primitives import Pose, Primitive
 
 __all__ = [
     "RefusalCode",
