@@ -17,7 +17,8 @@ logged, else the positions' derivative) and goes through the CLI as a user would
   symmetric mean nearest distance over the orbit's radius).
 
 The orbit's centre and radius are a circle fit of the horizontal positions of the part the
-manifest marks as orbiting (every log here circles a vertical axis).
+manifest marks as orbiting (every log here circles a vertical axis); the reading, the orbit
+and the cut are in ``_real_logs.py``, shared with ``bench_cross_family.py``.
 """
 
 from __future__ import annotations
@@ -36,46 +37,15 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
+from _real_logs import (  # noqa: E402
+    MANIFEST,
+    completion_cut,
+    orbit_track,
+    present_entries,
+    read_entry,
+)
 from autocomplete3d.complete import completion_error  # noqa: E402
 from autocomplete3d.logs import POSITION_COLUMNS, VELOCITY_COLUMNS, write_log  # noqa: E402
-
-MANIFEST = ROOT / "scripts" / "real_logs.json"
-MIN_REST_DEG = 60.0
-
-
-def read_entry(path: Path, reader: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Times (n,), ENU positions (n, 3) and velocities (n, 3) of a manifest entry's file."""
-    import csv
-
-    with path.open(encoding="utf-8", newline="") as f:
-        rows = list(csv.reader(f, delimiter=reader.get("delimiter", ",")))
-    header = [h.strip() for h in rows[0]]
-    body = [r for r in rows[1:] if r and any(c.strip() for c in r)]
-    scale = reader.get("scale", {})
-
-    def column(key: str) -> np.ndarray | None:
-        spec = reader.get(key)
-        if spec is None:
-            return None
-        sign = -1.0 if spec.startswith("-") else 1.0
-        j = header.index(spec.lstrip("-"))
-        return sign * float(scale.get(key, 1.0)) * np.array([float(r[j]) for r in body])
-
-    t = column("t")
-    p = np.column_stack([column(k) for k in ("x", "y", "z")])
-    if all(reader.get(k) for k in ("vx", "vy", "vz")):
-        v = np.column_stack([column(k) for k in ("vx", "vy", "vz")])
-    else:
-        v = np.gradient(p, t, axis=0)
-    return t, p, v
-
-
-def circle_fit(xy: np.ndarray) -> tuple[np.ndarray, float]:
-    """Centre (2,) and mean radius of points (n, 2): the algebraic (Kasa) circle fit."""
-    a = np.column_stack([xy, np.ones(len(xy))])
-    sol = np.linalg.lstsq(a, (xy**2).sum(axis=1), rcond=None)[0]
-    centre = sol[:2] / 2
-    return centre, float(np.linalg.norm(xy - centre, axis=1).mean())
 
 
 def cli(*args: str) -> list[dict]:
@@ -87,39 +57,31 @@ def cli(*args: str) -> list[dict]:
 
 def measure(entry: dict, path: Path, work: Path, cut_deg: float) -> dict:
     t, p, v = read_entry(path, entry["reader"])
-    orbit = entry["orbit"]
-    a = int(np.searchsorted(t, orbit["from_s"]))
-    b = len(t) if orbit.get("to_s") is None else int(np.searchsorted(t, orbit["to_s"]))
-    centre, radius = circle_fit(p[a:b, :2])
-    angle = np.unwrap(np.arctan2(p[:, 1] - centre[1], p[:, 0] - centre[0]))
-    sense = 1.0 if angle[b - 1] >= angle[a] else -1.0
-    turned = np.degrees(sense * (angle - angle[a]))  # orbit angle turned since the orbit began
+    track = orbit_track(entry, t, p)
+    turned = track.turned_deg  # orbit angle turned since the orbit began
     vel, pos = work / f"{entry['name']}_vel.csv", work / f"{entry['name']}_pos.csv"
     write_log(vel, t, v, VELOCITY_COLUMNS)
     out = {"name": entry["name"], "shape": entry["shape"], "n": len(t),
-           "duration_s": float(t[-1] - t[0]), "orbit_from": a, "radius_m": radius,
-           "orbit_deg": float(turned[b - 1]), "vel": vel}
-    total = float(turned[b - 1])
-    cut_at = min(cut_deg, total - MIN_REST_DEG)
-    if cut_at < 90.0:
-        out["complete"] = {"error": f"orbit too short ({total:.0f} deg) to cut and compare"}
+           "duration_s": float(t[-1] - t[0]), "orbit_from": track.orbit_from,
+           "radius_m": track.radius_m, "orbit_deg": track.total_deg, "vel": vel}
+    try:
+        cut = completion_cut(track, cut_deg)
+    except ValueError as exc:
+        out["complete"] = {"error": str(exc)}
         return out
-    i = a + int(np.argmax(turned[a:b] >= cut_at))
-    end = i + int(np.argmax(np.append(turned[i:b] >= turned[i] + 360.0, True)))
-    end = min(end, b - 1)
+    i, end = cut.index, cut.end
     rest = p[i:end + 1]
-    revolutions = min(1.0, (turned[end] - turned[i]) / 360.0)
     write_log(pos, t[: i + 1], p[: i + 1], POSITION_COLUMNS)
     r = cli("complete", "--json", "--shape", entry["shape"], "--revolutions",
-            f"{revolutions:.4f}", str(pos))[0]
+            f"{cut.revolutions:.4f}", str(pos))[0]
     if "error" in r:
         out["complete"] = {"error": r["error"]}
     else:
         comp = np.array(r["completion"], dtype=float)
         fitted = r["params"].get("radius_m")
-        out["complete"] = {"error_over_radius": completion_error(comp, rest, radius),
+        out["complete"] = {"error_over_radius": completion_error(comp, rest, track.radius_m),
                            "reliable": r["reliable"], "fit_radius_m": fitted,
-                           "cut_deg": float(turned[i]), "rest_deg": float(turned[end] - turned[i])}
+                           "cut_deg": cut.cut_deg, "rest_deg": cut.rest_deg}
     out["turned"] = turned
     return out
 
@@ -131,10 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cut-deg", type=float, default=250.0,
                     help="orbit angle turned where complete is given the log")
     args = ap.parse_args(argv)
-    entries = json.loads(args.manifest.read_text(encoding="utf-8"))["logs"]
-    present = [(e, args.data / Path(e["path"]).name) for e in entries]
-    missing = [e["name"] for e, f in present if not f.is_file()]
-    present = [(e, f) for e, f in present if f.is_file()]
+    present, missing = present_entries(args.data, args.manifest)
     if missing:
         print(f"missing from {args.data} (run scripts/fetch_real_logs.py): {', '.join(missing)}")
     if not present:
