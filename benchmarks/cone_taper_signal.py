@@ -11,7 +11,10 @@ geometric evidence, :func:`recognise.classify_whole`). Beside each label:
   (:func:`geometry.fit.fit_helix`, any axis, position and pitch) from the cone's own
   noise-free intended orbit over the revolutions flown, the most a path can show of the
   cone's radius change;
-* the pilot's wander: the median distance (m) of the flown path from that intended orbit.
+* the pilot's wander: the median distance (m) of the flown path from that intended orbit
+  (the orbit only: not an approach flown before it).
+
+:func:`taper_signal` computes both for one motion (``bench_cross_family.py`` uses it too).
 
 Printed: cone recall by bin of signal over wander, with the share of tilted cones (axis more
 than 1 degree off the vertical) in each bin. All figures are from simulated pilots.
@@ -27,12 +30,31 @@ import numpy as np
 BINS = (0.0, 0.25, 0.5, 1.0, 2.0, math.inf)
 
 
-def _rows(data: str, clf, progress: bool) -> list[tuple[float, bool, bool]]:
+def taper_signal(motion) -> tuple[float, float]:
+    """``(signal_m, wander_m)`` of a simulated cone motion (see the module docstring), over
+    its orbit (:func:`dataset.generate.orbit_span`: an approach flown before it is not the
+    pilot's wander about it). A cone whose signal is below its wander cannot be told from
+    a cylinder by its path."""
     from scipy.spatial import cKDTree
+
+    from autocomplete3d.dataset.generate import orbit_span
+    from autocomplete3d.geometry.fit import fit_helix
+    from autocomplete3d.types import Shape
+
+    start, end = orbit_span(motion)
+    task = motion.task()
+    intended = task.intended_path(np.linspace(0.0, task.total_angle_rad, 800))
+    t = np.linspace(0.0, float(motion.t[end] - motion.t[start]), len(intended))
+    signal = fit_helix(t, intended, Shape.CYLINDER, evidence=0.0).rmse
+    flown = np.asarray(motion.position)[start:end + 1]
+    wander = float(np.median(cKDTree(intended).query(flown)[0]))
+    return float(signal), wander
+
+
+def _rows(data: str, clf, progress: bool) -> list[tuple[float, bool, bool]]:
     from tqdm import tqdm
 
     from autocomplete3d.dataset.io import load_dataset
-    from autocomplete3d.geometry.fit import fit_helix
     from autocomplete3d.recognise import classify_whole
     from autocomplete3d.training.evidence import held_out_motions
     from autocomplete3d.types import SHAPES, Shape
@@ -41,11 +63,7 @@ def _rows(data: str, clf, progress: bool) -> list[tuple[float, bool, bool]]:
     cones = [m for m in steady if m.shape == Shape.CONE]
     out = []
     for m in tqdm(cones, desc=f"cones of {data}", unit="motion", disable=not progress):
-        task = m.task()
-        intended = task.intended_path(np.linspace(0.0, task.total_angle_rad, 800))
-        t = np.linspace(0.0, float(m.t[-1] - m.t[0]), len(intended))
-        signal = fit_helix(t, intended, Shape.CYLINDER, evidence=0.0).rmse
-        wander = float(np.median(cKDTree(intended).query(np.asarray(m.position))[0]))
+        signal, wander = taper_signal(m)
         probs = classify_whole(m.velocity, clf, t=m.t)
         tilted = float(np.array(m.truth["pose"]["rotation"])[2][2]) < math.cos(math.radians(1.0))
         out.append((signal / max(wander, 1e-9), SHAPES[int(np.argmax(probs))] == Shape.CONE,
