@@ -137,11 +137,9 @@ def held_out(model_dir: str, ds) -> tuple[list, bool]:
     return keep, len(keep) < len(motions)
 
 
-def _sim_flights(model_dir: str, data_dir: str, held_out_pilots: bool) -> tuple[list, bool]:
-    ds = _load(data_dir)
-    motions, filtered = held_out(model_dir, ds) if held_out_pilots else (list(ds.motions), False)
+def _sim_flights(data_dir: str) -> list:
     flights = []
-    for m in motions:
+    for m in _load(data_dir).motions:
         start, end = _orbit_span(m)
         oa = None if m.orbit_angle is None else np.degrees(
             np.asarray(m.orbit_angle, float) - float(m.orbit_angle[start]))
@@ -149,7 +147,7 @@ def _sim_flights(model_dir: str, data_dir: str, held_out_pilots: bool) -> tuple[
                         "approach": start > 0, "start": start, "end": end,
                         "t": np.asarray(m.t, float), "v": np.asarray(m.velocity, float),
                         "p": np.asarray(m.position, float), "turned_deg": oa, "motion": m})
-    return flights, filtered
+    return flights
 
 
 def _real_flights(real_dir: str) -> list:
@@ -220,10 +218,12 @@ def collect(job: dict) -> dict:
     config = RecogniserConfig()
     out = {"package": str(Path(autocomplete3d.__file__).resolve().parent), "data": {}}
     for spec in job["data"]:
-        if spec["dir"] is None:
-            flights, filtered = _real_flights(spec["real"]), False
-        else:
-            flights, filtered = _sim_flights(job["model"], spec["dir"], job["held_out_pilots"])
+        every = _real_flights(spec["real"]) if spec["dir"] is None else _sim_flights(spec["dir"])
+        flights, filtered = every, False
+        if spec["dir"] is not None and job["held_out_pilots"]:
+            keep, filtered = held_out(job["model"], _load(spec["dir"]))
+            kept = {m.id for m in keep}
+            flights = [f for f in every if f["id"] in kept]
         label = f"{job['name']} on {spec['name']}"
         results = recognise_many([(f["t"], f["v"]) for f in flights], clf, config)
         rows = []
@@ -244,12 +244,12 @@ def collect(job: dict) -> dict:
                               for r in res.recognitions],
                 "whole": [float(x) for x in whole],
             })
-        if job["complete"]:
+        done = None
+        if job["complete"]:  # no model takes part: every flight, held out or not
             with tempfile.TemporaryDirectory() as tmp:
-                for f, row in zip(tqdm(flights, desc=f"{label}: complete", unit="log",
-                                       leave=False), rows, strict=True):
-                    row["complete"] = _complete_one(f, job["cut_deg"], Path(tmp))
-        out["data"][spec["name"]] = {"rows": rows, "held_out_only": filtered}
+                done = {f["id"]: _complete_one(f, job["cut_deg"], Path(tmp)) for f in tqdm(
+                    every, desc=f"{spec['name']}: complete", unit="log", leave=False)}
+        out["data"][spec["name"]] = {"rows": rows, "held_out_only": filtered, "complete": done}
     return out
 
 
@@ -326,10 +326,12 @@ def calibration_metrics(rows: list) -> dict:
             "commit_bins": b_commit.to_dict()}
 
 
-def complete_metrics(rows: list) -> dict:
-    done = [r["complete"] for r in rows if "error" in r.get("complete", {})]
+def complete_metrics(results: list) -> dict:
+    """Completion error p50 / p90 over the radius and the share reliable, of the flights
+    that could be completed (``n`` of ``of``)."""
+    done = [c for c in results if "error" in c]
     errs = [c["error"] for c in done]
-    return {"n": len(errs), "of": len(rows),
+    return {"n": len(errs), "of": len(results),
             "p50": _q(errs, 50), "p90": _q(errs, 90),
             "reliable": float(np.mean([c["reliable"] for c in done])) if done else None}
 
@@ -519,6 +521,29 @@ def _describe(name: str, path: str) -> dict:
             "families": fams, "approach_share": share}
 
 
+def subsets(described: list[dict], specs: list[dict]) -> list[tuple[dict, str, set | None]]:
+    """Every dataset as a row (ids ``None``: all its flights), followed by a row per family
+    when it holds several and a row each for the flights with and without an approach when
+    it holds both: ``(row, dataset name, ids of its flights)``."""
+    out = []
+    for d, spec in zip(described, specs, strict=True):
+        flights = _real_flights(spec["real"]) if spec["dir"] is None else _sim_flights(spec["dir"])
+        out.append((d, d["name"], None))
+        parts = []
+        families = sorted({f["family"] for f in flights})
+        if len(families) > 1:
+            parts += [(fam, fam, {f["id"] for f in flights if f["family"] == fam})
+                      for fam in families]
+        if len({f["approach"] for f in flights}) > 1:
+            parts += [(key, text, {f["id"] for f in flights if f["approach"] == flag})
+                      for key, text, flag in (("approach", "with an approach", True),
+                                              ("on-orbit", "starting on the orbit", False))]
+        for key, text, ids in parts:
+            out.append(({"name": f"{d['name']}-{key}", "of": d["name"], "n": len(ids),
+                         "label": f"{d['name']}: {text}"}, d["name"], ids))
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--model", action="append", default=[], metavar="NAME=DIR",
@@ -580,8 +605,10 @@ def main(argv: list[str] | None = None) -> int:
     if not (math.isfinite(args.cut_deg) and 0 < args.cut_deg < 360):
         raise SystemExit(f"--cut-deg must be in (0, 360); got {args.cut_deg}")
     faint = {d: faint_cones(p, args.faint_ratio) for d, p in datasets.items()}
-    for d in described:
-        d["faint"] = sum(v["faint"] for v in faint.get(d["name"], {}).values())
+    groups = subsets(described, specs)
+    for d, parent, ids in groups:
+        fd = faint.get(parent, {})
+        d["faint"] = sum(v["faint"] for k, v in fd.items() if ids is None or k in ids)
 
     tree_of = {m: srcs.get(m, THIS_TREE) for m in models}
     raw = {}
@@ -600,26 +627,29 @@ def main(argv: list[str] | None = None) -> int:
                      "threshold": 0.9, "n_bins": N_BINS},
         "models": {m: {"dir": p, "src": tree_of[m], "package": raw[m]["package"]}
                    for m, p in models.items()},
-        "datasets": described, "cells": defaultdict(dict), "complete": {},
+        "datasets": [d for d, _, _ in groups], "cells": defaultdict(dict), "complete": {},
         "faint_cones": faint,
     }
     for m in models:
-        for d in described:
-            block = raw[m]["data"][d["name"]]
+        for d, parent, ids in groups:
+            block = raw[m]["data"][parent]
+            rows = [r for r in block["rows"] if ids is None or r["id"] in ids]
             report["cells"][m][d["name"]] = {
                 "held_out_only": block["held_out_only"],
-                "metrics": cell_metrics(block["rows"], faint.get(d["name"], {}))}
+                "metrics": cell_metrics(rows, faint.get(parent, {}))}
     for m in models:  # completion: once per source tree, on every flight of each dataset
         if not raw[m]["completed"]:
             continue
         tree = report["complete"].setdefault(raw[m]["tree"], {"models": [], "data": {}})
-        for d in described:
-            rows = raw[m]["data"][d["name"]]["rows"]
-            fd = faint.get(d["name"], {})
+        for d, parent, ids in groups:
+            done = {k: v for k, v in raw[m]["data"][parent]["complete"].items()
+                    if ids is None or k in ids}
+            fd = faint.get(parent, {})
             tree["data"][d["name"]] = {
-                "all": complete_metrics(rows),
-                "faint": complete_metrics([r for r in rows if fd.get(r["id"], {}).get("faint")]),
-                "per_flight": {r["id"]: r["complete"] for r in rows}}
+                "all": complete_metrics(list(done.values())),
+                "faint": complete_metrics([v for k, v in done.items()
+                                           if fd.get(k, {}).get("faint")]),
+                "per_flight": done}
     for k, tree in report["complete"].items():
         tree["models"] = [m for m in models if tree_of[m] == k]
     report["cells"] = dict(report["cells"])
@@ -629,7 +659,7 @@ def main(argv: list[str] | None = None) -> int:
     for text in tables.values():
         print(text, end="\n\n")
     if not args.no_plots:
-        for d in described:
+        for d, _, _ in groups:
             out = args.plots / f"reliability_{d['name']}.png"
             plot_reliability(report, d["name"], out)
             print(f"wrote {out}")
