@@ -44,12 +44,17 @@ In a cell, ``(n K)`` says it holds only K flights (``--held-out-pilots``).
 
 ``--held-out-pilots``: where a dataset is a model's own training set (its provenance's data
 directory or creating command), that cell holds only the test pilots of the model's split
-(``training.evidence.held_out_motions``), and the motions of families it was not trained on.
+(named in its provenance, else ``training.evidence.held_out_motions``), and the motions of
+families it was not trained on (``TrainConfig.families``).
+
+A dataset that holds several families, or flights with and without an approach, gets a row
+for each beside its own (``NAME-FAMILY``, ``NAME-approach``, ``NAME-on-orbit``); so do the
+real logs.
 ``--src NAME=DIR``: model NAME runs with the package found in DIR (e.g. a copy of the
 sources before a change, ``DIR/autocomplete3d``), in a child process, so code and model
-before and after are measured in one run; the child uses only functions the package has
-had since before the operator families. ``--json OUT`` writes every figure, the tables and
-the reliability bins for a report script.
+before and after are measured in one run; the child needs a package that reads the
+operator families' datasets (``dataset.generate.orbit_span``). ``--json OUT`` writes every
+figure, the tables, the reliability bins and each flight's completion for a report script.
 """
 
 from __future__ import annotations
@@ -76,8 +81,9 @@ THIS_TREE = "this tree"
 
 
 # ------------------------------------------------------------------- collecting (any tree)
-# What follows up to the metrics runs in a child process with another package's sources
-# (--src): it uses only functions the package has had since before the operator families.
+# What follows up to the metrics also runs in a child process with another package's
+# sources (--src): it uses only the package's public functions that predict, complete and
+# the dataset reader have had since the operator families came in.
 
 _DATASETS: dict[str, object] = {}
 
