@@ -592,6 +592,14 @@ def main(argv: list[str] | None = None) -> int:
     for m in srcs:
         if m not in models:
             raise SystemExit(f"--src {m}: no --model of that name")
+        if not (Path(srcs[m]) / "autocomplete3d" / "__init__.py").is_file():
+            raise SystemExit(f"--src {m}: no autocomplete3d package in {srcs[m]!r}")
+    for m, path in models.items():
+        if not (Path(path) / "model.json").is_file():
+            raise SystemExit(f"--model {m}: no model.json in {path!r}")
+    for d, path in datasets.items():
+        if not (Path(path) / "manifest.json").is_file():
+            raise SystemExit(f"--data {d}: no dataset (manifest.json) in {path!r}")
     specs = [{"name": k, "dir": v} for k, v in datasets.items()]
     described = [_describe(k, v) for k, v in datasets.items()]
     if args.real:
