@@ -143,8 +143,7 @@ class _Conv2dNet(nn.Module):
 def conv_as_2d(net: MotionNet) -> nn.Module:
     """The same network, in eval mode, with its 1-D convolutions as 2-D ones of height 1
     (the same numbers, to float rounding), for export: ONNX Runtime runs 2-D convolutions
-    in its blocked-layout kernels, which take a batch of decisions about 17 % faster in all
-    on this network (0.185 against 0.224 ms per motion, measured in one run)."""
+    in its blocked-layout kernels, which are faster on this network than its 1-D ones."""
     if not isinstance(net, MotionNet):
         raise TypeError(f"expected a MotionNet, got {type(net).__name__}")
     return _Conv2dNet(net.eval()).eval()

@@ -101,9 +101,7 @@ class StudyConfig:
     threshold : confidence at which the assistant's recogniser commits to a label and the
         suggestion is offered (``RecogniserConfig.threshold``). Lower than the recogniser's
         own 0.9 because the pilot judges every suggestion: a wrong one is rejected at the
-        cost of a glance, and 0.8 offers in more flights, earlier (measured with steady
-        pilots before round-orbit offers: 45 against 34 of 70, first suggestion right in 91 %
-        against 97 %).
+        cost of a glance, and a lower threshold offers in more flights, and earlier.
     pilot_style : ``"steady"`` (default: continuous corrections, near-ideal paths, the pilots
         the recogniser handles) or ``"intermittent"`` (discrete, overshooting corrections and
         misjudged distances: paths 1.7x their orbit, as long as the thesis's savings imply,
@@ -113,8 +111,7 @@ class StudyConfig:
         numbers): the pilot's tremor, misjudgements and wind are the same in both, so until
         the assistant steps in the two flights are identical and any difference is the
         assistant's. ``False`` gives each condition its own seed (then collisions, say,
-        differ by chance: 23 against 38 in 70 flights of intermittent pilots whom the
-        assistant never helped).
+        differ by chance even where the assistant never stepped in).
     round_offers : the assistant's round-orbit offers (``AssistantConfig.offer_round``):
         while the recogniser cannot tell a cylinder from a cone, the better fit of the two is
         offered.

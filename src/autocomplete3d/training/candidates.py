@@ -29,8 +29,8 @@ CANDIDATES: dict[str, Callable[[], TrainConfig]] = {
     "axis": lambda: TrainConfig(channels="axis"),
     "axis-early": lambda: TrainConfig(channels="axis", prefixes=EARLY_PREFIXES),
     "axis-smooth": lambda: TrainConfig(channels="axis", smoothing=25),
-    # Straight approaches before a fifth of the examples: the shipped axis model calls many
-    # cylinders cones after one (benchmarks/bench_robustness.py).
+    # Straight approaches before a fifth of the examples: a model trained on orbits flown from
+    # their first sample takes a straight flight into a circle for a shrinking radius (a cone).
     "axis-lead-in": lambda: TrainConfig(channels="axis", lead_in=0.2),
 }
 
