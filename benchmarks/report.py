@@ -280,7 +280,7 @@ RUNS: tuple[Run, ...] = (
         "intended orbit over the next revolution, over its radius. Time: fit + completion, "
         "CPU time on one core. The thesis's plain method (its equations, Euler angles, LM "
         "from a PCA guess) runs on the same flights.",
-        "benchmarks/bench_fit.py", ("--n", "10", "--seed", "0"),
+        "benchmarks/bench_fit.py", ("--n", "20", "--seed", "0"),
         ("--n", "30", "--seeds", "0,1,2,3,4,5,6,7,8,9"),
         seed="flight seeds as listed (seed 0 is the one the `reliable` thresholds were "
              "chosen on; 5-9 were held out from every choice)"),
@@ -378,8 +378,9 @@ def _resolve(run: Run, args: argparse.Namespace, paths: dict[str, Path]) -> list
 def execute(run: Run, args: argparse.Namespace, raw: Path) -> None:
     """Run ``run`` (generating its datasets first) and save its output and metadata."""
     size = "full" if args.full else "default"
+    shown_full = args.full or run.full_only  # the size a page shows for a run not run here
     meta: dict = {"name": run.name, "size": size, "seed": run.seed,
-                  "data": [d.command(args.full) for d in run.datasets(args.full)]}
+                  "data": [d.command(shown_full) for d in run.datasets(shown_full)]}
     reason = run.needs(args) if run.needs is not None else None
     if reason is None and run.full_only and not args.full:
         reason = "run with --full only (it takes minutes at any size)"
@@ -403,7 +404,8 @@ def execute(run: Run, args: argparse.Namespace, raw: Path) -> None:
         meta["stderr_tail"] = proc.stderr.strip().splitlines()[-5:]
         print(f"{run.name}: exit status {proc.returncode}\n" + proc.stderr[-2000:],
               file=sys.stderr, flush=True)
-    (raw / f"{run.name}.txt").write_text(proc.stdout)
+    # Paths inside the repository as the pages show them (relative), not this machine's.
+    (raw / f"{run.name}.txt").write_text(proc.stdout.replace(f"{ROOT}{os.sep}", ""))
     (raw / f"{run.name}.json").write_text(json.dumps(meta, indent=1) + "\n")
 
 
@@ -428,7 +430,7 @@ def render_run(run: Run, raw: Path) -> str:
         return "\n".join(parts)
     meta = json.loads(meta_path.read_text())
     if meta.get("skipped"):
-        full = meta["size"] == "full"
+        full = meta["size"] == "full" or run.full_only
         shown = [f"DATA/{DATASETS[a[6:-1]].dirname(full)}" if a.startswith("{data:") else
                  "LOGS" if a == "{real}" else a for a in run.argv(full)]
         parts.append(f"- Command: `python {run.script} {' '.join(shown)}`")
@@ -635,6 +637,10 @@ def render_pages(out: Path, raw: Path) -> list[Path]:
         if page == "study":
             parts.append(render_studies())
         parts += [render_run(r, raw) for r in runs]
+        if page == "completion":
+            parts += ["## Gallery", "", "Fits and completions of simulated flights, per "
+                      "shape (drawn by `python benchmarks/gallery_fits.py`, not by this "
+                      "script):", "", "![fit gallery](../img/fit_gallery.png)", ""]
         if page == "recognition":
             parts.append(render_cross_family(raw))
         path = out / f"{page}.md"
@@ -659,7 +665,6 @@ def render_pages(out: Path, raw: Path) -> list[Path]:
         "| page | what |", "|---|---|",
         *(f"| [{t}]({p}.md) | {PAGE_INTRO[p].split(':')[0].rstrip('.')} |"
           for p, t in PAGES.items()), "",
-        "The fit gallery `docs/img/fit_gallery.png` is drawn by `benchmarks/gallery_fits.py`.", "",
     ]
     (out / "index.md").write_text("\n".join(index))
     written.append(out / "index.md")
