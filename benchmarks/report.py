@@ -613,6 +613,12 @@ def _header(title: str, raw: Path, runs: list[Run]) -> str:
         "are quoted for comparison only. Back to the [index](index.md).", ""])
 
 
+PAGE_SHORT = {
+    "recognition": "`predict` by family of flights, real logs, robustness, change points, cost",
+    "completion": "`complete` and the fits: error against the intended orbit, time",
+    "closed-loop": "simulator speed, assistant step, assisted flights, ROS node and browser latency",
+    "study": "manual against assisted flights, steady and weaving simulated pilots",
+}
 PAGE_INTRO = {
     "recognition": "What the recogniser (`predict`: streaming as if live, or `--whole`) "
                    "says about velocity logs, by who flew them.",
@@ -663,8 +669,7 @@ def render_pages(out: Path, raw: Path) -> list[Path]:
         "(`scripts/real_logs.json`).", "",
         f"Figures of {THESIS} are quoted beside ours; they are not computed here.", "",
         "| page | what |", "|---|---|",
-        *(f"| [{t}]({p}.md) | {PAGE_INTRO[p].split(':')[0].rstrip('.')} |"
-          for p, t in PAGES.items()), "",
+        *(f"| [{t}]({p}.md) | {PAGE_SHORT[p]} |" for p, t in PAGES.items()), "",
     ]
     (out / "index.md").write_text("\n".join(index))
     written.append(out / "index.md")
