@@ -74,6 +74,7 @@ from autocomplete3d.geometry.reliability import (
     ReliabilityConfig,
     assess,
     completion_spread,
+    completion_spread_with_profile,
     correlation_length,
     finish,
     param_std_from_jacobian,
@@ -308,7 +309,8 @@ def _refine(problem: _Problem, m: HelixModel, r: OptimizeResult, weights: PriorW
     the geometry, not the clock (:meth:`HelixModel.retimed`), or once without re-timing if
     a prior is on or the search stopped on a probe's budget."""
     nfev = 0
-    if retime < 1 and (weights.tilt > 0 or weights.centre > 0 or not r.success):
+    if retime < 1 and (weights.tilt > 0 or weights.centre > 0 or weights.climb > 0
+                       or not r.success):
         r, ne, _ = _solve(problem, m, r.x, weights, robust)
         nfev += ne
     for _ in range(retime):
@@ -356,16 +358,18 @@ def _result(motion: _Motion, shape: Shape, m: HelixModel, r: OptimizeResult,
         m_all = m_all.with_tau(m_all.retimed(r.x, xc_all))
     resid = (m_all.positions(r.x) - xc_all).ravel()
     n3 = 3 * len(motion.xc)
-    # Data rows and the priors' (the aspect's, the tilt's 3, then the centre's last 3); held
+    # Data rows and the priors' (the aspect's, the tilt's 3, the centre's 3, the climb's); held
     # parameters' penalty rows come between them and are left out: those are fixed.
     n_prior = weights.n_rows
     jac_post = np.vstack([r.jac[:n3], r.jac[len(r.fun) - n_prior:]]) if n_prior else r.jac[:n3]
     corr = correlation_length(r.fun[:n3].reshape(-1, 3))  # of the solver's (weighted) residuals
-    spread = completion_spread(m, r.x, jac_post, r.fun[:n3], corr, params.size_m,
-                               fixed=tuple(names.index(h) for h in held))
+    spread, profile = completion_spread_with_profile(m, r.x, jac_post, r.fun[:n3], corr,
+                                                     params.size_m,
+                                                     fixed=tuple(names.index(h) for h in held))
     return finish(shape, params, r.x, resid, r.jac[:n3], motion.x_all, r.cost, r.success,
                   r.message, nfev, names, opts.method, opts.loss, opts.config,
-                  fun_w=r.fun[:n3], completion_std_rel=spread)
+                  fun_w=r.fun[:n3], completion_std_rel=spread,
+                  completion_std_profile_rel=profile)
 
 
 # -- the fitter ---------------------------------------------------------------------------------
@@ -405,7 +409,8 @@ def fit_helix(t: np.ndarray, positions: np.ndarray, shape: Shape | str, *,
     n3 = 3 * len(motion.xc)
     weights = posterior_weights(weights, wander_sigma(r.fun[:n3].reshape(-1, 3), len(r.x)),
                                 size_of(sh, r.x, m.nrot), opts.tilt_sigma_rad,
-                                opts.axis_point_sigma_m)
+                                opts.axis_point_sigma_m,
+                                None if sh is Shape.CONE else opts.climb_prior_m_per_rad)
     m, r, ne = _refine(problem, m, r, weights, robust, opts.retime)
     nfev += ne
     r, ne, held = _hold_unseen(problem, m, r, weights, robust, names, opts)

@@ -114,6 +114,11 @@ class FitOptions:
         fitted axis line's offset from it, across ``up``, at the last sample's height (a pilot
         circles the object, so the orbit's axis passes through it); weighted against the
         pilot's wander like the tilt prior. Both or neither; needs ``up``.
+    climb_prior_m_per_rad : one-sigma zero-mean Gaussian prior (m per rad) on a cylinder's
+        or box's climb, weighted against the pilot's wander like the tilt prior: a soft
+        alternative to the ``evidence`` test's hold, which shrinks a climb the wander leaves
+        uncertain instead of dropping it; ``None`` for no prior (a cone's climb is never
+        given one: a level cone orbit is a cylinder's motion).
 
     Vectors are stored as tuples of floats, so options compare and hash by value.
     """
@@ -132,6 +137,7 @@ class FitOptions:
     cone_slope_evidence: float = CONE_SLOPE_EVIDENCE
     axis_point: tuple[float, float, float] | None = None
     axis_point_sigma_m: float | None = None
+    climb_prior_m_per_rad: float | None = None
 
     def __post_init__(self) -> None:
         def put(name: str, value: object) -> None:
@@ -186,6 +192,12 @@ class FitOptions:
                                  f"got {self.axis_point_sigma_m!r}")
             put("axis_point", tuple(float(v) for v in point))
             put("axis_point_sigma_m", sig)
+        if self.climb_prior_m_per_rad is not None:
+            cp = _real(self.climb_prior_m_per_rad)
+            if not (math.isfinite(cp) and cp > 0):
+                raise ValueError(f"climb_prior_m_per_rad must be a positive climb (m per rad) or "
+                                 f"None, got {self.climb_prior_m_per_rad!r}")
+            put("climb_prior_m_per_rad", cp)
         if _integer("retime", self.retime) < 0:
             raise ValueError(f"retime must be >= 0, got {self.retime!r}")
         put("retime", int(self.retime))

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from autocomplete3d.geometry.model import HelixModel
+from autocomplete3d.geometry.model import HelixModel, parameter_names
 from autocomplete3d.geometry.reliability import correlation_length
 from autocomplete3d.types import Shape
 
@@ -32,6 +32,7 @@ __all__ = [
     "PriorWeights",
     "aspect_rows",
     "centre_rows",
+    "climb_rows",
     "initial_weights",
     "penalty_rows",
     "posterior_weights",
@@ -80,11 +81,13 @@ class PriorWeights:
     aspect: float = 0.0
     tilt: float = 0.0
     centre: float = 0.0
+    climb: float = 0.0
 
     @property
     def n_rows(self) -> int:
         """Rows the priors add after the data's (and after any held parameters' rows)."""
-        return (3 if self.tilt > 0 else 0) + (1 if self.aspect > 0 else 0) + (3 if self.centre > 0 else 0)
+        return ((3 if self.tilt > 0 else 0) + (1 if self.aspect > 0 else 0)
+                + (3 if self.centre > 0 else 0) + (1 if self.climb > 0 else 0))
 
 
 def wander_sigma(res: np.ndarray, n_params: int) -> float:
@@ -113,24 +116,28 @@ def initial_weights(start_errors: list[float], first_size_m: float, box: bool,
 
 
 def posterior_weights(weights: PriorWeights, wander_m: float, size_m: float,
-                      tilt_sigma_rad: float | None, centre_sigma_m: float | None) -> PriorWeights:
+                      tilt_sigma_rad: float | None, centre_sigma_m: float | None,
+                      climb_sigma_m_per_rad: float | None = None) -> PriorWeights:
     """The weights against the fitted wander (m) and size (m); ``None`` sigmas: no prior
     (the aspect's stays off if it was off)."""
-    tilt, aspect, centre = weights.tilt, weights.aspect, weights.centre
+    tilt, aspect, centre, climb = weights.tilt, weights.aspect, weights.centre, weights.climb
     if tilt_sigma_rad is not None:
         tilt = wander_m / float(tilt_sigma_rad)
     if aspect > 0:
         aspect = wander_m / (ASPECT_PRIOR_REL * max(size_m, 1e-6))
     if centre_sigma_m is not None:
         centre = wander_m / float(centre_sigma_m)
-    return PriorWeights(aspect=aspect, tilt=tilt, centre=centre)
+    if climb_sigma_m_per_rad is not None:
+        climb = wander_m / float(climb_sigma_m_per_rad)
+    return PriorWeights(aspect=aspect, tilt=tilt, centre=centre, climb=climb)
 
 
 def prior_rows(m: HelixModel, weights: PriorWeights, up: np.ndarray | None,
                point_c: np.ndarray | None, nx: int, hold: Mapping[int, float] | None = None,
                hold_at: Mapping[int, float] | None = None) -> list:
     """The rows after the data's, in order: held parameters (weights ``hold``, values
-    ``hold_at``, 0 where absent), the aspect's row, the tilt's 3, the centre's 3."""
+    ``hold_at``, 0 where absent), the aspect's row, the tilt's 3, the centre's 3, the
+    climb's."""
     rows = []
     if hold:
         rows.append(penalty_rows(hold, nx, {} if hold_at is None else hold_at))
@@ -140,6 +147,8 @@ def prior_rows(m: HelixModel, weights: PriorWeights, up: np.ndarray | None,
         rows.append(tilt_rows(m, up, weights.tilt))
     if weights.centre > 0:
         rows.append(centre_rows(m, up, point_c, weights.centre))
+    if weights.climb > 0:
+        rows.append(climb_rows(m, weights.climb))
     return rows
 
 
@@ -253,6 +262,22 @@ def centre_rows(m: HelixModel, up: np.ndarray, point_c: np.ndarray, w: float):
         return rows
 
     return f, j
+
+
+def climb_rows(m: HelixModel, w: float):
+    """The row ``w * pitch`` (m per rad of the climb along the fitted axis) and its Jacobian:
+    a zero-mean Gaussian prior on the climb."""
+    j = parameter_names(m.shape, m.cone_model).index("pitch_m_per_rad")
+
+    def f(p):
+        return [w * p[j]]
+
+    def jf(p):
+        row = np.zeros((1, len(p)))
+        row[0, j] = w
+        return row
+
+    return f, jf
 
 
 def aspect_rows(m: HelixModel, w: float):
