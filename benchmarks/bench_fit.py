@@ -31,6 +31,7 @@ import numpy as np  # noqa: E402
 from autocomplete3d.complete import complete_motion, completion_error  # noqa: E402
 from autocomplete3d.geometry.fit import KNOWN_AXIS_PRIOR_RAD, fit_helix_thesis  # noqa: E402
 from autocomplete3d.geometry.helices import random_helix, sample_by_arc_length  # noqa: E402
+from autocomplete3d.geometry.reliability import ReliabilityConfig  # noqa: E402
 from autocomplete3d.sim.orbits import random_task  # noqa: E402
 from autocomplete3d.sim.pilots import PilotParams  # noqa: E402
 from autocomplete3d.sim.runner import fly  # noqa: E402
@@ -44,6 +45,10 @@ METHODS = {
     "ours, held cone slope 0": dict(fit_options=dict(cone_slope_prior=0.0)),
     "ours, cone slope kept >2se": dict(fit_options=dict(cone_slope_evidence=2.0)),
     "ours, old FD box jac": dict(box_jac="fd"),
+    # The same fits judged by the wander gate too (errors as the default's; reliable differs).
+    "ours, wander gate": dict(fit_options=dict(config=ReliabilityConfig(wander_gate=True,
+                                                                        orbit_rev=2.0))),
+    "ours, climb prior 0.6": dict(fit_options=dict(climb_prior_m_per_rad=0.6)),
 }
 #: Completion error above which a completion is called bad in the reliability table.
 BAD_ERROR = 0.25
@@ -256,6 +261,8 @@ def main() -> None:
         rows["thesis (LM, PCA, t=angle)"] = [(c[0], *run_thesis(c)) for c in cases]
         table(rows)
         reliability_table(rows["ours lm (default)"])
+        print("  the same fits with the wander gate:")
+        reliability_table(rows["ours, wander gate"])
         summary[seed] = rows["ours lm (default)"]
         print()
     if len(seeds) > 1:
