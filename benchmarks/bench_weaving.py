@@ -18,8 +18,9 @@ completions are closer to the intended orbit than the pilot's own flying over th
 
 Two reference rows bound what any fit of the partial motion can do: the true orbit shape and
 pose with the pilot's mean standoff and height offset fitted (what the wander's bias alone
-leaves), and the same with the pilot's climb fitted too (a perfect recovery of the pilot's
-mean path: the climb a weaving pilot realises over a partial turn is not the one intended).
+leaves: "mean offsets"), and the same with the pilot's climb fitted too ("mean path": a
+perfect recovery of the pilot's mean path; the climb a weaving pilot realises over a partial
+turn is not the one intended), both at the 220 deg cut.
 """
 
 from __future__ import annotations
@@ -117,7 +118,7 @@ def _gates(rows_by_flight, n_flights: int) -> dict[str, tuple]:
         picked = [r for r in picked if r is not None]
         out[name] = picked
     for name, key in (("true pose, pilot's mean offsets", "bias"),
-                      ("true pose, pilot's mean path (climb too)", "mean_path")):
+                      ("true pose, pilot's mean path", "mean_path")):
         picked = [next((r for r in rows if r["cut"] >= 220), None) for rows in rows_by_flight]
         out[name + ", 220 deg"] = [dict(r, err=r[key]) for r in picked if r is not None]
     return {k: (v, n_flights) for k, v in out.items()}
