@@ -36,6 +36,12 @@ from typing import Any
 
 import numpy as np
 
+from autocomplete3d.geometry.arc import (
+    arc_from_segments,
+    cumulative_arc_length,
+    segment_lengths,
+    unit_tangents,
+)
 from autocomplete3d.geometry.frames import wrap_angle
 from autocomplete3d.types import check_times
 from autocomplete3d.vehicle import (
@@ -97,10 +103,10 @@ class Trajectory:
             if len(arr) != len(t):
                 raise ValueError(f"{name} has {len(arr)} rows but t has {len(t)}")
             object.__setattr__(self, name, arr)
-        seg = np.linalg.norm(np.diff(self.positions, axis=0), axis=1)
+        seg = segment_lengths(self.positions)
         if np.any(seg <= 0.0):
             raise ValueError(f"positions {int(np.argmax(seg <= 0.0)) + 1} repeats the one before")
-        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        cum = arc_from_segments(seg)
         cum.flags.writeable = False
         object.__setattr__(self, "arc_length", cum)
         if (self.axis is None) != (self.axis_point is None):
@@ -137,13 +143,12 @@ class Trajectory:
         v = float(speed_mps)
         if not (math.isfinite(v) and v > 0.0):
             raise ValueError(f"speed_mps must be > 0, got {speed_mps!r}")
-        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        seg = segment_lengths(p)
         p = p[np.concatenate([[True], seg > 1e-9])]
         if len(p) < 2:
             raise ValueError("the path has no length: it needs at least two distinct points")
-        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
-        tangent = np.gradient(p, cum, axis=0)
-        tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+        cum = cumulative_arc_length(p)
+        tangent = unit_tangents(p, cum)
         return Trajectory(t=float(t0) + cum / v, positions=p, velocities=v * tangent,
                           axis_point=axis_point, axis=axis)
 
@@ -156,15 +161,14 @@ class Trajectory:
         v = np.asarray(speeds_mps, dtype=float).reshape(-1)
         if len(v) != len(p) or not np.all(np.isfinite(v)) or np.any(v <= 0.0):
             raise ValueError(f"speeds_mps must be {len(p)} finite speeds > 0")
-        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        seg = segment_lengths(p)
         keep = np.concatenate([[True], seg > 1e-9])
         p, v = p[keep], v[keep]
         if len(p) < 2:
             raise ValueError("the path has no length: it needs at least two distinct points")
-        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        cum = cumulative_arc_length(p)
         dt = np.diff(cum) / (0.5 * (v[:-1] + v[1:]))
-        tangent = np.gradient(p, cum, axis=0)
-        tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+        tangent = unit_tangents(p, cum)
         return Trajectory(t=float(t0) + np.concatenate([[0.0], np.cumsum(dt)]), positions=p,
                           velocities=v[:, None] * tangent, axis_point=axis_point, axis=axis)
 
@@ -185,11 +189,11 @@ class Trajectory:
         ``max_lateral_accel_mps2`` the speed is also capped where the new path bends more
         (``v^2 kappa <= a``)."""
         p = _frozen(positions, (3,), "positions")
-        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        seg = segment_lengths(p)
         p = p[np.concatenate([[True], seg > 1e-9])]
         if len(p) < 2:
             raise ValueError("the new path has no length")
-        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        cum = cumulative_arc_length(p)
         old_speed = np.linalg.norm(self.velocities, axis=1)
         frac_old = self.arc_length / max(self.length_m, 1e-12)
         speed = np.maximum(np.interp(cum / cum[-1], frac_old, old_speed), 0.05)
@@ -197,8 +201,7 @@ class Trajectory:
             speed = np.maximum(np.minimum(speed, curve_speed_limit(p, max_lateral_accel_mps2)),
                                0.05)
         dt = np.diff(cum) / (0.5 * (speed[:-1] + speed[1:]))
-        tangent = np.gradient(p, cum, axis=0)
-        tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+        tangent = unit_tangents(p, cum)
         return Trajectory(t=self.t[0] + np.concatenate([[0.0], np.cumsum(dt)]), positions=p,
                           velocities=speed[:, None] * tangent, axis_point=self.axis_point,
                           axis=self.axis)
@@ -221,10 +224,9 @@ def path_curvature(positions: Any, smooth_m: float = 0.5) -> np.ndarray:
     p = _frozen(positions, (3,), "positions")
     if len(p) < 3:
         return np.zeros(len(p))
-    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    tan = np.gradient(p, cum, axis=0)
-    tan /= np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-12)
+    seg = segment_lengths(p)
+    cum = arc_from_segments(seg)
+    tan = unit_tangents(p, cum)
     dtan = np.gradient(tan, cum, axis=0)
     kappa = np.linalg.norm(dtan, axis=1)
     h = max(float(np.median(seg)), 1e-6)
@@ -263,13 +265,10 @@ def cruise_speeds(positions: Any, cruise_mps: float, max_lateral_accel_mps2: flo
     v_lim = np.full(len(p), float(cruise_mps))
     v_lim = np.minimum(v_lim, curve_speed_limit(p, max_lateral_accel_mps2))
     if math.isfinite(max_vertical_speed_mps) and len(p) >= 2:
-        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
-        cum = np.concatenate([[0.0], np.cumsum(seg)])
-        tan = np.gradient(p, cum, axis=0)
-        tan /= np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-12)
+        tan = unit_tangents(p, cumulative_arc_length(p))
         v_lim = np.minimum(v_lim, float(max_vertical_speed_mps) / np.maximum(np.abs(tan[:, 2]),
                                                                               1e-9))
-    ds = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    ds = segment_lengths(p)
     a2 = 2.0 * float(max_accel_mps2)
     v = v_lim.copy()
     v[0] = min(v[0], max(float(v_start_mps), min_speed_mps))

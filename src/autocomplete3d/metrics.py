@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from autocomplete3d.geometry.arc import arc_from_segments, path_length, segment_lengths
+
 __all__ = [
     "DEFAULT_SPACING_M",
     "FlightMetrics",
@@ -61,7 +63,7 @@ def path_length_m(positions: Any) -> float:
     p = _positions(positions)
     if len(p) < 2:
         return 0.0
-    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+    return path_length(p)
 
 
 def resample_by_arc_length(positions: Any, spacing_m: float = DEFAULT_SPACING_M) -> np.ndarray:
@@ -74,10 +76,10 @@ def resample_by_arc_length(positions: Any, spacing_m: float = DEFAULT_SPACING_M)
     h = _spacing(spacing_m)
     if len(p) == 0:
         return p.copy()
-    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    seg = segment_lengths(p)
     keep = np.concatenate([[True], seg > 0.0])
     p, seg = p[keep], seg[seg > 0.0]
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    cum = arc_from_segments(seg)
     total = float(cum[-1])
     if total == 0.0:
         return p[:1].copy()

@@ -22,6 +22,7 @@ import numpy as np
 
 from autocomplete3d.assistant_config import AssistantConfig
 from autocomplete3d.autopilot import Trajectory
+from autocomplete3d.geometry.arc import cumulative_arc_length
 from autocomplete3d.geometry.fit import FitResult, ReliabilityConfig
 from autocomplete3d.geometry.helices import HelixParams
 from autocomplete3d.safety import SafetyChecker, SafetyReport, estimated_obstacle
@@ -253,7 +254,7 @@ def subsample_by_arc(t: np.ndarray, positions: np.ndarray, max_points: int | Non
     n = len(t)
     if max_points is None or n <= max_points:
         return t, positions
-    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(positions, axis=0), axis=1))])
+    cum = cumulative_arc_length(positions)
     if cum[-1] <= 0.0:
         idx = np.linspace(0, n - 1, max_points).round().astype(int)
     else:

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from autocomplete3d.geometry.arc import cumulative_arc_length
 from autocomplete3d.geometry.primitives import Box, Cone, Cylinder, Pose, Primitive
 from autocomplete3d.types import Shape
 
@@ -303,7 +304,7 @@ class SafetyChecker:
     # ------------------------------------------------------------------ checks
     def _push(self, p: np.ndarray, need: np.ndarray) -> np.ndarray:
         """(n,) push of each point: ``need`` (n,) spread along the path as a rounded tent."""
-        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        cum = cumulative_arc_length(p)
         idx = np.flatnonzero(need > 0.0)
         if idx.size == 0:
             return np.zeros(len(p))

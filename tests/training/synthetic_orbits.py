@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from autocomplete3d.dataset.io import MotionWriter, init_dataset
+from autocomplete3d.geometry.arc import cumulative_arc_length
 from autocomplete3d.training.prepare import PrefixConfig
 from autocomplete3d.types import SHAPES
 
@@ -39,7 +40,7 @@ def orbit_flight(kind: int, rng: np.random.Generator, rate_hz: float, speed: flo
         z = rng.choice([-0.3, 0.0, 0.3]) * phi
     direction = rng.choice([-1.0, 1.0])
     p = np.column_stack([r * np.cos(phi), direction * r * np.sin(phi), z])
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    s = cumulative_arc_length(p)
     t = np.arange(0.0, s[-1] / speed, 1.0 / rate_hz)
     pos = np.column_stack([np.interp(t * speed, s, p[:, k]) for k in range(3)])
     vel = np.gradient(pos, t, axis=0) + rng.normal(0.0, 0.05 * speed, pos.shape)

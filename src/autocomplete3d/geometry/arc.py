@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "arc_from_segments",
     "cumulative_arc_length",
     "path_length",
     "segment_lengths",
@@ -19,9 +20,15 @@ def segment_lengths(points: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.diff(points, axis=0), axis=1)
 
 
+def arc_from_segments(lengths: np.ndarray) -> np.ndarray:
+    """Arc length (n,) m at each point from the lengths (n - 1,) m of the segments between
+    them (:func:`segment_lengths`, perhaps filtered); 0 first."""
+    return np.concatenate([[0.0], np.cumsum(lengths)])
+
+
 def cumulative_arc_length(points: np.ndarray) -> np.ndarray:
     """Arc length (n,) m from the first point to each point (n, 3) along the path; 0 first."""
-    return np.concatenate([[0.0], np.cumsum(segment_lengths(points))])
+    return arc_from_segments(segment_lengths(points))
 
 
 def path_length(points: np.ndarray) -> float:

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from autocomplete3d.geometry.arc import cumulative_arc_length, path_length
 from autocomplete3d.sim.world import Box, Cone, Cylinder, Primitive
 from autocomplete3d.types import Shape
 
@@ -232,7 +233,7 @@ class OrbitTask:
         n_dense = 4000 * max(1, math.ceil(self.revolutions))
         dense_phi = np.linspace(0.0, self.total_angle_rad, n_dense)
         dense = self.intended_path(dense_phi)
-        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
+        s = cumulative_arc_length(dense)
         n = max(2, math.ceil(s[-1] / spacing) + 1)
         targets = np.linspace(0.0, s[-1], n)
         phi = np.interp(targets, s, dense_phi)
@@ -241,7 +242,7 @@ class OrbitTask:
     def path_length_m(self) -> float:
         """Arc length of the whole intended path, m."""
         phi = np.linspace(0.0, self.total_angle_rad, 20000)
-        return float(np.linalg.norm(np.diff(self.intended_path(phi), axis=0), axis=1).sum())
+        return path_length(self.intended_path(phi))
 
     def orbit_angle(self, points) -> np.ndarray:
         """Angle travelled (n,) rad about the axis from the start for world points (n, 3).

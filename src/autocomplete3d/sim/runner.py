@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from autocomplete3d.geometry.arc import path_length
 from autocomplete3d.loop import ControlLoop, Tick
 from autocomplete3d.sim.orbits import OrbitTask
 from autocomplete3d.sim.pilots import PilotParams, SimulatedPilot
@@ -101,7 +102,7 @@ class Flight:
     @property
     def path_length_m(self) -> float:
         """Distance flown, m."""
-        return float(np.linalg.norm(np.diff(self.position, axis=0), axis=1).sum())
+        return path_length(self.position)
 
     def standoff(self) -> np.ndarray:
         """(n,) distance of the vehicle from the primitive's surface at each sample, m."""

@@ -19,6 +19,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from autocomplete3d.geometry.arc import cumulative_arc_length
 from autocomplete3d.sim.orbits import OrbitTask
 
 __all__ = [
@@ -108,8 +109,7 @@ class Leg:
         if not (math.isfinite(self.hold_s) and self.hold_s >= 0.0):
             raise ValueError(f"hold_s must be >= 0, got {self.hold_s!r}")
         object.__setattr__(self, "path", p)
-        seg = np.linalg.norm(np.diff(p, axis=0), axis=1) if len(p) > 1 else np.zeros(0)
-        object.__setattr__(self, "_s", _frozen(np.concatenate([[0.0], np.cumsum(seg)])))
+        object.__setattr__(self, "_s", _frozen(cumulative_arc_length(p)))
 
     @property
     def length_m(self) -> float:

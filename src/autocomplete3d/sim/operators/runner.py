@@ -19,6 +19,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from autocomplete3d.geometry.arc import path_length
 from autocomplete3d.sim.operators.approach import Approach, no_approach
 from autocomplete3d.sim.operators.autopilot import AutopilotOperator, AutopilotParams
 from autocomplete3d.sim.operators.human import HumanOperator, HumanParams
@@ -197,7 +198,7 @@ class OperatorFlight:
 
     @property
     def path_length_m(self) -> float:
-        return float(np.linalg.norm(np.diff(self.position, axis=0), axis=1).sum())
+        return path_length(self.position)
 
     def orbit_slice(self) -> slice:
         """The samples of the orbit."""
