@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from autocomplete3d.geometry.arc import cumulative_arc_length, path_length
+from autocomplete3d.geometry.frames import wrap_angle
 from autocomplete3d.sim.world import Box, Cone, Cylinder, Primitive
 from autocomplete3d.types import Shape
 
@@ -258,7 +259,7 @@ class OrbitTask:
         rel = self.direction * (theta - self.start_angle_rad)
         if rel.size == 0:
             return rel
-        rel[0] = (rel[0] + math.pi) % _TWO_PI - math.pi
+        rel[:1] = wrap_angle(rel[:1])
         return np.unwrap(rel)
 
     def mean_axis_distance_m(self, points) -> float:

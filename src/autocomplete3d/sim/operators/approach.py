@@ -33,9 +33,17 @@ __all__ = [
     "Phase",
     "Reference",
     "Mission",
+    "wrap_mod",
 ]
 
 _TWO_PI = 2.0 * math.pi
+
+
+def wrap_mod(angle: float) -> float:
+    """``angle`` rad wrapped to [-pi, pi) by the modulo, an angle already in that range too
+    (which it may round by an ulp, where :func:`~autocomplete3d.geometry.frames.wrap_angle`
+    returns it as it is): the rounding every operator of this package flies with."""
+    return (angle + math.pi) % _TWO_PI - math.pi
 #: Clearance every approach path keeps from the object, beyond the airframe radius, m.
 APPROACH_CLEARANCE_M = 0.4
 
@@ -466,9 +474,9 @@ class Mission:
         theta = self._theta(p)
         if self.phi is None:
             rel = self.task.direction * (theta - self.task.start_angle_rad)
-            self.phi = (rel + math.pi) % _TWO_PI - math.pi
+            self.phi = wrap_mod(rel)
         else:
-            dth = (theta - self._theta_last + math.pi) % _TWO_PI - math.pi
+            dth = wrap_mod(theta - self._theta_last)
             self.phi += self.task.direction * dth
         self._theta_last = theta
         phi = max(self.phi, 0.0)

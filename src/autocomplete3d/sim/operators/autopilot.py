@@ -28,7 +28,7 @@ from enum import StrEnum
 
 import numpy as np
 
-from autocomplete3d.sim.operators.approach import Approach, LegKind, Mission, Phase
+from autocomplete3d.sim.operators.approach import Approach, LegKind, Mission, Phase, wrap_mod
 from autocomplete3d.sim.orbits import OrbitTask
 from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command, VehicleParams, VehicleState
 
@@ -38,10 +38,6 @@ __all__ = ["AutopilotStyle", "AutopilotParams", "AutopilotOperator"]
 class AutopilotStyle(StrEnum):
     PX4_ORBIT = "px4_orbit"
     ARDUPILOT_CIRCLE = "ardupilot_circle"
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)
@@ -281,7 +277,7 @@ class AutopilotOperator:
             goal = math.atan2(foot[1] - p[1], foot[0] - p[0])
         else:
             goal = math.atan2(v[1], v[0]) if math.hypot(v[0], v[1]) > 0.3 else yaw
-        r = min(max(pp.yaw_gain * _wrap(goal - yaw), -vp.max_yaw_rate_radps),
+        r = min(max(pp.yaw_gain * wrap_mod(goal - yaw), -vp.max_yaw_rate_radps),
                 vp.max_yaw_rate_radps)
         c, s = math.cos(yaw), math.sin(yaw)
         return Command(vx=float(c * v[0] + s * v[1]), vy=float(-s * v[0] + c * v[1]),

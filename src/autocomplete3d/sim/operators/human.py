@@ -34,7 +34,7 @@ from enum import StrEnum
 
 import numpy as np
 
-from autocomplete3d.sim.operators.approach import Approach, LegKind, Mission, Phase
+from autocomplete3d.sim.operators.approach import Approach, LegKind, Mission, Phase, wrap_mod
 from autocomplete3d.sim.operators.stick import StickParams, inverse_expo, stick_from_hand
 from autocomplete3d.sim.orbits import OrbitTask
 from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command, VehicleParams, VehicleState
@@ -50,10 +50,6 @@ class Strategy(StrEnum):
 
 
 HUMAN_YAW_MODES = ("nose_in", "nose_forward", "fixed")
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)
@@ -341,7 +337,7 @@ class HumanOperator:
             goal = travel
         else:
             return 0.0
-        return ff + pp.yaw_gain * _wrap(goal - yaw)
+        return ff + pp.yaw_gain * wrap_mod(goal - yaw)
 
     def step(self, t: float, state: VehicleState) -> Command:
         """The command sent in the radio frame at ``t`` s, given the vehicle's true

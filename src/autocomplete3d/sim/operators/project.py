@@ -13,7 +13,7 @@ from collections import deque
 
 import numpy as np
 
-from autocomplete3d.sim.operators.approach import Approach, LegKind, Mission, Phase
+from autocomplete3d.sim.operators.approach import Approach, LegKind, Mission, Phase, wrap_mod
 from autocomplete3d.sim.orbits import OrbitTask
 from autocomplete3d.sim.pilots import PilotParams, SimulatedPilot, joystick_from_hand
 from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command, VehicleParams, VehicleState
@@ -80,8 +80,7 @@ class ProjectOperator:
         wish = speed * ref.direction + pp.correction_gain * (ref.target - p)
         h = math.hypot(wish[0], wish[1])
         if ref.leg is LegKind.TRANSIT and h > 0.3:
-            r = pp.yaw_gain * ((math.atan2(wish[1], wish[0]) - yaw + math.pi) % (2 * math.pi)
-                               - math.pi)
+            r = pp.yaw_gain * wrap_mod(math.atan2(wish[1], wish[0]) - yaw)
         else:
             r = 0.0
         c, s = math.cos(yaw), math.sin(yaw)

@@ -20,6 +20,7 @@ from enum import StrEnum
 import numpy as np
 
 from autocomplete3d.geometry.arc import path_length
+from autocomplete3d.geometry.frames import wrap_angle
 from autocomplete3d.sim.operators.approach import Approach, no_approach
 from autocomplete3d.sim.operators.autopilot import AutopilotOperator, AutopilotParams
 from autocomplete3d.sim.operators.human import HumanOperator, HumanParams
@@ -125,8 +126,7 @@ def orbit_angle_from(task: OrbitTask, position, start_index: int = 0) -> np.ndar
     if rel.size == 0:
         return rel
     k = int(np.clip(start_index, 0, len(rel) - 1))
-    wrapped = (rel[k] + math.pi) % (2.0 * math.pi) - math.pi
-    return rel - (rel[k] - wrapped)
+    return rel - (rel[k] - wrap_angle(rel[k:k + 1])[0])
 
 
 @dataclass(frozen=True, eq=False)
@@ -303,7 +303,7 @@ def fly_operator(
         i0 = int(min(np.searchsorted(tl, start_t - 1e-9), len(tl) - 1))
     return OperatorFlight(
         t=tl, command_world=cw, command_body=cb, position=pos,
-        yaw=(yaw_u + math.pi) % (2.0 * math.pi) - math.pi,
+        yaw=wrap_angle(yaw_u),
         orbit_angle=orbit_angle_from(task, pos, i0),
         orbit_start_index=i0, orbit_end_index=len(tl) - 1,
         collided=bool(state.collided), completed=completed, task=task, operator=params,
