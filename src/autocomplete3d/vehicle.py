@@ -131,6 +131,12 @@ class VehicleParams:
         """Largest horizontal thrust acceleration the tilt limit allows, m/s^2."""
         return GRAVITY_MPS2 * math.tan(self.max_tilt_rad)
 
+    def command_limits(self) -> np.ndarray:
+        """(4,) largest command on each axis (vx, vy, vz m/s, yaw rate rad/s): what a full
+        stick deflection asks for."""
+        return np.array([self.max_horizontal_speed_mps, self.max_horizontal_speed_mps,
+                         self.max_vertical_speed_mps, self.max_yaw_rate_radps])
+
 
 #: The Gazebo ``tum_simulator`` AR.Drone the thesis flew (its cmd_vel limits); its simulated
 #: velocity controller answers faster than the real drone.

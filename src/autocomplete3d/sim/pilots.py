@@ -386,11 +386,7 @@ class SimulatedPilot:
         self.task = task
         self.vehicle_params = vehicle_params
         self.seed = seed
-        v = vehicle_params
-        self._scale = np.array(
-            [v.max_horizontal_speed_mps, v.max_horizontal_speed_mps, v.max_vertical_speed_mps,
-             v.max_yaw_rate_radps]
-        )
+        self._scale = vehicle_params.command_limits()
         self._dz = params.deadzone
         self._levels = (1 << params.quantisation_bits) - 1
         pose = task.primitive.pose

@@ -28,9 +28,9 @@ from enum import StrEnum
 
 import numpy as np
 
-from autocomplete3d.sim.operators.approach import Approach, LegKind, Mission, Phase, wrap_mod
-from autocomplete3d.sim.orbits import OrbitTask
-from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command, VehicleParams, VehicleState
+from autocomplete3d.sim.operators.approach import LegKind, Mission, Phase, wrap_mod
+from autocomplete3d.sim.operators.base import Operator
+from autocomplete3d.sim.vehicle import Command, VehicleState
 
 __all__ = ["AutopilotStyle", "AutopilotParams", "AutopilotOperator"]
 
@@ -136,31 +136,13 @@ def _sqrt_controller(e: np.ndarray, k: float, a: float) -> np.ndarray:
     return e / n * math.sqrt(2.0 * a * (n - 0.5 * lin))
 
 
-class AutopilotOperator:
-    """A streaming autopilot: one :meth:`step` per setpoint.
+class AutopilotOperator(Operator):
+    """A streaming autopilot: one :meth:`step` per setpoint (see :class:`.Operator` for the
+    parameters; ``params`` an :class:`AutopilotParams`, setpoints clipped to
+    ``vehicle_params``' limits, ``seed`` that of the estimate error)."""
 
-    Parameters
-    ----------
-    params : its configuration.
-    task : the orbit.
-    approach : the mission's legs to the orbit's start.
-    vehicle_params : the vehicle's limits (setpoints are clipped to them).
-    seed : seed of the estimate error.
-    """
-
-    def __init__(self, params: AutopilotParams, task: OrbitTask, approach: Approach,
-                 vehicle_params: VehicleParams = TUM_SIMULATOR, seed: int | None = 0) -> None:
-        if not isinstance(params, AutopilotParams):
-            raise ValueError(f"params must be an AutopilotParams, got {type(params).__name__}")
-        if not isinstance(vehicle_params, VehicleParams):
-            raise ValueError(
-                f"vehicle_params must be a VehicleParams, got {type(vehicle_params).__name__}")
-        self.params = params
-        self.task = task
-        self.approach = approach
-        self.vehicle_params = vehicle_params
-        self.seed = seed
-        self.reset()
+    params_type = AutopilotParams
+    params: AutopilotParams
 
     @property
     def control_rate_hz(self) -> float:
@@ -176,14 +158,6 @@ class AutopilotOperator:
         self._psi: float | None = None
         self._psi_rate = 0.0
         self._hold: np.ndarray | None = None
-
-    @property
-    def done(self) -> bool:
-        return self.mission.phase is Phase.DONE
-
-    @property
-    def orbit_start_t(self) -> float | None:
-        return self.mission.orbit_start_t
 
     def _orbit_velocity(self, p: np.ndarray, dt: float) -> np.ndarray:
         pp, m = self.params, self.mission
@@ -241,14 +215,8 @@ class AutopilotOperator:
 
     def step(self, t: float, state: VehicleState) -> Command:
         """The setpoint sent at ``t`` s for the vehicle's ``state``."""
-        if not isinstance(state, VehicleState):
-            raise ValueError(f"state must be a VehicleState, got {type(state).__name__}")
-        t = float(t)
-        if not math.isfinite(t) or (self._t_last is not None and t <= self._t_last):
-            raise ValueError(f"t must be finite and increasing, got {t!r}")
+        t, dt = self._tick(t, state)
         pp = self.params
-        dt = 1.0 / pp.setpoint_rate_hz if self._t_last is None else t - self._t_last
-        self._t_last = t
         b = math.exp(-dt / 5.0)
         self._est = b * self._est + math.sqrt(1.0 - b * b) * pp.estimate_error_m \
             * self._rng.standard_normal(3)

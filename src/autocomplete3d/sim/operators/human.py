@@ -34,10 +34,10 @@ from enum import StrEnum
 
 import numpy as np
 
-from autocomplete3d.sim.operators.approach import Approach, LegKind, Mission, Phase, wrap_mod
+from autocomplete3d.sim.operators.approach import LegKind, Mission, Phase, wrap_mod
+from autocomplete3d.sim.operators.base import Operator
 from autocomplete3d.sim.operators.stick import StickParams, inverse_expo, stick_from_hand
-from autocomplete3d.sim.orbits import OrbitTask
-from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command, VehicleParams, VehicleState
+from autocomplete3d.sim.vehicle import Command, VehicleState
 
 __all__ = ["Strategy", "HUMAN_YAW_MODES", "HumanParams", "HumanOperator"]
 
@@ -194,34 +194,14 @@ class HumanParams:
         return replace(self, stick=replace(self.stick, **changes))
 
 
-class HumanOperator:
-    """A streaming human operator: one :meth:`step` per radio frame.
-
-    Parameters
-    ----------
-    params : how this operator flies.
-    task : the orbit it means to fly.
-    approach : how it gets there first.
-    vehicle_params : the limits that scale the sticks to a command.
-    seed : seed of its perception, remnant and corrections.
+class HumanOperator(Operator):
+    """A streaming human operator: one :meth:`step` per radio frame (see :class:`.Operator`
+    for the parameters; ``params`` a :class:`HumanParams`, ``vehicle_params`` the limits that
+    scale the sticks to a command, ``seed`` that of its perception, remnant and corrections).
     """
 
-    def __init__(self, params: HumanParams, task: OrbitTask, approach: Approach,
-                 vehicle_params: VehicleParams = TUM_SIMULATOR, seed: int | None = 0) -> None:
-        if not isinstance(params, HumanParams):
-            raise ValueError(f"params must be a HumanParams, got {type(params).__name__}")
-        if not isinstance(vehicle_params, VehicleParams):
-            raise ValueError(
-                f"vehicle_params must be a VehicleParams, got {type(vehicle_params).__name__}")
-        self.params = params
-        self.task = task
-        self.approach = approach
-        self.vehicle_params = vehicle_params
-        self.seed = seed
-        v = vehicle_params
-        self._scale = np.array([v.max_horizontal_speed_mps, v.max_horizontal_speed_mps,
-                                v.max_vertical_speed_mps, v.max_yaw_rate_radps])
-        self.reset()
+    params_type = HumanParams
+    params: HumanParams
 
     @property
     def control_rate_hz(self) -> float:
@@ -241,14 +221,6 @@ class HumanOperator:
         self._pulses: list[tuple[float, float, np.ndarray]] = []
         self._t_onset = -math.inf
         self.stick = np.zeros(4)
-
-    @property
-    def done(self) -> bool:
-        return self.mission.phase is Phase.DONE
-
-    @property
-    def orbit_start_t(self) -> float | None:
-        return self.mission.orbit_start_t
 
     def _perceive(self, t: float, state: VehicleState):
         self._seen.append((t, state.position.copy(), state.velocity.copy(), float(state.yaw)))
@@ -342,13 +314,7 @@ class HumanOperator:
     def step(self, t: float, state: VehicleState) -> Command:
         """The command sent in the radio frame at ``t`` s, given the vehicle's true
         ``state`` (of which the operator uses what it saw ``delay_s`` ago)."""
-        if not isinstance(state, VehicleState):
-            raise ValueError(f"state must be a VehicleState, got {type(state).__name__}")
-        t = float(t)
-        if not math.isfinite(t) or (self._t_last is not None and t <= self._t_last):
-            raise ValueError(f"t must be finite and increasing, got {t!r}")
-        dt = 1.0 / self.params.control_rate_hz if self._t_last is None else t - self._t_last
-        self._t_last = t
+        t, dt = self._tick(t, state)
         rem = self._noise(dt)
         p, v, yaw, rho = self._perceive(t, state)
         ref = self.mission.update(t, p)

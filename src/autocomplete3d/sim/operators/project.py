@@ -13,31 +13,20 @@ from collections import deque
 
 import numpy as np
 
-from autocomplete3d.sim.operators.approach import Approach, LegKind, Mission, Phase, wrap_mod
-from autocomplete3d.sim.orbits import OrbitTask
+from autocomplete3d.sim.operators.approach import LegKind, Mission, Phase, wrap_mod
+from autocomplete3d.sim.operators.base import Operator
 from autocomplete3d.sim.pilots import PilotParams, SimulatedPilot, joystick_from_hand
-from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command, VehicleParams, VehicleState
+from autocomplete3d.sim.vehicle import Command, VehicleState
 
 __all__ = ["ProjectOperator"]
 
 
-class ProjectOperator:
+class ProjectOperator(Operator):
     """A project pilot flying an approach and then its orbit; one :meth:`step` per joystick
-    sample (at the pilot's ``sample_rate_hz``)."""
+    sample (at the pilot's ``sample_rate_hz``); ``params`` a :class:`PilotParams`."""
 
-    def __init__(self, params: PilotParams, task: OrbitTask, approach: Approach,
-                 vehicle_params: VehicleParams = TUM_SIMULATOR, seed: int | None = 0) -> None:
-        if not isinstance(params, PilotParams):
-            raise ValueError(f"params must be a PilotParams, got {type(params).__name__}")
-        self.params = params
-        self.task = task
-        self.approach = approach
-        self.vehicle_params = vehicle_params
-        self.seed = seed
-        v = vehicle_params
-        self._scale = np.array([v.max_horizontal_speed_mps, v.max_horizontal_speed_mps,
-                                v.max_vertical_speed_mps, v.max_yaw_rate_radps])
-        self.reset()
+    params_type = PilotParams
+    params: PilotParams
 
     @property
     def control_rate_hz(self) -> float:
@@ -51,10 +40,6 @@ class ProjectOperator:
     @property
     def done(self) -> bool:
         return self.pilot.done
-
-    @property
-    def orbit_start_t(self) -> float | None:
-        return self.mission.orbit_start_t
 
     def step(self, t: float, state: VehicleState) -> Command:
         if self.mission.orbit_start_t is None:
