@@ -336,12 +336,10 @@ def task_truth(task: OrbitTask) -> dict:
     }
 
 
-def flight_truth(flight: Flight, sim_rate_hz: float, max_time_s: float = 180.0) -> dict:
-    """JSON-ready truth of a simulated flight: task, pilot, vehicle, seed and outcome."""
+def _flown_truth(flight: Flight | OperatorFlight, sim_rate_hz: float, max_time_s: float
+                 ) -> dict:
+    """The part of a flight's truth every family has: vehicle, seed, rates and outcome."""
     return {
-        **task_truth(flight.task),
-        "pilot": flight.pilot.to_dict(),
-        "skill": flight.pilot.skill.value,
         "vehicle": flight.vehicle,
         "seed": flight.seed,
         "sim_rate_hz": float(sim_rate_hz),
@@ -350,6 +348,16 @@ def flight_truth(flight: Flight, sim_rate_hz: float, max_time_s: float = 180.0) 
         "completed": flight.completed,
         "duration_s": flight.duration_s,
         "path_length_m": flight.path_length_m,
+    }
+
+
+def flight_truth(flight: Flight, sim_rate_hz: float, max_time_s: float = 180.0) -> dict:
+    """JSON-ready truth of a simulated flight: task, pilot, vehicle, seed and outcome."""
+    return {
+        **task_truth(flight.task),
+        "pilot": flight.pilot.to_dict(),
+        "skill": flight.pilot.skill.value,
+        **_flown_truth(flight, sim_rate_hz, max_time_s),
     }
 
 
@@ -363,14 +371,7 @@ def operator_flight_truth(flight: OperatorFlight, sim_rate_hz: float, max_time_s
     if isinstance(params, PilotParams):
         truth.update(pilot=params.to_dict(), skill=params.skill.value)
     truth.update({
-        "vehicle": flight.vehicle,
-        "seed": flight.seed,
-        "sim_rate_hz": float(sim_rate_hz),
-        "max_time_s": float(max_time_s),
-        "collided": flight.collided,
-        "completed": flight.completed,
-        "duration_s": flight.duration_s,
-        "path_length_m": flight.path_length_m,
+        **_flown_truth(flight, sim_rate_hz, max_time_s),
         "approach": flight.approach.to_dict(),
         "orbit_start_index": int(flight.orbit_start_index),
         "orbit_end_index": int(flight.orbit_end_index),
