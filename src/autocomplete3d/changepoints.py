@@ -141,6 +141,29 @@ class _StreamingDetector:
         self._last_t = sample[0]
         return index, sample[0], sample[1]
 
+    def step(self, t: float, v) -> ChangePoint | None:
+        """Process one sample.
+
+        Parameters
+        ----------
+        t : float
+            Time, s; must increase strictly.
+        v : array_like, (3,)
+            Velocity command, world m/s.
+
+        Returns
+        -------
+        ChangePoint or None
+        """
+        sample = self._accept(t, v)
+        if sample is None:
+            return None
+        return self._update(*sample)
+
+    def _update(self, index: int, t: float, v: np.ndarray) -> ChangePoint | None:
+        """The detector's own step on an accepted sample (its index, time s, velocity)."""
+        raise NotImplementedError  # pragma: no cover - overridden
+
     def _fire(self, index: int, t: float, v: np.ndarray) -> ChangePoint:
         cp = ChangePoint(index=index, t=t, velocity=v)
         self.change_points.append(cp)
@@ -195,24 +218,7 @@ class DotProductDetector(_StreamingDetector):
         self.reference: np.ndarray | None = None
         self.k = 0
 
-    def step(self, t: float, v) -> ChangePoint | None:
-        """Process one sample.
-
-        Parameters
-        ----------
-        t : float
-            Time, s; must increase strictly.
-        v : array_like, (3,)
-            Velocity command, world m/s.
-
-        Returns
-        -------
-        ChangePoint or None
-        """
-        sample = self._accept(t, v)
-        if sample is None:
-            return None
-        index, tf, vec = sample
+    def _update(self, index: int, tf: float, vec: np.ndarray) -> ChangePoint | None:
         speed = float(np.linalg.norm(vec))
         if speed < self.min_speed_mps:
             return None
@@ -383,24 +389,7 @@ class TurnAngleDetector(_StreamingDetector):
             return tuple(sorted(c)[k] for c in zip(*w, strict=True))  # type: ignore[return-value]
         return tuple(0.5 * (sorted(c)[k - 1] + sorted(c)[k]) for c in zip(*w, strict=True))  # type: ignore[return-value]
 
-    def step(self, t: float, v) -> ChangePoint | None:
-        """Process one sample.
-
-        Parameters
-        ----------
-        t : float
-            Time, s; must increase strictly.
-        v : array_like, (3,)
-            Velocity command, world m/s.
-
-        Returns
-        -------
-        ChangePoint or None
-        """
-        sample = self._accept(t, v)
-        if sample is None:
-            return None
-        index, tf, vec = sample
+    def _update(self, index: int, tf: float, vec: np.ndarray) -> ChangePoint | None:
         self._window.append((float(vec[0]), float(vec[1]), float(vec[2])))
         filtered = self._median()
         raw_speed = math.hypot(*self._perpendicular(filtered))
