@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from autocomplete3d.classify.axis import axis_channels
+from autocomplete3d.geometry.frames import rot_z
 from autocomplete3d.resample import DEFAULT_LENGTH, interpolation_weights, resample
 
 RESAMPLINGS: tuple[str, ...] = ("interpolate", "paa")
@@ -289,11 +290,6 @@ def _starts(length: np.ndarray) -> np.ndarray:
     return np.concatenate(([0], np.cumsum(length)[:-1])).astype(np.int64)
 
 
-def _rot_z(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def _rot_axis(axis: np.ndarray, angle: float) -> np.ndarray:
     """Rodrigues rotation matrix about a unit ``axis``."""
     k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
@@ -334,11 +330,11 @@ def augment(v, rng: np.random.Generator, config: AugmentConfig | None = None) ->
         k = int(rng.uniform(0.0, cfg.lead_in_fraction) * len(x))
         first = x[0] / max(float(np.linalg.norm(x[0])), 1e-9)
         speed = float(np.mean(np.linalg.norm(x, axis=1)))
-        heading = _rot_z(rng.uniform(-0.5 * np.pi, 0.5 * np.pi)) @ first
+        heading = rot_z(rng.uniform(-0.5 * np.pi, 0.5 * np.pi)) @ first
         x = np.vstack([np.tile(speed * heading, (k, 1)), x])
     rot = np.eye(3)
     if cfg.yaw:
-        rot = _rot_z(rng.uniform(0.0, 2.0 * np.pi)) @ rot
+        rot = rot_z(rng.uniform(0.0, 2.0 * np.pi)) @ rot
     if cfg.mirror and rng.random() < 0.5:
         rot = np.diag([1.0, -1.0, 1.0]) @ rot
     if cfg.tilt_max_rad > 0.0:
