@@ -269,21 +269,18 @@ def _sim_rate(cfg: GenerationConfig, params) -> float:
     return max(cfg.sim_rate_hz, float(rate))
 
 
-def _simulate_operator_motion(index: int, seed: int, shape: Shape, cohort,
-                              cfg: GenerationConfig):
+def _first_success(index: int, draw, fly_drawn):
+    """``(flight, cohort index, redrawn counts)`` of the first attempt that neither collided
+    nor stopped short: ``draw(attempt)`` the ingredients (``ValueError`` when they cannot be
+    placed), ``fly_drawn(drawn)`` the flight and its pilot's cohort index."""
     redrawn = {"collided": 0, "incomplete": 0, "unplaceable": 0}
     for attempt in range(MAX_ATTEMPTS):
         try:
-            task, j, params, flight_seed, approach, log = _draw_operator(
-                index, seed, attempt, shape, cohort, cfg)
+            drawn = draw(attempt)
         except ValueError:  # no orbit or approach clears the ground and the object
             redrawn["unplaceable"] += 1
             continue
-        flight = fly_operator(
-            task, params, approach, log=log, vehicle_params=cfg.vehicle_params,
-            seed=flight_seed, max_time_s=cfg.max_time_s + (APPROACH_TIME_S if approach.legs
-                                                           else 0.0),
-            sim_rate_hz=_sim_rate(cfg, params))
+        flight, j = fly_drawn(drawn)
         if flight.collided:
             redrawn["collided"] += 1
         elif not flight.completed:
@@ -291,6 +288,21 @@ def _simulate_operator_motion(index: int, seed: int, shape: Shape, cohort,
         else:
             return flight, j, redrawn
     raise RuntimeError(f"motion {index}: no flight succeeded in {MAX_ATTEMPTS} attempts")
+
+
+def _simulate_operator_motion(index: int, seed: int, shape: Shape, cohort,
+                              cfg: GenerationConfig):
+    def fly_drawn(drawn):
+        task, j, params, flight_seed, approach, log = drawn
+        return fly_operator(
+            task, params, approach, log=log, vehicle_params=cfg.vehicle_params,
+            seed=flight_seed, max_time_s=cfg.max_time_s + (APPROACH_TIME_S if approach.legs
+                                                           else 0.0),
+            sim_rate_hz=_sim_rate(cfg, params)), j
+
+    return _first_success(
+        index, lambda attempt: _draw_operator(index, seed, attempt, shape, cohort, cfg),
+        fly_drawn)
 
 
 def simulate_motion(
@@ -301,22 +313,14 @@ def simulate_motion(
     attempts were redrawn because they collided, did not finish or could not be placed."""
     if not cfg.as_before:
         return _simulate_operator_motion(index, seed, shape, cohort, cfg)
-    redrawn = {"collided": 0, "incomplete": 0, "unplaceable": 0}
-    for attempt in range(MAX_ATTEMPTS):
-        try:
-            task, j, pilot, flight_seed = _draw(index, seed, attempt, shape, cohort, cfg)
-        except ValueError:  # the orbit cannot clear the ground round this primitive
-            redrawn["unplaceable"] += 1
-            continue
-        flight = fly(task, pilot, vehicle_params=cfg.vehicle_params, seed=flight_seed,
-                     max_time_s=cfg.max_time_s, sim_rate_hz=cfg.sim_rate_hz)
-        if flight.collided:
-            redrawn["collided"] += 1
-        elif not flight.completed:
-            redrawn["incomplete"] += 1
-        else:
-            return flight, j, redrawn
-    raise RuntimeError(f"motion {index}: no flight succeeded in {MAX_ATTEMPTS} attempts")
+
+    def fly_drawn(drawn):
+        task, j, pilot, flight_seed = drawn
+        return fly(task, pilot, vehicle_params=cfg.vehicle_params, seed=flight_seed,
+                   max_time_s=cfg.max_time_s, sim_rate_hz=cfg.sim_rate_hz), j
+
+    return _first_success(
+        index, lambda attempt: _draw(index, seed, attempt, shape, cohort, cfg), fly_drawn)
 
 
 def task_truth(task: OrbitTask) -> dict:
