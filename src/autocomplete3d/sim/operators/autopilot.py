@@ -28,9 +28,9 @@ from enum import StrEnum
 
 import numpy as np
 
-from autocomplete3d.sim.operators.approach import Approach, LegKind, Mission, Phase
-from autocomplete3d.sim.orbits import OrbitTask
-from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command, VehicleParams, VehicleState
+from autocomplete3d.sim.operators.approach import LegKind, Mission, Phase, wrap_mod
+from autocomplete3d.sim.operators.base import Operator
+from autocomplete3d.sim.vehicle import Command, VehicleState
 
 __all__ = ["AutopilotStyle", "AutopilotParams", "AutopilotOperator"]
 
@@ -38,10 +38,6 @@ __all__ = ["AutopilotStyle", "AutopilotParams", "AutopilotOperator"]
 class AutopilotStyle(StrEnum):
     PX4_ORBIT = "px4_orbit"
     ARDUPILOT_CIRCLE = "ardupilot_circle"
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)
@@ -140,31 +136,13 @@ def _sqrt_controller(e: np.ndarray, k: float, a: float) -> np.ndarray:
     return e / n * math.sqrt(2.0 * a * (n - 0.5 * lin))
 
 
-class AutopilotOperator:
-    """A streaming autopilot: one :meth:`step` per setpoint.
+class AutopilotOperator(Operator):
+    """A streaming autopilot: one :meth:`step` per setpoint (see :class:`.Operator` for the
+    parameters; ``params`` an :class:`AutopilotParams`, setpoints clipped to
+    ``vehicle_params``' limits, ``seed`` that of the estimate error)."""
 
-    Parameters
-    ----------
-    params : its configuration.
-    task : the orbit.
-    approach : the mission's legs to the orbit's start.
-    vehicle_params : the vehicle's limits (setpoints are clipped to them).
-    seed : seed of the estimate error.
-    """
-
-    def __init__(self, params: AutopilotParams, task: OrbitTask, approach: Approach,
-                 vehicle_params: VehicleParams = TUM_SIMULATOR, seed: int | None = 0) -> None:
-        if not isinstance(params, AutopilotParams):
-            raise ValueError(f"params must be an AutopilotParams, got {type(params).__name__}")
-        if not isinstance(vehicle_params, VehicleParams):
-            raise ValueError(
-                f"vehicle_params must be a VehicleParams, got {type(vehicle_params).__name__}")
-        self.params = params
-        self.task = task
-        self.approach = approach
-        self.vehicle_params = vehicle_params
-        self.seed = seed
-        self.reset()
+    params_type = AutopilotParams
+    params: AutopilotParams
 
     @property
     def control_rate_hz(self) -> float:
@@ -180,14 +158,6 @@ class AutopilotOperator:
         self._psi: float | None = None
         self._psi_rate = 0.0
         self._hold: np.ndarray | None = None
-
-    @property
-    def done(self) -> bool:
-        return self.mission.phase is Phase.DONE
-
-    @property
-    def orbit_start_t(self) -> float | None:
-        return self.mission.orbit_start_t
 
     def _orbit_velocity(self, p: np.ndarray, dt: float) -> np.ndarray:
         pp, m = self.params, self.mission
@@ -245,14 +215,8 @@ class AutopilotOperator:
 
     def step(self, t: float, state: VehicleState) -> Command:
         """The setpoint sent at ``t`` s for the vehicle's ``state``."""
-        if not isinstance(state, VehicleState):
-            raise ValueError(f"state must be a VehicleState, got {type(state).__name__}")
-        t = float(t)
-        if not math.isfinite(t) or (self._t_last is not None and t <= self._t_last):
-            raise ValueError(f"t must be finite and increasing, got {t!r}")
+        t, dt = self._tick(t, state)
         pp = self.params
-        dt = 1.0 / pp.setpoint_rate_hz if self._t_last is None else t - self._t_last
-        self._t_last = t
         b = math.exp(-dt / 5.0)
         self._est = b * self._est + math.sqrt(1.0 - b * b) * pp.estimate_error_m \
             * self._rng.standard_normal(3)
@@ -281,7 +245,7 @@ class AutopilotOperator:
             goal = math.atan2(foot[1] - p[1], foot[0] - p[0])
         else:
             goal = math.atan2(v[1], v[0]) if math.hypot(v[0], v[1]) > 0.3 else yaw
-        r = min(max(pp.yaw_gain * _wrap(goal - yaw), -vp.max_yaw_rate_radps),
+        r = min(max(pp.yaw_gain * wrap_mod(goal - yaw), -vp.max_yaw_rate_radps),
                 vp.max_yaw_rate_radps)
         c, s = math.cos(yaw), math.sin(yaw)
         return Command(vx=float(c * v[0] + s * v[1]), vy=float(-s * v[0] + c * v[1]),
