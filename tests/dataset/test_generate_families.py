@@ -134,9 +134,11 @@ def test_cli_family_and_approach_share(tmp_path, capsys):
     m = ds[0]
     assert m.truth["family"] == "human" and orbit_span(m)[0] > 0
     assert not math.isnan(m.sample_rate_hz)
-    assert main(["dataset", "generate", "--n", "1", "--out", str(tmp_path / "bad"),
-                 "--approach-share", "2"]) == 2
-    assert "approach_share" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:  # a usage error: argparse exits 2
+        main(["dataset", "generate", "--n", "1", "--out", str(tmp_path / "bad"),
+              "--approach-share", "2"])
+    assert exit_.value.code == 2
+    assert "--approach-share: must be a number >= 0 and <= 1, got '2'" in capsys.readouterr().err
     with pytest.raises(SystemExit):  # argparse refuses an unknown choice
         main(["dataset", "generate", "--n", "1", "--out", str(tmp_path / "bad2"),
               "--family", "robots"])
