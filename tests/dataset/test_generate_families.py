@@ -80,7 +80,7 @@ def test_same_seed_same_bytes_other_seed_differs(mixed, tmp_path):
     assert man_a == man_b
     other = tmp_path / "other"
     generate_dataset(2, seed=5, out=other, pilots=6, config=cfg, progress=False)
-    assert _files(other)["motions/m000000.csv"] != a["motions/m000000.csv"]
+    assert load_dataset(other)[0].velocity.tolist() != load_dataset(mixed)[0].velocity.tolist()
 
 
 def test_approach_share_zero_starts_on_the_orbit(tmp_path):
@@ -134,9 +134,10 @@ def test_cli_family_and_approach_share(tmp_path, capsys):
     m = ds[0]
     assert m.truth["family"] == "human" and orbit_span(m)[0] > 0
     assert not math.isnan(m.sample_rate_hz)
-    assert main(["dataset", "generate", "--n", "1", "--out", str(tmp_path / "bad"),
-                 "--approach-share", "2"]) == 2
-    assert "approach_share" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # a usage error outside [0, 1]
+        main(["dataset", "generate", "--n", "1", "--out", str(tmp_path / "bad"),
+              "--approach-share", "2"])
+    assert "--approach-share" in capsys.readouterr().err
     with pytest.raises(SystemExit):  # argparse refuses an unknown choice
         main(["dataset", "generate", "--n", "1", "--out", str(tmp_path / "bad2"),
               "--family", "robots"])
