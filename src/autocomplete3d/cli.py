@@ -71,8 +71,9 @@ _PORT = _number(int, at_least=1, at_most=65535)
 
 def _add_dataset(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "dataset", help="generate datasets of simulated flights",
-        description="Datasets of simulated flights: 'dataset generate' writes one.")
+        "dataset", help="generate datasets of simulated flights, export them",
+        description="Datasets of simulated flights: 'dataset generate' writes one, "
+                    "'dataset export' writes one as CSV or Parquet.")
     dsub = p.add_subparsers(dest="dataset_cmd", required=True)
     g = dsub.add_parser(
         "generate", help="generate simulated motions with their full truth",
@@ -104,6 +105,26 @@ def _add_dataset(sub: argparse._SubParsersAction) -> None:
              "(0: every flight starts on its orbit)",
     )
     g.set_defaults(func=_cmd_dataset_generate)
+    e = dsub.add_parser(
+        "export", help="write a dataset as CSV files (one per motion) or as Parquet",
+        description="Write the dataset SRC (either layout) to a new directory: --csv as one "
+                    "CSV per motion (schema version 1), --parquet as one samples.parquet.")
+    e.add_argument("src", metavar="SRC", help="dataset directory to read")
+    to = e.add_mutually_exclusive_group(required=True)
+    to.add_argument("--csv", metavar="DIR", help="write one CSV per motion into DIR")
+    to.add_argument("--parquet", metavar="DIR", help="write samples.parquet into DIR")
+    e.set_defaults(func=_cmd_dataset_export)
+
+
+def _cmd_dataset_export(args: argparse.Namespace) -> int:
+    from autocomplete3d.dataset.io import export_dataset, load_dataset
+
+    ds = load_dataset(args.src)
+    for w in ds.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    out = export_dataset(ds, args.csv or args.parquet, "csv" if args.csv else "parquet")
+    print(f"wrote {len(ds)} motions to {out}")
+    return 0
 
 
 def _cmd_dataset_generate(args: argparse.Namespace) -> int:

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from autocomplete3d.dataset.io import MotionWriter, init_dataset
+from autocomplete3d.dataset.io import MotionWriter, compact_dataset, init_dataset
 from autocomplete3d.sim.operators import (
     APPROACH_KINDS,
     AutopilotParams,
@@ -495,5 +495,6 @@ def generate_dataset(
         bar.close()
         if pool is not None:
             pool.shutdown(cancel_futures=True)
+    compact_dataset(out)  # the motions' part files become one samples.parquet
     init_dataset(out, complete=True, redrawn=redrawn)
     return out
