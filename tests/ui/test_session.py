@@ -141,7 +141,7 @@ def test_recording_writes_a_labelled_motion_that_loads(tmp_path):
     assert st.recording and st.record_label == "cone" and st.recorded_samples == 61
     s.handle(m.Record(action="stop"))
     (ev,) = [e for e in s.step() if isinstance(e, m.EventMsg)]
-    assert ev.kind == "record_stop" and ".csv" in ev.reason
+    assert ev.kind == "record_stop" and ev.reason.endswith("samples.parquet")
     ds = load_dataset(tmp_path)
     assert ds.warnings == ()
     (motion,) = ds.motions

@@ -1,10 +1,12 @@
 """Recording of flown motions in the dataset schema (the thesis's start/stop button).
 
 A :class:`FlightRecorder` streams each sample to :class:`autocomplete3d.dataset.io.MotionWriter`
-as it is flown, so a crash loses nothing already flushed (the loader keeps the rows of a
-recording that never closed and lists it as a warning); ``stop`` registers the motion in
-``motions.jsonl`` with the label the person picked. The directory is an ordinary dataset
-(``source`` "ui"): ``load_dataset`` and training read it like a generated one.
+as it is flown, whose journal ``motions/<id>.csv`` is flushed row by row, so a crash loses
+nothing already written (the journal of a recording that never closed stays on disk and the
+loader lists it as a warning); ``stop`` registers the motion in ``motions.jsonl`` with the
+label the person picked and compacts it into the dataset's ``samples.parquet``. The
+directory is an ordinary dataset (``source`` "ui"): ``load_dataset`` and training read it
+like a generated one.
 
 Each row is one simulation tick: time (s), the velocity command sent to the vehicle rotated
 into the world frame (m/s; the pilot's stick in manual flight, the autopilot's when it flies)
@@ -18,7 +20,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from autocomplete3d.dataset.io import MotionWriter, init_dataset
+from autocomplete3d.dataset.io import MotionWriter, compact_dataset, init_dataset
 from autocomplete3d.sim.vehicle import Command, VehicleParams, VehicleState, world_from_body
 from autocomplete3d.sim.world import Scene
 from autocomplete3d.types import parse_shape
@@ -98,7 +100,8 @@ class FlightRecorder:
         self._collided = self._collided or state.collided
 
     def stop(self) -> Path:
-        """Close the motion and register it; returns the path of its CSV."""
+        """Close the motion, register it and compact it into the dataset; returns the path
+        of the file that holds it (``samples.parquet``)."""
         if self._writer is None:
             raise ValueError("not recording")
         w = self._writer
@@ -107,7 +110,7 @@ class FlightRecorder:
         w.close()
         self._writer = None
         self.label = None
-        return self.out_dir / w.relpath
+        return compact_dataset(self.out_dir)
 
     def abort(self) -> None:
         """Stop without registering (the rows written stay on disk)."""
