@@ -6,10 +6,10 @@
 #   bash scripts/check_outputs.sh diff DIR_A DIR_B    # exit 1 and list every file that differs
 #
 # Outputs: predict --json, predict --json --whole and complete --json on the logs of
-# `dataset generate --n 40 --seed 2` (logs/*.csv; positions integrated for complete), the demo's
-# flight.jsonl for seeds 0-2, and the steady and intermittent studies' trials.csv
-# (--pilots 4 --trials 2 --seed 0; skipped with --quick). The package comes from this checkout
-# (PYTHONPATH=src), the Python from .venv/ (or $PYTHON).
+# `dataset generate --n 40 --seed 2` (exported as one CSV per motion; positions integrated for
+# complete), the demo's flight.jsonl for seeds 0-2, and the steady and intermittent studies'
+# trials.csv (--pilots 4 --trials 2 --seed 0; skipped with --quick). The package comes from
+# this checkout (PYTHONPATH=src), the Python from .venv/ (or $PYTHON).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=$(realpath -ms "${PYTHON:-.venv/bin/python}")
@@ -22,7 +22,9 @@ case "${1:-}" in
     mkdir -p "$out"
     data="$out/data"
     if [ ! -d "$data" ]; then
-      "${A3D[@]}" dataset generate --n 40 --seed 2 --out "$data" --workers 2 >/dev/null
+      "${A3D[@]}" dataset generate --n 40 --seed 2 --out "$out/generated" --workers 2 >/dev/null
+      "${A3D[@]}" dataset export "$out/generated" --csv "$data" >/dev/null  # a CSV per motion
+      rm -rf "$out/generated"
     fi
     mapfile -t vel < <(find "$data" -name '*.csv' -path '*motions*' | sort | head -40)
     if [ "${#vel[@]}" -eq 0 ]; then mapfile -t vel < <(find "$data" -name '*.csv' | sort | head -40); fi
