@@ -38,14 +38,17 @@ import numpy as np
 
 
 def _write_logs(data: Path, n: int, out: Path) -> list[str]:
-    files = sorted((data / "motions").glob("*.csv"))[:n]
-    if len(files) < n:
-        raise SystemExit(f"{data} has {len(files)} motions; --files asks for {n}")
+    from autocomplete3d.dataset.io import load_dataset
+
+    motions = sorted(load_dataset(data).motions, key=lambda m: m.id)[:n]
+    if len(motions) < n:
+        raise SystemExit(f"{data} has {len(motions)} motions; --files asks for {n}")
     paths = []
-    for f in files:
-        lines = f.read_text().splitlines()
-        p = out / f.name
-        p.write_text("\n".join(",".join(line.split(",")[:4]) for line in lines) + "\n")
+    for m in motions:
+        p = out / f"{m.id}.csv"
+        rows = (",".join(repr(float(x)) for x in (t, *v))
+                for t, v in zip(m.t.tolist(), m.velocity.tolist(), strict=True))
+        p.write_text("t,vx,vy,vz\n" + "\n".join(rows) + "\n")
         paths.append(str(p))
     return paths
 
