@@ -104,23 +104,30 @@ class SampleFile:
 
 
 def read_sample_file(path: Path, where: str) -> SampleFile:
+    """Read and check the sample file ``path`` (``where`` names what refers to it).
+
+    Raises :class:`SampleFileError` for a missing or unreadable file, a missing column, a
+    column that is not floating point, a null id, a motion whose rows are split, a value not
+    finite (``orbit_angle`` apart) or time that does not increase within a motion.
+    """
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     if not path.is_file():
         raise SampleFileError(f"{path} ({where}): no such file")
     try:
-        names = set(pq.read_schema(path).names)
-        missing = [c for c in SAMPLE_COLUMNS if c not in names]
+        pf = pq.ParquetFile(path, read_dictionary=["motion_id"])
+        missing = [c for c in SAMPLE_COLUMNS if c not in pf.schema_arrow.names]
         if missing:
             raise SampleFileError(f"{path}: missing column(s) {', '.join(missing)}")
-        table = pq.read_table(path, columns=list(SAMPLE_COLUMNS), read_dictionary=["motion_id"])
+        # Threads pay off across row groups; for a part file they cost more than the read.
+        table = pf.read(columns=list(SAMPLE_COLUMNS), use_threads=pf.num_row_groups > 1)
     except (OSError, pa.ArrowException) as exc:
         raise SampleFileError(f"{path}: cannot be read as Parquet ({exc})") from None
     for c in CSV_COLUMNS:
         if not pa.types.is_floating(table.schema.field(c).type):
             raise SampleFileError(f"{path}: column {c} must hold floats, got "
-                               f"{table.schema.field(c).type}")
+                                  f"{table.schema.field(c).type}")
     ids = table.column("motion_id").combine_chunks()
     if ids.null_count:
         raise SampleFileError(f"{path}: motion_id is null in {ids.null_count} row(s)")
@@ -157,5 +164,5 @@ def holds_motion(path: Path, motion_id: str) -> bool:
     import pyarrow.compute as pc
     import pyarrow.parquet as pq
 
-    ids = pq.read_table(path, columns=["motion_id"]).column("motion_id")
+    ids = pq.ParquetFile(path).read(columns=["motion_id"]).column("motion_id")
     return bool(pc.any(pc.equal(ids, motion_id)).as_py())
