@@ -1,4 +1,4 @@
-"""The on-disk dataset schema (version 2): writer, loader, compaction, export and splits.
+"""The on-disk dataset schema (version 2): writer, loader, compaction and export.
 
 The schema is documented in ``SCHEMA.md`` next to this module. In short, a dataset is a
 directory::
@@ -21,7 +21,8 @@ the motion's part file (whole, by an atomic rename) and then registers it in
 ``motions.jsonl``, so a registered motion is always complete. :func:`compact_dataset` moves
 the parts into ``samples.parquet`` in an order that leaves a loadable dataset at every step.
 Version-1 datasets (one CSV per motion) load as they are; :func:`export_dataset` writes
-either layout.
+either layout. The values (:class:`Motion`, :class:`Dataset`) and the pilot-disjoint
+:func:`split_by_pilot` live in :mod:`.motion` and :mod:`.splits` and are exported from here.
 """
 
 from __future__ import annotations
@@ -29,9 +30,6 @@ from __future__ import annotations
 import json
 import math
 import re
-from collections import Counter, defaultdict
-from collections.abc import Iterable, Iterator
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -46,6 +44,7 @@ from autocomplete3d.dataset.csv_layout import (
     read_motion_csv,
     write_motion_csv,
 )
+from autocomplete3d.dataset.motion import SOURCES, Dataset, Motion
 from autocomplete3d.dataset.parquet_layout import (
     SAMPLE_COLUMNS,
     SampleFile,
@@ -56,7 +55,8 @@ from autocomplete3d.dataset.parquet_layout import (
     sample_table,
     write_sample_file,
 )
-from autocomplete3d.types import SHAPES, Shape, parse_shape
+from autocomplete3d.dataset.splits import split_by_pilot
+from autocomplete3d.types import Shape, parse_shape
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -80,7 +80,6 @@ SCHEMA_VERSION = 2
 #: Versions :func:`load_dataset` reads: 1 is the one-CSV-per-motion layout.
 READABLE_SCHEMA_VERSIONS = (1, 2)
 DATASET_FORMAT = "autocomplete3d.dataset"
-SOURCES = ("sim", "ui")
 MANIFEST = "manifest.json"
 INDEX = "motions.jsonl"
 SAMPLES = "samples.parquet"
@@ -95,122 +94,6 @@ class DatasetError(ValueError):
 
 def _generator() -> str:
     return f"autocomplete3d {__version__}"
-
-
-def _frozen(a) -> np.ndarray:
-    arr = np.array(a, dtype=float)
-    arr.flags.writeable = False
-    return arr
-
-
-# ----------------------------------------------------------------------------- values
-@dataclass(frozen=True, eq=False)
-class Motion:
-    """One recorded or simulated motion.
-
-    Parameters
-    ----------
-    id : unique name within the dataset.
-    shape : its class.
-    t : (n,) sample times, s.
-    velocity : (n, 3) world-frame velocity command, m/s.
-    position : (n, 3) vehicle position, m.
-    orbit_angle : (n,) true angle travelled round the shape, rad, or ``None`` if unknown.
-    pilot_id : who flew it (splits never share a pilot).
-    source : "sim" or "ui".
-    sample_rate_hz : nominal joystick rate, Hz.
-    truth : everything else known about it (see SCHEMA.md).
-    truncated : whether a torn last CSV row was dropped on loading.
-    """
-
-    id: str
-    shape: Shape
-    t: np.ndarray
-    velocity: np.ndarray
-    position: np.ndarray
-    orbit_angle: np.ndarray | None
-    pilot_id: str
-    source: str
-    sample_rate_hz: float
-    truth: dict = field(default_factory=dict)
-    truncated: bool = False
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "shape", parse_shape(self.shape))
-        object.__setattr__(self, "t", _frozen(self.t))
-        n = self.t.shape[0]
-        if self.t.ndim != 1:
-            raise ValueError(f"motion {self.id}: t must have shape (n,), got {self.t.shape}")
-        for name in ("velocity", "position"):
-            arr = _frozen(getattr(self, name))
-            if arr.shape != (n, 3):
-                raise ValueError(f"motion {self.id}: {name} must have shape ({n}, 3), "
-                                 f"got {arr.shape}")
-            object.__setattr__(self, name, arr)
-        if self.orbit_angle is not None:
-            oa = _frozen(self.orbit_angle)
-            if oa.shape != (n,):
-                raise ValueError(f"motion {self.id}: orbit_angle must have shape ({n},)")
-            object.__setattr__(self, "orbit_angle", oa)
-        if self.source not in SOURCES:
-            raise ValueError(f"motion {self.id}: source must be one of {SOURCES}, "
-                             f"got {self.source!r}")
-
-    def __len__(self) -> int:
-        return int(self.t.shape[0])
-
-    def task(self):
-        """The :class:`~autocomplete3d.sim.orbits.OrbitTask` of a simulated motion (its
-        intended orbit), or ``None`` if the truth does not hold one."""
-        tr = self.truth
-        if "primitive" not in tr or "direction" not in tr:
-            return None
-        from autocomplete3d.sim.orbits import OrbitTask
-        from autocomplete3d.sim.world import primitive_from_dict
-
-        return OrbitTask(
-            primitive_from_dict(tr["primitive"]), int(tr["direction"]), int(tr["vertical"]),
-            float(tr["standoff_m"]), float(tr["start_angle_rad"]),
-            float(tr["start_height_m"]), float(tr["climb_per_rev_m"]),
-            float(tr["revolutions"]),
-        )
-
-
-@dataclass(frozen=True, eq=False)
-class Dataset:
-    """A loaded dataset: its manifest, motions (in file order) and loading warnings."""
-
-    root: Path
-    manifest: dict
-    motions: tuple[Motion, ...]
-    warnings: tuple[str, ...] = ()
-
-    def __len__(self) -> int:
-        return len(self.motions)
-
-    def __iter__(self) -> Iterator[Motion]:
-        return iter(self.motions)
-
-    def __getitem__(self, i: int) -> Motion:
-        return self.motions[i]
-
-    @property
-    def class_counts(self) -> dict[str, int]:
-        """Motions per class, in :data:`~autocomplete3d.types.SHAPES` order."""
-        c = Counter(m.shape for m in self.motions)
-        return {s.value: c.get(s, 0) for s in SHAPES}
-
-    @property
-    def pilot_ids(self) -> tuple[str, ...]:
-        """The distinct pilots, sorted."""
-        return tuple(sorted({m.pilot_id for m in self.motions}))
-
-    def by_id(self, motion_id: str) -> Motion:
-        """The motion called ``motion_id``; ``KeyError`` if none."""
-        for m in self.motions:
-            if m.id == motion_id:
-                return m
-        raise KeyError(motion_id)
 
 
 # ----------------------------------------------------------------------------- writing
@@ -506,7 +389,6 @@ def _read_index(root: Path) -> list[tuple[int, dict]]:
     return out
 
 
-
 def load_dataset(root: str | Path) -> Dataset:
     """Load the dataset in directory ``root`` (schema version 1 or 2).
 
@@ -656,67 +538,3 @@ def export_dataset(src: str | Path | Dataset, out: str | Path, layout: str = "cs
     (out / INDEX).write_text("".join(lines), encoding="utf-8")
     _write_text_atomic(out / MANIFEST, json.dumps(manifest, indent=2, sort_keys=True) + "\n")
     return out
-
-
-# ----------------------------------------------------------------------------- splits
-def split_by_pilot(
-    data: Dataset | Iterable[Motion],
-    fractions: tuple[float, float, float] = (0.7, 0.15, 0.15),
-    seed: int = 0,
-) -> tuple[tuple[Motion, ...], tuple[Motion, ...], tuple[Motion, ...]]:
-    """Split motions into (train, val, test) with no pilot in two splits.
-
-    Pilots are assigned greedily (largest first, ties in a seeded random order) to the split
-    whose per-class counts fall furthest short of ``fractions``, so the classes are
-    stratified as far as whole pilots allow. Motions keep their input order in each split.
-    """
-    motions = tuple(data.motions if isinstance(data, Dataset) else data)
-    fr = np.asarray(fractions, dtype=float)
-    if fr.shape != (3,) or np.any(~np.isfinite(fr)) or np.any(fr < 0.0) or abs(
-        fr.sum() - 1.0
-    ) > 1e-6:
-        raise ValueError(f"fractions must be 3 non-negative numbers summing to 1, "
-                         f"got {fractions!r}")
-    by_pilot: dict[str, list[int]] = defaultdict(list)
-    for i, m in enumerate(motions):
-        by_pilot[m.pilot_id].append(i)
-    wanted = int(np.count_nonzero(fr))
-    if len(by_pilot) < wanted:
-        raise ValueError(f"need at least {wanted} pilots for {wanted} non-empty splits, "
-                         f"got {len(by_pilot)}")
-    classes = {s: k for k, s in enumerate(SHAPES)}
-    counts = {p: np.bincount([classes[motions[i].shape] for i in idx], minlength=3)
-              for p, idx in by_pilot.items()}
-    total = sum(counts.values())
-    target = fr[:, None] * total[None, :]
-    rng = np.random.default_rng(seed)
-    pilots = sorted(by_pilot)
-    order = rng.permutation(len(pilots))
-    pilots = [pilots[k] for k in order]
-    pilots.sort(key=lambda p: -int(counts[p].sum()))  # stable: ties keep the seeded order
-    have = np.zeros((3, 3))
-    assign: dict[str, int] = {}
-    empty = [s for s in range(3) if fr[s] > 0]
-    for p in pilots:
-        c = counts[p]
-        # Give every non-empty split a pilot while pilots remain for the others.
-        remaining = len(pilots) - len(assign)
-        need = [s for s in empty if have[s].sum() == 0]
-        if need and remaining <= len(need):
-            s_best = need[0]
-        else:
-            cost = []
-            for s in range(3):
-                if fr[s] == 0:
-                    cost.append(math.inf)
-                    continue
-                trial = have.copy()
-                trial[s] += c
-                cost.append(float((((trial - target) / np.maximum(target, 1.0)) ** 2).sum()))
-            s_best = int(np.argmin(cost))
-        assign[p] = s_best
-        have[s_best] += c
-    out: tuple[list[Motion], list[Motion], list[Motion]] = ([], [], [])
-    for m in motions:
-        out[assign[m.pilot_id]].append(m)
-    return tuple(out[0]), tuple(out[1]), tuple(out[2])
