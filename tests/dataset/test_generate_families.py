@@ -80,7 +80,7 @@ def test_same_seed_same_bytes_other_seed_differs(mixed, tmp_path):
     assert man_a == man_b
     other = tmp_path / "other"
     generate_dataset(2, seed=5, out=other, pilots=6, config=cfg, progress=False)
-    assert _files(other)["motions/m000000.csv"] != a["motions/m000000.csv"]
+    assert load_dataset(other)[0].velocity.tolist() != load_dataset(mixed)[0].velocity.tolist()
 
 
 def test_approach_share_zero_starts_on_the_orbit(tmp_path):
