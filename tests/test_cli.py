@@ -46,7 +46,7 @@ def test_help_shows_every_default(words):
         assert action.help, f"{words} {action.option_strings[0]} has no help"
         assert f"(default: {action.default})" in text, (words, action.option_strings)
         shown += 1
-    assert shown or words == ("dataset",)
+    assert shown or words in {("dataset",), ("dataset", "export")}  # no option with a default
 
 
 def test_help_names_the_defaults_a_user_asks_for():

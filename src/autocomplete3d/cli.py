@@ -596,9 +596,11 @@ def _add_ros(sub: argparse._SubParsersAction) -> None:
         description="A rospy node (ROS 1 from Debian) that reads the pilot's command and the "
                     "vehicle's state and publishes the vehicle command, the assistant's state "
                     "and its markers; topic names are ROS private parameters (_NAME:=TOPIC).")
-    p.add_argument("--preset", choices=["tum_simulator", "mavros"], default="tum_simulator")
-    p.add_argument("--rate", type=float, default=50.0, metavar="HZ",
-                   help="step and command rate (default 50; mavros needs >= 20)")
+    p.add_argument("--preset", choices=["tum_simulator", "mavros"], default="tum_simulator",
+                   help="topic names and message types: the thesis's AR.Drone in Gazebo's "
+                        "tum_simulator, or PX4 / ArduPilot through MAVROS")
+    p.add_argument("--rate", type=_number(float, above=0), default=50.0, metavar="HZ",
+                   help="step and command rate (mavros needs >= 20)")
     p.add_argument("--scene", default=None, metavar="FILE", help="known obstacles (scene JSON)")
     p.add_argument("--model", default=None, metavar="MODEL", help="classifier directory")
     p.add_argument("--record", default=None, metavar="BAG",
@@ -613,6 +615,7 @@ def _cmd_ros(args: argparse.Namespace) -> int:
 
     record = None if args.no_record else (args.record or default_record_path(args.preset))
     return run(args.preset, args.rate, args.scene, args.model, record, tuple(args.ros_args))
+
 
 #: Registration functions, in the order shown by ``--help``.
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_add_dataset, _add_predict]
