@@ -124,7 +124,8 @@ def test_bad_requests_are_answered_with_a_clear_error(tmp_path):
     s.handle(m.StudyJoin(participant_id="P01"))
     (reply,) = s.handle(m.StudyJoin(participant_id="P02"))
     assert "leave first" in reply.error
-    with pytest.raises(ValueError, match=r"ratings.effort must be in \[0, 100\]"):
+    with pytest.raises(ValueError, match=r"ratings.effort: input should be less than or equal to "
+                       r"100"):
         m.parse_client({"type": "study_tlx", "trial": 1, "condition": "manual",
                         "ratings": {**RATINGS, "effort": 101}})
 
@@ -238,7 +239,8 @@ def test_a_participant_walks_through_a_trial_by_websocket(study_server, tmp_path
         c.send(m.StudyTLX(trial=1, condition=first, ratings={"effort": 50}))
         d = c.until(lambda d: d["error"] is not None)
         assert "missing" in d["error"] and d["phase"] == "tlx"
-        assert any("ratings.effort must be in [0, 100]" in e for e in c.errors)
+        assert any("ratings.effort: input should be less than or equal to 100" in e
+                   for e in c.errors)
         c.send(m.StudyTLX(trial=1, condition=first, ratings=RATINGS))
         d = c.until(lambda d: d["phase"] == "briefing")
         second = d["condition"]

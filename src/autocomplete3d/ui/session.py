@@ -30,6 +30,7 @@ from autocomplete3d.sim.world import Scene
 from autocomplete3d.types import SHAPE_NAMES
 from autocomplete3d.ui import messages as m
 from autocomplete3d.ui.pipeline import ManualPipeline, Pipeline, ThreadedPipeline, default_pipeline
+from autocomplete3d.ui.status import StatusTracker
 
 #: HUD / overlay colour of each class (CSS hex), also sent in ``hello``.
 CLASS_COLORS: dict[str, str] = {"cylinder": "#3b82f6", "cone": "#f97316", "box": "#22c55e"}
@@ -305,6 +306,7 @@ class FlySession:
         }
         self._reset_requested: bool | tuple[np.ndarray, float] = False
         self._outbox: list[Any] = []
+        self._status = StatusTracker.for_pipeline(pipeline)  # the HUD's lines
         self._reset_flight(t=0.0)
 
     # ----------------------------------------------------------------------- flight
@@ -318,6 +320,8 @@ class FlySession:
             self.state = self.vehicle.initial_state(position, yaw, t=t)
         self._sub, self._sub_dt, self._held = 0, self.dt, Command.hover()
         self.pipeline.reset()
+        self._flight_t0 = t
+        self._status.reset(t)
         self._pilot: Command | None = None
         self._last_input_t = -math.inf
         self._ack_seq = 0
@@ -353,6 +357,11 @@ class FlySession:
             "max_yaw_rate_radps": p.max_yaw_rate_radps,
             "camera_hfov_deg": p.camera_hfov_deg, "camera_vfov_deg": p.camera_vfov_deg,
             "start_position": list(_vec(self._start)), "start_yaw": self._start_yaw,
+            # what full stick asks for (the page's keyboard settings are fractions of these)
+            "stick_max_speed_mps": self.config.input.max_speed_mps or p.max_horizontal_speed_mps,
+            "stick_max_climb_mps": self.config.input.max_climb_mps or p.max_vertical_speed_mps,
+            "stick_max_yaw_rate_radps": (self.config.input.max_yaw_rate_radps
+                                         or p.max_yaw_rate_radps),
         }
         return m.Hello(
             version=m.PROTOCOL_VERSION, session_id=self.session_id, seed=self.config.seed,
@@ -433,6 +442,7 @@ class FlySession:
                 out.append(self._event("record_stop", f"saved {self._stop_recording()}"))
             self._reset_flight(t=self.t, pose=pose)
             out.append(self._event("reset", "drone back at the start", "manual", "manual"))
+            self._status.note(self.t, "reset")
             out.append(m.Suggestion(id=0, active=False, shape=None, probabilities=None,
                                     preview=(), display_angle_deg=None, display_axis=None,
                                     anchor=None, reliable=False, reason="reset"))
@@ -468,6 +478,8 @@ class FlySession:
         self.state = self.vehicle.step(self.state, res.command, dt)
         self.counters["ticks"] += 1
         self._assistant_state = _name(res.state)
+        self._status.step(self.t, res, self.state.position,
+                          float(np.linalg.norm(self.state.velocity)))
         for ev in res.events:
             self.counters["events"] += 1
             out.append(m.EventMsg(t=_r(ev.t), kind=str(ev.kind), state_from=_name(ev.state_from),
@@ -547,7 +559,8 @@ class FlySession:
         cps, self._change_points = tuple(self._change_points), []
         clearance = self.clearance_m()
         return m.State(
-            seq=int(self.counters["states"]), t=_r(s.t, 4), position=_vec(s.position),
+            seq=int(self.counters["states"]), t=_r(s.t, 4),
+            flight_time_s=_r(s.t - self._flight_t0, 3), position=_vec(s.position),
             velocity=_vec(s.velocity), yaw=_r(s.yaw, 4), yaw_rate=_r(s.yaw_rate, 4), collided=s.collided,
             assistant=self._assistant_state, probabilities=self._probabilities,
             clearance_m=None if clearance is None else _r(clearance, 2),
@@ -558,7 +571,12 @@ class FlySession:
             ack_seq=self._ack_seq,
             pilot_active=(self.t - self._last_input_t) <= self.config.input.timeout_s,
             counters={k: float(v) for k, v in counters.items()},
+            status=self._status.status(s.t),
         )
+
+    def notice(self, kind: str, reason: str = "") -> None:
+        """Show a session event's notice on the HUD (e.g. the study's ``study_collision``)."""
+        self._status.note(self.t, kind, reason)
 
     def close(self) -> None:
         """Save a recording in progress."""

@@ -362,6 +362,8 @@ class StudySession:
                 return out
             self._restarting = False
             self.coverage = Coverage(self.step_info.spec.task, self.study.revolutions)
+            self.flight.notice("study_collision", f"attempt {self.recorder.collisions + 1} "
+                               "starts at the beginning")
         if s.t <= self.recorder.last_t:
             return out  # no time passed (the reset tick): nothing new to record
         self._sample()
