@@ -69,6 +69,22 @@ def test_coverage_counts_the_angle_round_the_axis_in_the_task_direction(tmp_path
     assert half.goal_rad == pytest.approx(math.pi)
 
 
+@pytest.mark.parametrize("pid", ["P01", "P02", "P03"])
+def test_the_briefing_states_the_clearance_the_hud_reads_at_the_start(tmp_path, pid):
+    s = _session(tmp_path, seed=4)
+    s.handle(m.StudyJoin(participant_id=pid))
+    s.step()
+    text = s.message().instructions
+    hud = s.state_message().clearance_m  # what the HUD reads before the flight starts
+    assert f"clearance on the HUD at about {hud:.1f} m" in text
+    task = _spec(tmp_path, pid).task
+    if task.vertical:
+        way = "climbing" if task.vertical > 0 else "descending"
+        assert f"{way} {task.climb_per_rev_m:.1f} m per revolution as you go" in text
+    else:
+        assert "at a constant height" in text
+
+
 def test_trial_start_is_on_the_task_path_facing_the_axis(tmp_path):
     s = _session(tmp_path)
     s.handle(m.StudyJoin(participant_id="P01"))

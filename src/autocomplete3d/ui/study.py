@@ -42,7 +42,8 @@ from autocomplete3d.ui import messages as m
 from autocomplete3d.ui.pipeline import ManualPipeline, default_pipeline
 from autocomplete3d.ui.session import FlySession, SessionConfig
 
-__all__ = ["StudyConfig", "Coverage", "StudySession", "trial_start", "instructions"]
+__all__ = ["StudyConfig", "Coverage", "StudySession", "trial_start", "instructions",
+           "start_clearance_m"]
 
 #: Sim time between two progress updates of the study message while flying, s.
 PROGRESS_INTERVAL_S = 0.25
@@ -124,17 +125,29 @@ def trial_start(task: OrbitTask) -> tuple[tuple[float, float, float], float]:
     return (float(p0[0]), float(p0[1]), float(p0[2])), yaw
 
 
-def instructions(spec: TrialSpec, condition: str, revolutions: float = 1.0) -> str:
-    """What the participant is asked to fly, in one paragraph."""
+def start_clearance_m(task: OrbitTask, vehicle_radius_m: float) -> float:
+    """The HUD's clearance (m) at a trial's start: the gap between the airframe and the
+    primitive's surface at :func:`trial_start`, as the fly session computes it."""
+    start, _yaw = trial_start(task)
+    return float(Scene((task.primitive,)).signed_distance(np.array(start))) - vehicle_radius_m
+
+
+def instructions(spec: TrialSpec, condition: str, revolutions: float = 1.0,
+                 clearance_m: float | None = None) -> str:
+    """What the participant is asked to fly, in one paragraph; ``clearance_m`` is the HUD's
+    clearance at the start (:func:`start_clearance_m`), which the pilot is asked to keep."""
     task = spec.task
     turns = task.revolutions * revolutions
     amount = "one full revolution" if turns == 1.0 else f"{turns:.2g} of a revolution"
     way = "anticlockwise" if task.direction > 0 else "clockwise"
-    vertical = {1: ", climbing as you go", 0: " at a constant height",
-                -1: ", descending as you go"}[task.vertical]
+    climb = f"{task.climb_per_rev_m:.1f} m per revolution"
+    vertical = {1: f", climbing {climb} as you go", 0: " at a constant height",
+                -1: f", descending {climb} as you go"}[task.vertical]
+    gap = (f"keeping the clearance on the HUD at about {clearance_m:.1f} m (where it starts)"
+           if clearance_m is not None else f"about {task.standoff_m:.1f} m from its surface")
     text = (f"Fly {amount} round the {spec.shape.value}, {way} seen from above{vertical}, "
-            f"about {task.standoff_m:.1f} m from its surface. The flight ends by itself when "
-            "the shape is covered; a collision restarts it. ")
+            f"{gap}. The flight ends by itself when the shape is covered; a collision "
+            "restarts it. ")
     if condition == "assisted":
         text += ("The assistant is on: when it suggests the motion, Enter accepts (the "
                  "autopilot completes it) and Backspace rejects.")
@@ -205,7 +218,8 @@ class StudySession:
         done, total = (0, 0) if self.pid is None else human.steps_done(self.dir, self.pid)
         text = ""
         if ns is not None and self.phase in ("briefing", "flying"):
-            text = instructions(ns.spec, ns.condition, self.study.revolutions)
+            text = instructions(ns.spec, ns.condition, self.study.revolutions,
+                                start_clearance_m(ns.spec.task, self.config.vehicle.radius_m))
         elif self.phase == "tlx" and ns is not None:
             text = (f"Rate the {ns.condition} flight of trial {ns.spec.trial}: how demanding "
                     "was it? (0 = very low, 100 = very high; performance: 0 = perfect, "
