@@ -233,7 +233,7 @@ def test_keyboard_flies_the_drone(shared_fly_server, open_page):
     try:
         # Hold the key until the heading has turned (not for a fixed time: under CPU load
         # the page's key events and the server's ticks do not keep a fixed pace).
-        _wait_state(srv, lambda s: s["yaw_rate"] > 0.5
+        _wait_state(srv, lambda s: s["yaw_rate"] > 0.25
                     and math.remainder(s["yaw"] - s1["yaw"], math.tau) > 0.2)
     finally:
         pg.page.keyboard.up("KeyQ")
@@ -364,7 +364,7 @@ def test_scripted_orbit_is_suggested_and_accepting_engages_the_autopilot(fly_ser
             if (!(d.suggestion && d.suggestion.active && d.world.preview !== null &&
                   !p.classList.contains("hidden"))) return null;
             return { shape: d.suggestion.shape, state: p.dataset.state, text: p.textContent,
-                     markers: d.world.changePoints.children.length };
+                     markers: d.world.changePointCount };
         }""", timeout=20000).json_value()
         assert shown["shape"] in CLASS_HUES
         assert shown["state"] == "suggesting" and shown["shape"] in shown["text"]
@@ -408,7 +408,7 @@ def test_demo_ui_shows_the_suggestion_and_the_autopilot_in_the_hud(tmp_path, ope
             return { text: p.textContent, suggestion: d.suggestion && d.suggestion.active ?
                      d.suggestion.shape : null, preview: d.world.preview !== null,
                      completion: d.world.completion !== null,
-                     markers: d.world.changePoints.children.length };
+                     markers: d.world.changePointCount };
         }"""
         shown = pg.page.wait_for_function(prompt, arg="suggesting",
                                           timeout=90_000).json_value()

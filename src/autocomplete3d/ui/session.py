@@ -362,6 +362,7 @@ class FlySession:
             "stick_max_climb_mps": self.config.input.max_climb_mps or p.max_vertical_speed_mps,
             "stick_max_yaw_rate_radps": (self.config.input.max_yaw_rate_radps
                                          or p.max_yaw_rate_radps),
+            "stick_dead_zone": self.config.input.dead_zone,
         }
         return m.Hello(
             version=m.PROTOCOL_VERSION, session_id=self.session_id, seed=self.config.seed,

@@ -35,7 +35,11 @@ function send(msg) {
   return true;
 }
 dbg.send = send;
-const study = new StudyUi(send); // shown once the server sends a study message (fly --study)
+// shown once the server sends a study message (fly --study); the briefing shows an overview
+const study = new StudyUi(send, (phase) => {
+  world.setOverview(phase === "briefing");
+  hud.setKeyHints(true);
+});
 dbg.builders = BUILDERS;
 dbg.examples = examples;
 
@@ -47,7 +51,9 @@ function onButton(name, device) {
   else if (name === "reset") send(BUILDERS.reset());
   else if (name === "record") toggleRecord();
   else if (name === "view") world.cycleView();
+  else if (name === "map") world.toggleMap();
 }
+document.getElementById("mapbtn").addEventListener("click", (e) => { e.target.blur(); onButton("map", "button"); });
 
 let recordIntent = null; // what the last toggle asked for, until a state confirms it
 function toggleRecord() {
@@ -59,8 +65,12 @@ document.getElementById("rec").addEventListener("click", (e) => { e.target.blur(
 document.getElementById("label").addEventListener("change", (e) => e.target.blur());
 
 const input = new PilotInput(onButton);
+dbg.input = input;
+hud.setKeyHints(false);
+hud.setKeys(input.keySummary());
 let lastAxes = "";
 function sendInput() {
+  hud.setKeys(input.keySummary());
   if (OBSERVER) return;
   const a = input.axes();
   lastAxes = JSON.stringify(a);
@@ -80,6 +90,8 @@ const handlers = {
     if (msg.session_id !== dbg.sessionId) {
       dbg.sessionId = msg.session_id;
       world.build(msg);
+      input.setFullScale(msg.vehicle);
+      hud.setKeys(input.keySummary());
       hud.setClasses(msg.labels, msg.colors);
       document.getElementById("assistant-info").textContent =
         msg.assistant.startsWith("no assistant") ? msg.assistant : "";
@@ -90,6 +102,7 @@ const handlers = {
   state(msg) {
     dbg.state = msg;
     if (recordIntent === msg.recording) recordIntent = null;
+    input.autopilot = msg.assistant === "autopilot"; // keys then take over at once
     world.setState(msg, performance.now());
     hud.update(msg, suggestion, world.viewName);
   },
@@ -162,7 +175,7 @@ async function start() {
 }
 
 const vrButton = VRButton.createButton(world.renderer);
-document.body.appendChild(vrButton);
+document.getElementById("hud-buttons").appendChild(vrButton); // in the panel: clear of the strip
 world.renderer.xr.addEventListener("sessionstart", () => { dbg.xrPresenting = true; });
 world.renderer.xr.addEventListener("sessionend", () => { dbg.xrPresenting = false; input.pollXR(null); });
 

@@ -48,6 +48,20 @@ export class Hud {
     b.classList.toggle("hidden", !text);
   }
 
+  /** The key hints; a study has no recording and no reset (it restarts by itself). */
+  setKeyHints(study) {
+    const keys = ["WASD move", "↑↓ climb", "Q/E ←→ yaw", "1-9 / wheel key speed",
+                  "Enter accept", "Backspace reject", ...(study ? [] : ["R record", "X reset"]),
+                  "C view", "M map"];
+    $("hud-bottom-right").textContent = keys.join(" · ");
+  }
+
+  /** The keyboard's speed level and yaw rate (PilotInput.keySummary()). */
+  setKeys(k) {
+    $("keyspeed").textContent = `${k.level}/${k.levels} · ${k.speed.toFixed(1)} m/s`;
+    $("keyyaw").textContent = k.yawDegS.toFixed(0);
+  }
+
   update(s, suggestion, viewName) {
     const st = s.assistant;
     const badge = $("assistant");
@@ -63,31 +77,28 @@ export class Hud {
     $("altitude").textContent = s.position[2].toFixed(2);
     const cl = $("clearance");
     cl.textContent = s.clearance_m == null ? "–" : s.clearance_m.toFixed(1);
-    cl.className = s.clearance_m == null ? "" : s.clearance_m < 1 ? "danger" : s.clearance_m < 2.5 ? "warn" : "";
-    $("time").textContent = s.t.toFixed(1);
+    // red below the assistant's safety minimum (0.5 m), yellow below twice that
+    cl.className = s.clearance_m == null ? "" : s.clearance_m < 0.5 ? "danger" : s.clearance_m < 1.0 ? "warn" : "";
+    $("time").textContent = s.flight_time_s.toFixed(1);
     $("viewname").textContent = viewName;
+    $("mapbtn").classList.toggle("on", viewName === "map");
+    // the assistant's state in words (computed by the server: autocomplete3d.ui.status)
+    const status = s.status;
     const prompt = $("prompt");
-    let text = null;
-    if (st === "suggesting" && suggestion && suggestion.active) {
-      const pct = suggestion.probabilities ? ` ${(100 * suggestion.probabilities[suggestion.shape]).toFixed(0)}%` : "";
-      text = `${suggestion.shape} orbit suggested${pct}`;
-      prompt.style.color = this.colors[suggestion.shape];
-      prompt.innerHTML = `${text}<span class="keys">Enter / ✕ A: accept · Backspace / ○ B: reject</span>`;
-    } else if (st === "autopilot") {
-      text = "autopilot flying the completion";
-      prompt.style.color = "#4ade80";
-      prompt.innerHTML = `${text}<span class="keys">move a stick to take over · Backspace: stop</span>`;
-    } else if (st === "hover") {
-      text = "no input: hovering";
-      prompt.style.color = "#f87171";
-      prompt.innerHTML = `${text}<span class="keys">touch a stick or key to resume</span>`;
-    }
-    prompt.classList.toggle("hidden", !text);
-    prompt.dataset.state = st;
+    $("status-headline").textContent = status.headline;
+    $("status-detail").textContent = status.detail;
+    prompt.dataset.state = status.state;
+    prompt.dataset.refusal = status.refusal;
+    prompt.style.color = status.state === "suggesting" ? (this.colors[status.offer_shape] || "#fbbf24")
+      : status.state === "autopilot" ? "#4ade80" : status.state === "hover" ? "#f87171" : "#cbd5e1";
+    const notice = $("notice");
+    notice.textContent = status.notice;
+    notice.dataset.kind = status.notice_kind;
+    notice.classList.toggle("hidden", !status.notice);
     $("rec").classList.toggle("on", s.recording);
     $("rec").textContent = s.recording ? "■ stop" : "● record";
     $("recinfo").textContent = s.recording ? `${s.record_label} · ${s.recorded_samples} samples` : "";
-    this.info = { st, text, speed, s };
+    this.info = { st, status, speed, s };
   }
 
   /** Redraw the in-scene HUD (VR only), at most 10 times a second. */
@@ -96,7 +107,7 @@ export class Hud {
     if (!presenting || now - this._lastDraw < 100 || !this.info.s) return;
     this._lastDraw = now;
     const g = this.canvas.getContext("2d");
-    const { st, text, speed, s } = this.info;
+    const { st, status, speed, s } = this.info;
     g.clearRect(0, 0, 1024, 256);
     g.fillStyle = "rgba(15,23,42,0.78)";
     g.fillRect(0, 0, 1024, 256);
@@ -114,7 +125,9 @@ export class Hud {
       g.fillStyle = "#f8fafc";
       g.fillText(l, 24 + i * 330, 150);
     });
-    if (text) { g.font = "bold 36px system-ui, sans-serif"; g.fillText(`${text}  (A accept · B reject)`, 24, 220); }
+    g.font = "bold 30px system-ui, sans-serif";
+    g.fillText(status.notice || status.headline, 24, 200, 976);
+    if (st === "suggesting") { g.font = "26px system-ui, sans-serif"; g.fillText("A accept · B reject", 24, 240); }
     this.texture.needsUpdate = true;
   }
 }

@@ -1,6 +1,11 @@
-// The 3D view: scene from `hello`, the drone camera (FPV), chase and map views, trail and
-// world-anchored overlays (suggested helix, exact fitted preview, completion, change points).
-// Everything lives in `world`, a group in ENU metres (x east, y north, z up).
+// The 3D view: scene from `hello`, the drone camera (FPV), chase and map views (and an
+// overview for the study's briefing), trail and world-anchored overlays (suggested helix,
+// exact fitted preview, completion, change points). Everything lives in `world`, a group in
+// ENU metres (x east, y north, z up).
+// In FPV the overlays help rather than hide: the preview is drawn from PREVIEW_LEAD_M ahead of
+// the drone on (never from the camera), solid where visible and faint where an obstacle hides
+// it; the helix icon is drawn over everything, nearer when the obstacle ahead is close; change
+// points are dots of a constant size on screen.
 import * as THREE from "three";
 
 const SKY = 0xa9cbe8;
@@ -8,6 +13,10 @@ const GROUND = 0x7c8170;
 const EDGE = 0x111827;
 const TRAIL_MAX = 6000;
 const VIEWS = ["FPV", "chase", "map"];
+const PREVIEW_LEAD_M = 1.5; // the preview starts this far along it from the drone
+const RADIAL = 6; // radial segments of the preview tube
+const CP_MAX = 1024; // change-point markers kept
+const CP_SIZE_PX = 9;
 
 const enu = (p) => new THREE.Vector3(p[0], p[1], p[2]);
 
@@ -115,7 +124,7 @@ export function helixPoints(shape, n = 160) {
 
 function tube(points, radius, color, opacity = 1) {
   const curve = new THREE.CatmullRomCurve3(points);
-  const geom = new THREE.TubeGeometry(curve, Math.min(600, points.length * 2), radius, 6, false);
+  const geom = new THREE.TubeGeometry(curve, Math.min(600, points.length * 2), radius, RADIAL, false);
   const mat = new THREE.MeshBasicMaterial({ color, transparent: opacity < 1, opacity,
                                             depthWrite: opacity >= 1 });
   return new THREE.Mesh(geom, mat);
@@ -200,10 +209,25 @@ export class World3D {
     this.trailCount = 0;
     this.world.add(this.trail);
 
-    this.cpGeom = new THREE.OctahedronGeometry(0.18);
-    this.cpMat = new THREE.MeshBasicMaterial({ color: 0xf8fafc });
-    this.changePoints = new THREE.Group();
+    // change points: round dots of CP_SIZE_PX on screen, however near or far
+    const cpGeom = new THREE.BufferGeometry();
+    cpGeom.setAttribute("position", new THREE.BufferAttribute(new Float32Array(CP_MAX * 3), 3));
+    cpGeom.setDrawRange(0, 0);
+    const dot = document.createElement("canvas");
+    dot.width = dot.height = 32;
+    const g = dot.getContext("2d");
+    g.fillStyle = "#f8fafc"; g.strokeStyle = "#0f172a"; g.lineWidth = 5;
+    g.beginPath(); g.arc(16, 16, 12, 0, 2 * Math.PI); g.fill(); g.stroke();
+    this.changePoints = new THREE.Points(cpGeom, new THREE.PointsMaterial({
+      size: CP_SIZE_PX, sizeAttenuation: false, map: new THREE.CanvasTexture(dot),
+      transparent: true, alphaTest: 0.3, depthWrite: false }));
+    this.changePoints.frustumCulled = false;
+    this.changePointCount = 0;
     this.world.add(this.changePoints);
+
+    this.overview = new THREE.PerspectiveCamera(50, 4 / 3, 0.1, 600);
+    this.overviewOn = false;
+    this.clearance = null;
 
     this.kin = null; // last state for extrapolation
     this.frames = 0;
@@ -218,16 +242,28 @@ export class World3D {
     this.renderer.setSize(Math.floor((h * 4) / 3), h);
   }
 
-  get viewName() { return VIEWS[this.viewIndex]; }
+  get viewName() { return this.overviewOn ? "overview" : VIEWS[this.viewIndex]; }
 
   cycleView() {
     this.viewIndex = (this.viewIndex + 1) % VIEWS.length;
     return this.viewName;
   }
 
+  /** The map on, or back to the view before it. */
+  toggleMap() {
+    const map = VIEWS.indexOf("map");
+    if (this.viewIndex === map) this.viewIndex = this._beforeMap ?? 0;
+    else { this._beforeMap = this.viewIndex; this.viewIndex = map; }
+    return this.viewName;
+  }
+
+  /** The briefing's view: the scene's first object and the drone, both in frame. */
+  setOverview(on) { this.overviewOn = Boolean(on); }
+
   build(hello) {
     for (const c of [...this.sceneGroup.children]) { this.sceneGroup.remove(c); disposeTree(c); }
     this.colors = hello.colors;
+    this.primitives = hello.scene.primitives;
     const ground = new THREE.Mesh(new THREE.PlaneGeometry(400, 400),
       new THREE.MeshLambertMaterial({ map: groundTexture() }));
     ground.position.z = hello.scene.ground_z;
@@ -249,7 +285,20 @@ export class World3D {
   }
 
   clearChangePoints() {
-    for (const c of [...this.changePoints.children]) this.changePoints.remove(c);
+    this.changePointCount = 0;
+    this.changePoints.geometry.setDrawRange(0, 0);
+  }
+
+  addChangePoint(p) {
+    const a = this.changePoints.geometry.attributes.position;
+    if (this.changePointCount >= CP_MAX) { // drop the oldest half
+      a.array.copyWithin(0, (CP_MAX / 2) * 3);
+      this.changePointCount = CP_MAX / 2;
+    }
+    a.array.set(p, this.changePointCount * 3);
+    this.changePointCount++;
+    a.needsUpdate = true;
+    this.changePoints.geometry.setDrawRange(0, this.changePointCount);
   }
 
   addTrail(p) {
@@ -272,11 +321,8 @@ export class World3D {
   setState(s, now) {
     this.kin = { p: s.position, v: s.velocity, yaw: s.yaw, r: s.yaw_rate, t: now };
     this.addTrail(s.position);
-    for (const cp of s.change_points) {
-      const m = new THREE.Mesh(this.cpGeom, this.cpMat);
-      m.position.copy(enu(cp));
-      this.changePoints.add(m);
-    }
+    this.clearance = s.clearance_m;
+    for (const cp of s.change_points) this.addChangePoint(cp);
   }
 
   setSuggestion(msg) {
@@ -285,7 +331,19 @@ export class World3D {
     if (!msg || !msg.active) return;
     const color = this.colors[msg.shape] || "#ffffff";
     if (msg.preview.length >= 2) {
-      this.preview = tube(msg.preview.map(enu), 0.05, color, 0.6);
+      // one tube, drawn twice: solid where visible, faint through whatever hides it
+      this.preview = tube(msg.preview.map(enu), 0.04, color);
+      const hidden = new THREE.Mesh(this.preview.geometry, new THREE.MeshBasicMaterial({
+        color, transparent: true, opacity: 0.35, depthTest: false, depthWrite: false }));
+      hidden.renderOrder = 5;
+      this.preview.add(hidden);
+      const pts = msg.preview;
+      const arc = [0];
+      for (let i = 1; i < pts.length; i++) {
+        arc.push(arc[i - 1] + Math.hypot(pts[i][0] - pts[i - 1][0], pts[i][1] - pts[i - 1][1],
+                                         pts[i][2] - pts[i - 1][2]));
+      }
+      this.previewPath = { pts, arc, segments: this.preview.geometry.parameters.tubularSegments };
       this.overlays.add(this.preview);
     }
     // the helix of the class, shown ahead of the drone with its axis up and its start
@@ -297,9 +355,12 @@ export class World3D {
     this.iconTilt.rotation.y = -0.6;
     this.iconSpin = new THREE.Group();
     const helix = tube(helixPoints(msg.shape), 0.035, color);
+    helix.material.depthTest = false; // over the obstacle it is about
+    helix.renderOrder = 20;
     helix.position.z = -0.5;
     const arrow = new THREE.Mesh(new THREE.ConeGeometry(0.09, 0.25, 12),
-      new THREE.MeshBasicMaterial({ color }));
+      new THREE.MeshBasicMaterial({ color, depthTest: false }));
+    arrow.renderOrder = 20;
     arrow.position.set(0.5, 0.12, -0.5); // cone points +y: the helix's start tangent
     this.iconSpin.add(helix, arrow);
     this.iconTilt.add(this.iconSpin);
@@ -327,8 +388,47 @@ export class World3D {
   }
 
   activeCamera() {
-    if (this.renderer.xr.isPresenting || this.viewName === "FPV") return this.fpv;
+    if (this.renderer.xr.isPresenting) return this.fpv;
+    if (this.overviewOn) return this.overview;
+    if (this.viewName === "FPV") return this.fpv;
     return this.viewName === "chase" ? this.chase : this.map;
+  }
+
+  /** Show the preview from PREVIEW_LEAD_M along it past the point nearest the drone. */
+  _trimPreview(e) {
+    const pp = this.previewPath;
+    if (!this.preview || !pp) return;
+    let best = 0;
+    let bestD = Infinity;
+    for (let i = 0; i < pp.pts.length; i++) {
+      const q = pp.pts[i];
+      const d = (q[0] - e.x) ** 2 + (q[1] - e.y) ** 2 + (q[2] - e.z) ** 2;
+      if (d < bestD) { bestD = d; best = i; }
+    }
+    const total = pp.arc[pp.arc.length - 1] || 1;
+    const from = Math.min(pp.segments, Math.ceil(((pp.arc[best] + PREVIEW_LEAD_M) / total) * pp.segments));
+    this.preview.geometry.setDrawRange(from * RADIAL * 6, (pp.segments - from) * RADIAL * 6);
+  }
+
+  /** Frame the first object of the scene and the drone from beyond the drone. */
+  _placeOverview() {
+    const prim = this.primitives && this.primitives[0];
+    const e = this.rig.position;
+    const toThree = (x, y, z) => new THREE.Vector3(x, z, -y);
+    if (!prim) { this.overview.position.copy(toThree(e.x, e.y - 8, e.z + 4)); this.overview.lookAt(toThree(e.x, e.y, e.z)); return; }
+    const R = prim.pose.rotation;
+    const h = prim.height ?? prim.size_z ?? 2;
+    const width = 2 * (prim.radius ?? prim.base_radius ?? Math.max(prim.size_x ?? 1, prim.size_y ?? 1) / 2);
+    const base = prim.pose.position;
+    const c = [base[0] + (R[0][2] * h) / 2, base[1] + (R[1][2] * h) / 2, base[2] + (R[2][2] * h) / 2];
+    let ux = e.x - c[0];
+    let uy = e.y - c[1];
+    const away = Math.hypot(ux, uy) || 1;
+    ux /= away; uy /= away;
+    const half = THREE.MathUtils.degToRad(this.overview.fov / 2);
+    const dist = Math.max(away + 4, (0.75 * Math.max(h, width)) / Math.tan(half) + width / 2);
+    this.overview.position.copy(toThree(c[0] + ux * dist, c[1] + uy * dist, c[2] + 0.35 * dist));
+    this.overview.lookAt(toThree(c[0], c[1], c[2]));
   }
 
   render(now) {
@@ -348,12 +448,17 @@ export class World3D {
       this.map.position.copy(toThree(e.x, e.y - 0.01, e.z + 30));
       this.map.lookAt(p);
     }
-    if (this.icon) { // keep the icon 3.5 m ahead of the drone, 0.7 m up
+    if (this.icon) { // ahead of the drone, up; nearer (and smaller: the same on screen) when
+      // the obstacle is close, and drawn over it either way
       const e = this.rig.position;
-      this.icon.position.set(e.x + 3.5 * Math.cos(yaw), e.y + 3.5 * Math.sin(yaw), e.z + 0.7);
+      const d = Math.max(1.2, Math.min(3.5, this.clearance == null ? 3.5 : 0.6 * this.clearance));
+      this.icon.position.set(e.x + d * Math.cos(yaw), e.y + d * Math.sin(yaw), e.z + 0.2 * d);
+      this.icon.scale.setScalar(0.8 * (d / 3.5));
       this.icon.rotation.z = yaw;
       this.iconSpin.rotation.z = this.iconHeading - yaw;
     }
+    this._trimPreview(this.rig.position);
+    if (this.overviewOn) this._placeOverview();
     const cam = this.activeCamera();
     this.drone.visible = cam !== this.fpv;
     this.renderer.render(this.scene, cam);

@@ -16,9 +16,11 @@ const NAMES = {
 const title = (k) => (NAMES[k] ? NAMES[k][0] : k);
 
 export class StudyUi {
-  /** send(msg) -> bool sends a client message. */
-  constructor(send) {
+  /** send(msg) -> bool sends a client message; onPhase(phase) on every study message. */
+  constructor(send, onPhase = () => {}) {
     this.send = send;
+    this.onPhase = onPhase;
+    this.touched = new Set(); // TLX sliders the participant has moved
     this.msg = null;
     this.formKey = null; // trial/condition the TLX form was built for
     $("study-join").addEventListener("submit", (e) => { e.preventDefault(); this.join(); });
@@ -52,6 +54,11 @@ export class StudyUi {
   submitTlx() {
     const m = this.msg;
     if (!m || m.phase !== "tlx") return;
+    const untouched = m.subscales.filter((k) => !this.touched.has(k));
+    if (untouched.length) {
+      this.error(`rate every scale (move each slider, even to leave it at 50): ${untouched.map(title).join(", ")}`);
+      return;
+    }
     const ratings = {};
     for (const k of m.subscales) {
       const v = Number($(`tlx-${k}`).value);
@@ -77,15 +84,24 @@ export class StudyUi {
     this.formKey = key;
     const sliders = $("study-sliders");
     sliders.innerHTML = "";
+    this.touched = new Set();
     for (const k of m.subscales) {
       const row = document.createElement("label");
       row.className = "tlx-row";
       row.innerHTML = `<span class="tlx-name">${title(k)}</span>` +
         `<input type="range" id="tlx-${k}" min="0" max="100" step="5" value="50">` +
-        `<b id="tlx-${k}-value">50</b><span class="tlx-help">${NAMES[k] ? NAMES[k][1] : ""}</span>`;
+        `<b id="tlx-${k}-value" title="not rated yet">–</b><span class="tlx-help">${NAMES[k] ? NAMES[k][1] : ""}</span>`;
       sliders.appendChild(row);
       const input = row.querySelector("input");
-      input.addEventListener("input", () => { $(`tlx-${k}-value`).textContent = input.value; });
+      input.classList.add("untouched");
+      const touch = () => {
+        this.touched.add(k);
+        input.classList.remove("untouched");
+        $(`tlx-${k}-value`).textContent = input.value;
+        $(`tlx-${k}-value`).title = "";
+      };
+      input.addEventListener("input", touch);
+      input.addEventListener("change", touch);
     }
     const pairs = $("study-pairs");
     pairs.innerHTML = "<p class='small'>For each pair, which contributed more to the workload of this flight?</p>";
@@ -104,6 +120,7 @@ export class StudyUi {
   update(m) {
     const first = this.msg === null;
     this.msg = m;
+    this.onPhase(m.phase);
     if (first) $("hud-bottom-left").classList.add("hidden"); // no free recording in a study
     if (m.error) this.error(m.error); else if (m.phase !== "flying") this.error(null);
     const ph = m.phase;
