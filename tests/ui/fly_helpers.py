@@ -292,3 +292,121 @@ class StudyPilot(_SocketThread):
         except BaseException as exc:  # noqa: BLE001 - reported by the test
             if not self._stop:
                 self.error = exc
+
+
+#: What the keyboard pilot reads off the page: the HUD's words, as a person reads them.
+HUD_JS = """() => {
+  const p = document.getElementById("prompt"), n = document.getElementById("notice");
+  return { state: p.dataset.state, badge: document.getElementById("assistant").textContent,
+           headline: document.getElementById("status-headline").textContent,
+           detail: document.getElementById("status-detail").textContent,
+           notice: n.classList.contains("hidden") ? "" : n.textContent,
+           notice_kind: n.classList.contains("hidden") ? "" : n.dataset.kind };
+}"""
+
+
+class KeyboardPilot:
+    """Flies the fly page with key presses, as a person at the keyboard would.
+
+    It sees the object (``centre`` (2,) m of its axis, from the scene) and the drone's pose as
+    a second screen would (``/api/state``), and reads the assistant's words from the HUD
+    (:data:`HUD_JS`), never the page's internals. Flying: approach to ``radius_m`` from the
+    axis with W, then hold D (strafe right: anticlockwise round the object; :attr:`strafe`
+    ``KeyA`` for clockwise) while keeping the
+    object centred with Q/E and the distance with W/S, each key held or released on every new
+    state (the page ramps held keys, so short holds ask for little). ``log`` collects every
+    change of the HUD's words with the flight time it was seen at.
+    """
+
+    def __init__(self, page, server, centre, radius_m: float) -> None:
+        self.page, self.server = page, server
+        self.centre = (float(centre[0]), float(centre[1]))
+        self.radius_m = float(radius_m)
+        self.held: set[str] = set()
+        self.log: list[tuple[float, dict]] = []
+        self.hud: dict = {}
+        self.state: dict = {}
+        self.orbit_start_s: float | None = None
+        self.track: list[tuple[float, float, float]] = []  # (flight time, bearing, distance)
+        self.strafe = "KeyD"  # right: anticlockwise round the object; KeyA: clockwise
+        self._seq = -1
+
+    def _keys(self, want: set[str]) -> None:
+        for k in sorted(self.held - want):
+            self.page.keyboard.up(k)
+        for k in sorted(want - self.held):
+            self.page.keyboard.down(k)
+        self.held = set(want)
+
+    def release(self) -> None:
+        self._keys(set())
+
+    def press(self, key: str) -> None:
+        self.page.keyboard.press(key)
+
+    def observe(self, timeout_s: float = 10.0) -> None:
+        """Wait for a state newer than the last one seen; read it and the HUD."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            st = self.server.state()
+            if st["seq"] != self._seq:
+                break
+            if time.monotonic() > deadline:
+                raise AssertionError("the server sent no new state")
+            time.sleep(0.01)  # polling the second screen, not a synchronisation
+        self._seq, self.state = st["seq"], st
+        hud = self.page.evaluate(HUD_JS)
+        if hud != self.hud:
+            self.log.append((st["flight_time_s"], hud))
+            self.hud = hud
+
+    def _geometry(self, lead_s: float) -> tuple[float, float]:
+        """Bearing of the object's axis off the nose (rad, + = left) and distance to it (m),
+        both as they will be ``lead_s`` ahead at the present rates (a pilot's anticipation,
+        which also bridges the page's and the server's lag)."""
+        import math
+
+        x, y, _z = self.state["position"]
+        vx, vy, _vz = self.state["velocity"]
+        dx, dy = self.centre[0] - x, self.centre[1] - y
+        d2 = dx * dx + dy * dy
+        bearing = math.remainder(math.atan2(dy, dx) - self.state["yaw"], math.tau)
+        bearing_rate = (dy * vx - dx * vy) / d2 - self.state["yaw_rate"]
+        dist = math.sqrt(d2)
+        dist_rate = -(vx * dx + vy * dy) / dist
+        return bearing + lead_s * bearing_rate, dist + lead_s * dist_rate
+
+    def fly(self, until, timeout_s: float, orbit: bool = True, tol_deg: float = 3.0,
+            band_m: float = 0.2, lead_s: float = 0.6) -> dict:
+        """Fly (approach, then orbit if ``orbit``) until ``until(hud, state)`` is true;
+        returns that HUD. AssertionError after ``timeout_s`` of wall time."""
+        import math
+
+        deadline = time.monotonic() + timeout_s
+        while True:
+            self.observe()
+            if until(self.hud, self.state):
+                return self.hud
+            if time.monotonic() > deadline:
+                raise AssertionError(f"not reached in {timeout_s} s; HUD log: {self.log[-8:]}")
+            bearing, dist = self._geometry(lead_s)
+            if self.orbit_start_s is not None:
+                self.track.append((self.state["flight_time_s"], *self._geometry(0.0)))
+            want: set[str] = set()
+            tol = math.radians(tol_deg)
+            if bearing > tol:
+                want.add("KeyQ")
+            elif bearing < -tol:
+                want.add("KeyE")
+            err = dist - self.radius_m
+            approaching = self.orbit_start_s is None
+            if approaching and err <= band_m:
+                self.orbit_start_s = self.state["flight_time_s"] if orbit else None
+                approaching = not orbit
+            if err > band_m or (approaching and err > 0):
+                want.add("KeyW")
+            elif err < -band_m:
+                want.add("KeyS")
+            if not approaching and orbit:
+                want.add(self.strafe)
+            self._keys(want)

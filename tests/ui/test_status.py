@@ -63,19 +63,22 @@ def test_the_confidence_is_the_number_that_triggered_the_offer(shape, probs, wan
     assert conf == pytest.approx(want[0]) and basis == want[1]
 
 
-def test_swept_angle_round_the_fitted_centre():
-    a = np.linspace(-math.pi / 2, math.pi / 3, 40)  # 150 deg of a 5 m circle round (3, 4)
-    xy = np.column_stack([3 + 5 * np.cos(a), 4 + 5 * np.sin(a)])
-    deg, dist = swept_angle_deg(xy)
+def test_swept_angle_round_the_centre_after_a_straight_lead_in():
+    a = np.linspace(-math.pi / 2, math.pi / 3, 80)  # 150 deg of a 5 m circle round (3, 4)
+    arc = np.column_stack([3 + 5 * np.cos(a), 4 + 5 * np.sin(a)])
+    deg, dist = swept_angle_deg(arc)
     assert deg == pytest.approx(150.0, abs=0.5) and dist == pytest.approx(5.0, abs=0.01)
+    lead = np.column_stack([np.full(30, 3.0), np.linspace(-9.0, -1.1, 30)])  # north, then round
+    deg, dist = swept_angle_deg(np.vstack([lead, arc]))
+    assert 100.0 < deg <= 151.0 and dist == pytest.approx(5.0, abs=0.1)
     assert swept_angle_deg(np.column_stack([np.arange(20.0), np.zeros(20)])) is None
-    assert swept_angle_deg(xy[:3]) is None
+    assert swept_angle_deg(arc[:3]) is None
 
 
 def test_every_state_has_words():
     watch = status_text(StatusView(t=3.0, state="manual", watched_deg=140.2, centre_m=5.16,
                                    change_points=2))
-    assert watch.headline == "Watching: 140° flown round a centre 5.2 m away · 2 turns seen"
+    assert watch.headline == "Watching: 140° flown round a centre 5.2 m away · 2 change points"
     assert watch.detail == "" and watch.watched_deg == 140.2
     idle = status_text(StatusView(t=0.0, state="manual"))
     assert idle.headline.startswith("Watching: fly round an object")
@@ -114,7 +117,7 @@ def test_the_tracker_follows_a_round_offer_through_the_autopilot_to_its_end():
         tr.step(k * 0.1, _out(A.MANUAL, change_points=[np.zeros(3)] if k in (20, 40) else ()),
                 p, speed_mps=1.0)
     s = tr.status()
-    assert s.watched_deg == pytest.approx(90.0, abs=1.0) and "2 turns seen" in s.headline
+    assert s.watched_deg == pytest.approx(90.0, abs=6.0) and "2 change points" in s.headline
     t = 6.0
     tr.step(t, _out(A.MANUAL, [_event(t, EventKind.NOT_OFFERED, A.MANUAL, A.MANUAL,
                                       "cylinder not offered: not reliable yet")]), p, 1.0)
@@ -145,7 +148,7 @@ def test_the_tracker_follows_a_round_offer_through_the_autopilot_to_its_end():
     assert s.state == "manual" and s.notice_kind == "completed"
     assert s.notice.startswith("Completed the cylinder orbit")
     assert s.offer_shape is None and s.watched_deg is None  # a new motion is watched
-    assert "2 turns" not in s.headline
+    assert "2 change points" not in s.headline
     tr.step(t + NOTICE_S + 1.0, _out(A.MANUAL), path[-1], 0.0)
     assert tr.status().notice == ""
 

@@ -31,7 +31,7 @@ __all__ = ["HudStatus", "StatusView", "StatusTracker", "status_text", "offer_con
 NOTICE_S = 5.0
 
 #: Shortest travel (m) between two positions kept for the watched angle.
-_STEP_M = 0.1
+_STEP_M = 0.15
 #: Most positions kept for the watched angle (the oldest are thinned out beyond).
 _MAX_POINTS = 1500
 #: Speed (m/s) below which the vehicle counts as not flying a motion (as the assistant's).
@@ -188,13 +188,12 @@ def status_text(view: StatusView) -> HudStatus:
         headline = "No input: hovering"
         detail = "Touch a key or stick to fly again"
     else:
-        if view.watched_deg is None:
+        if view.watched_deg is None or view.centre_m is None:
             headline = "Watching: fly round an object and the assistant offers to finish"
         else:
-            where = "" if view.centre_m is None else f" {view.centre_m:.1f} m away"
-            headline = (f"Watching: {view.watched_deg:.0f}° flown round a centre{where}"
-                        f" · {view.change_points} turn{'s' if view.change_points != 1 else ''}"
-                        " seen")
+            n = view.change_points
+            headline = (f"Watching: {view.watched_deg:.0f}° flown round a centre "
+                        f"{view.centre_m:.1f} m away · {n} change point{'s' if n != 1 else ''}")
         if view.refusal is not None:
             refusal, reason = view.refusal
             detail = refusal_text(refusal, reason)
@@ -213,30 +212,48 @@ def status_text(view: StatusView) -> HudStatus:
                      else round(float(view.watched_deg), 1))
 
 
-def swept_angle_deg(xy: np.ndarray) -> tuple[float, float] | None:
-    """Angle (deg) a horizontal path ``xy`` (n, 2) m sweeps round the centre of the circle
-    fitted to it (algebraic least squares), first point to last, and the distance (m) from
-    the last point to that centre; None for fewer than 5 points or a straight path."""
-    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-    if len(xy) < 5:
-        return None
+def _circle_fit(xy: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """Centre (2,) and radius (m) of the circle fitted to ``xy`` (n, 2) by algebraic least
+    squares; None for a (nearly) straight path."""
     mean = xy.mean(axis=0)
     q = xy - mean
     spread = np.linalg.svd(q, compute_uv=False)
-    if spread[1] < 0.02 * spread[0]:
-        return None  # (nearly) straight: no centre worth naming
+    if len(q) < 5 or spread[1] < 0.02 * spread[0]:
+        return None
     a = np.column_stack([2.0 * q, np.ones(len(q))])
-    b = (q ** 2).sum(axis=1)
-    sol, *_ = np.linalg.lstsq(a, b, rcond=None)
-    centre = sol[:2]
-    radius2 = float(sol[2] + centre @ centre)
-    extent = float(np.ptp(q, axis=0).max())
-    if not (radius2 > 0.0 and math.isfinite(radius2)) or math.sqrt(radius2) > 20.0 * max(
-            extent, 1e-6):
-        return None  # nearly straight: no centre worth naming
-    rel = q - centre
-    ang = np.unwrap(np.arctan2(rel[:, 1], rel[:, 0]))
-    return float(abs(math.degrees(ang[-1] - ang[0]))), float(np.linalg.norm(rel[-1]))
+    sol, *_ = np.linalg.lstsq(a, (q ** 2).sum(axis=1), rcond=None)
+    r2 = float(sol[2] + sol[:2] @ sol[:2])
+    if not (math.isfinite(r2) and r2 > 0.0):
+        return None
+    return sol[:2] + mean, math.sqrt(r2)
+
+
+#: Largest rms distance of the path from its fitted circle, as a fraction of the radius, for
+#: the path to count as flown round that circle's centre.
+ROUND_RMS_FRACTION = 0.12
+
+
+def swept_angle_deg(xy: np.ndarray, max_rms_fraction: float = ROUND_RMS_FRACTION
+                    ) -> tuple[float, float] | None:
+    """How far a horizontal path ``xy`` (n, 2) m has flown round a centre: the angle (deg)
+    swept round the centre of the circle fitted to its end, and the distance (m) from its last
+    point to that centre. The end is the longest tail (from the start, 1/4, 1/2 or 3/4 of the
+    way) that stays within ``max_rms_fraction`` of the circle's radius, so a straight lead-in
+    is left out. None if no tail of 5 points or more is round."""
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    for frac in (0.0, 0.25, 0.5, 0.75):
+        tail = xy[int(frac * len(xy)):]
+        fit = _circle_fit(tail) if len(tail) >= 5 else None
+        if fit is None:
+            continue
+        centre, radius = fit
+        rel = tail - centre
+        dist = np.linalg.norm(rel, axis=1)
+        if float(np.sqrt(np.mean((dist - radius) ** 2))) > max_rms_fraction * radius:
+            continue
+        ang = np.unwrap(np.arctan2(rel[:, 1], rel[:, 0]))
+        return float(abs(math.degrees(ang[-1] - ang[0]))), float(dist[-1])
+    return None
 
 
 @dataclass
