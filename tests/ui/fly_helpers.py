@@ -376,6 +376,17 @@ class KeyboardPilot:
         dist_rate = -(vx * dx + vy * dy) / dist
         return bearing + lead_s * bearing_rate, dist + lead_s * dist_rate
 
+    def watch(self, until, timeout_s: float) -> dict:
+        """Hands off the keys until ``until(hud, state)`` (the autopilot flies); that HUD."""
+        self.release()
+        deadline = time.monotonic() + timeout_s
+        while True:
+            self.observe()
+            if until(self.hud, self.state):
+                return self.hud
+            if time.monotonic() > deadline:
+                raise AssertionError(f"not reached in {timeout_s} s; HUD log: {self.log[-8:]}")
+
     def fly(self, until, timeout_s: float, orbit: bool = True, tol_deg: float = 3.0,
             band_m: float = 0.2, lead_s: float = 0.6) -> dict:
         """Fly (approach, then orbit if ``orbit``) until ``until(hud, state)`` is true;

@@ -95,25 +95,23 @@ def _fly_one(browser, srv: FlyServer, seed: int, take_over: bool) -> dict:
             return out
         pilot.release()
         pilot.press("Enter")
-        hud = pilot.fly(lambda h, s: h["state"] == "autopilot", timeout_s=20.0, orbit=False)
+        hud = pilot.watch(lambda h, s: h["state"] == "autopilot", timeout_s=20.0)
         out["accepted"] = True
         assert hud["headline"].startswith("Autopilot completing the cylinder orbit")
         assert hud["badge"] == "AUTOPILOT"
         t_ap = pilot.state["flight_time_s"]
         if take_over:
-            pilot.fly(lambda h, s: s["flight_time_s"] > t_ap + 1.5, timeout_s=30.0,
-                      orbit=False)
-            pilot.release()
+            hud = pilot.watch(lambda h, s: s["flight_time_s"] > t_ap + 1.5
+                              or h["state"] != "autopilot", timeout_s=30.0)
+            assert hud["state"] == "autopilot", pilot.log[-3:]
             page.keyboard.down("KeyS")  # back off: a key takes over
             try:
-                hud = pilot.fly(lambda h, s: h["notice_kind"] == "taken_over", timeout_s=20.0,
-                                orbit=False)
+                hud = pilot.watch(lambda h, s: h["notice_kind"] == "taken_over", timeout_s=20.0)
             finally:
                 page.keyboard.up("KeyS")
             out["ended"] = "taken_over"
         else:
-            hud = pilot.fly(lambda h, s: h["notice_kind"] == "completed", timeout_s=90.0,
-                            orbit=False)
+            hud = pilot.watch(lambda h, s: h["notice_kind"] == "completed", timeout_s=90.0)
             out["ended"] = "completed"
         assert hud["state"] == "manual" and hud["badge"] == "MANUAL"
         assert hud["headline"].startswith("Watching")
@@ -146,6 +144,7 @@ def test_keyboard_orbits_are_suggested_accepted_and_completed(browser, tmp_path)
         for s in servers:
             s.stop()
     summary = [(r["seed"], r["suggested_after_s"], r["ended"]) for r in results]
+    print("seed, orbit time to the suggestion (s), end:", summary)
     in_time = [r for r in results
                if r["suggested_after_s"] is not None and r["suggested_after_s"] <= SUGGEST_WITHIN_S]
     assert len(in_time) >= MIN_SUGGESTED, summary

@@ -233,18 +233,26 @@ def _circle_fit(xy: np.ndarray) -> tuple[np.ndarray, float] | None:
 ROUND_RMS_FRACTION = 0.12
 
 
+#: Shortest path (m) and smallest radius (m) worth calling a flight round a centre (a hover's
+#: drift is neither).
+MIN_ARC_M = 2.0
+MIN_RADIUS_M = 0.5
+
+
 def swept_angle_deg(xy: np.ndarray, max_rms_fraction: float = ROUND_RMS_FRACTION
                     ) -> tuple[float, float] | None:
     """How far a horizontal path ``xy`` (n, 2) m has flown round a centre: the angle (deg)
     swept round the centre of the circle fitted to its end, and the distance (m) from its last
     point to that centre. The end is the longest tail (from the start, 1/4, 1/2 or 3/4 of the
     way) that stays within ``max_rms_fraction`` of the circle's radius, so a straight lead-in
-    is left out. None if no tail of 5 points or more is round."""
+    is left out. None if no tail of 5 points or more, :data:`MIN_ARC_M` long, is round on a
+    circle of :data:`MIN_RADIUS_M` or more."""
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     for frac in (0.0, 0.25, 0.5, 0.75):
         tail = xy[int(frac * len(xy)):]
-        fit = _circle_fit(tail) if len(tail) >= 5 else None
-        if fit is None:
+        length = float(np.linalg.norm(np.diff(tail, axis=0), axis=1).sum()) if len(tail) else 0.0
+        fit = _circle_fit(tail) if len(tail) >= 5 and length >= MIN_ARC_M else None
+        if fit is None or fit[1] < MIN_RADIUS_M:
             continue
         centre, radius = fit
         rel = tail - centre
