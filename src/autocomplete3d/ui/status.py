@@ -51,7 +51,7 @@ REFUSAL_LEADS: dict[str, str] = {
 }
 
 #: Notice of each transition: (kind of notice, text); ``{shape}`` and ``{reason}`` are filled
-#: from the offer and the event.
+#: from the offer and the event. Input loss has none: the HOVER headline says it.
 NOTICES: dict[str, tuple[str, str]] = {
     "completed": ("completed", "Completed the {shape} orbit: hovering at its end; "
                               "you fly again"),
@@ -61,7 +61,6 @@ NOTICES: dict[str, tuple[str, str]] = {
     "not_flown": ("withdrawn", "Accepted but not flown: {reason}"),
     "safety_stop": ("stopped", "Safety stop: {reason}"),
     "aborted": ("stopped", "Autopilot stopped: {reason}"),
-    "input_lost": ("input_lost", "No input from you: hovering"),
     "input_restored": ("input_restored", "Input back: you fly"),
     "reset": ("reset", "Back at the start"),
     "study_collision": ("collision", "Collision: {reason}"),
