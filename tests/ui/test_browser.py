@@ -168,6 +168,11 @@ def test_js_protocol_agrees_with_the_python_schema(shared_fly_server, open_page)
           {type: 'input', seq: 1, forward: '0', left: 0, up: 0, yaw: 0},
           {type: 'input', seq: 1, forward: 0, left: 0, up: 0},
           {type: 'input', seq: 1, forward: 0, left: 0, up: 0, yaw: 0, roll: 0},
+          {type: 'input', seq: 1, forward: 1.5, left: 0, up: 0, yaw: 0},
+          {type: 'input', seq: -1, forward: 0, left: 0, up: 0, yaw: -1},
+          {type: 'input', seq: 2, forward: -1, left: 1, up: 0.5, yaw: 0},
+          {type: 'reset', position: [1, 2, 3], yaw: 0.5}, {type: 'reset', position: [1, 2]},
+          {type: 'reset', position: [1, 2, 3, 4]}, {type: 'reset', position: null},
           {type: 'record', action: 'start', label: 'cone'},
           {type: 'record', action: 'pause'},
           {type: 'record', action: 'stop', label: null},
@@ -184,6 +189,7 @@ def test_js_protocol_agrees_with_the_python_schema(shared_fly_server, open_page)
           {type: 'study_tlx', trial: 1.5, condition: 'manual', ratings: {effort: 40}},
           {type: 'study_tlx', trial: 1, condition: 'manual', ratings: {effort: '40'}},
           {type: 'study_tlx', trial: 1, condition: 'manual', ratings: {effort: 40}, choices: [3]},
+          {type: 'study_tlx', trial: 1, condition: 'manual', ratings: {effort: 101}},
           {type: 'study_tlx', trial: 1, condition: 'manual'},
         ];
         return {
@@ -252,6 +258,48 @@ def test_keyboard_flies_the_drone(shared_fly_server, open_page):
     st = _wait_state(srv, lambda s: s["counters"]["resets"] >= 1 and
                      abs(s["position"][1] - s0["position"][1]) < 0.3)
     assert st["position"][2] == pytest.approx(2.0, abs=0.1)
+    assert pg.errors == []
+
+
+def test_keys_ramp_have_a_speed_level_and_a_yaw_rate_and_m_toggles_the_map(shared_fly_server,
+                                                                          open_page):
+    pg = open_page(shared_fly_server.url, query="?keyyaw=15&ramp=0.5")
+    full = pg.js("window.__ac3d.hello.vehicle")
+    assert pg.page.inner_text("#keyspeed").startswith("5/9")
+    pg.page.keyboard.press("Digit9")
+    assert pg.page.inner_text("#keyspeed").startswith("9/9")
+    pg.page.mouse.move(200, 150)
+    pg.page.mouse.wheel(0, 100)  # down: one level slower
+    pg.wait("document.getElementById('keyspeed').textContent.startsWith('8/9')")
+    assert pg.page.inner_text("#keyyaw") == "15"
+    pg.page.keyboard.down("KeyW")
+    pg.page.keyboard.down("KeyQ")
+    try:  # the ramp, on the page's own clock: a quarter, a half, then all of the setting
+        # in one go (the page's own 30 Hz reads would move the ramp in between): three
+        # reads while held, then the keys let go and two more reads
+        ramp = pg.js("""() => { const i = window.__ac3d.input, t = performance.now() + 1e5;
+            i._lastT = t; for (const a in i.ramp) i.ramp[a] = 0;
+            const out = [t + 125, t + 250, t + 600].map((x) => i._keyAxes(x));
+            i.keys.delete("KeyW"); i.keys.delete("KeyQ");
+            out.push(i._keyAxes(t + 675), i._keyAxes(t + 760));
+            i._lastT = null; return out; }""")
+    finally:
+        pg.page.keyboard.up("KeyW")
+        pg.page.keyboard.up("KeyQ")
+    dz = full["stick_dead_zone"]
+    yaw_frac = math.radians(15) / full["stick_max_yaw_rate_radps"]
+    ramp, released = ramp[:3], ramp[3:]
+    for (r, step) in zip((0.25, 0.5, 1.0), ramp, strict=True):
+        assert step["forward"] == pytest.approx(dz + r * (8 / 9) * (1 - dz))
+        assert step["yaw"] == pytest.approx(dz + r * yaw_frac * (1 - dz))
+        assert step["left"] == 0 and step["up"] == 0
+    # half of the 0.15 s release, then none
+    assert released[0]["forward"] == pytest.approx(dz + 0.5 * (8 / 9) * (1 - dz))
+    assert released[1]["forward"] == 0 and released[1]["yaw"] == 0
+    pg.page.keyboard.press("KeyM")
+    assert pg.page.inner_text("#viewname") == "map"
+    pg.page.click("#mapbtn")
+    assert pg.page.inner_text("#viewname") == "FPV"
     assert pg.errors == []
 
 
@@ -370,6 +418,15 @@ def test_scripted_orbit_is_suggested_and_accepting_engages_the_autopilot(fly_ser
         assert shown["state"] == "suggesting" and shown["shape"] in shown["text"]
         assert shown["markers"] >= 1  # change points drawn
         assert st["probabilities"] is not None
+        overlays = pg.js("""() => { const w = window.__ac3d.world;
+            return { trimmed: w.preview.geometry.drawRange.start,
+                     through: w.preview.children[0].material.depthTest,
+                     icon: w.icon.children[0].children[0].children[0].material.depthTest,
+                     dots: w.changePoints.material.sizeAttenuation }; }""")
+        # the preview starts ahead of the drone, shows through obstacles, the icon is drawn
+        # over them, and change points keep their size on screen
+        assert overlays == {"trimmed": overlays["trimmed"] or -1, "through": False,
+                            "icon": False, "dots": False} and overlays["trimmed"] > 0
         if os.environ.get("AC3D_SCREENSHOTS"):  # README: larger, FPV and chase views
             _readme_shot(pg, "fly_suggestion.png")
         pg.page.keyboard.press("Enter")
