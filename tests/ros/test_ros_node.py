@@ -97,6 +97,9 @@ def test_assisted_orbit_through_ros(roscore, ros, tmp_path, preset_name):
         assert start["d"]["suggestion"] is None and not start["d"]["hover"]
         s = sug["d"]["suggestion"]
         assert s["shape"] in ("cylinder", "cone", "box") and 0.0 <= s["probability"] <= 1.0
+        hud = sug["d"]["status"]  # the fly page's HUD lines, the same words
+        assert hud["state"] == "suggesting" and hud["offer_shape"] == s["shape"]
+        assert s["shape"] in hud["headline"] and 0.5 <= hud["confidence"] <= 1.0
         world.wait_for(lambda d: d["ev"] == "marker" and d["topic"] == tp.completion
                        and d["action"] == 0 and d["n"] >= 2, T_EVENT_S, "the completion marker",
                        since=k)
@@ -106,6 +109,7 @@ def test_assisted_orbit_through_ros(roscore, ros, tmp_path, preset_name):
                               T_SUGGEST_S, "the end of the completion")
         k = world.mark()
         assert done["d"]["event"]["kind"] == "completed", done
+        assert done["d"]["status"]["notice_kind"] == "completed", done
         veh = [d for d in world.seen if d["ev"] == "veh"]
         assert veh[-1]["progress"] > 0.9 * 2 * math.pi  # the orbit round the cylinder is closed
         assert not any(d["collided"] for d in veh)

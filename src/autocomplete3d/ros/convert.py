@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -254,12 +254,13 @@ def delete_marker(marker_cls: Any, *, frame_id: str, stamp: Any, ns: str,
 
 
 def state_json(t: float, assistant_state: str, suggestion: Any = None, *,
-               event: Any = None, hover_reason: str | None = None) -> str:
+               event: Any = None, hover_reason: str | None = None, status: Any = None) -> str:
     """The JSON of ``/autocomplete3d/state``: ``state`` (MANUAL / SUGGESTING / AUTOPILOT),
     ``suggestion`` (``{"shape", "probability", "probabilities", "reliable"}`` or null),
     ``t`` (s, the pipeline's time), ``assistant_state`` (also ``hover``), ``hover`` (whether the
-    vehicle is told to hover, and ``hover_reason``) and the latest ``event`` (kind, reason,
-    t)."""
+    vehicle is told to hover, and ``hover_reason``), the latest ``event`` (kind, reason, t)
+    and, given a :class:`~autocomplete3d.ui.status.HudStatus`, ``status``: the fly page's HUD
+    lines in words (headline, detail, notice, the offer's triggering confidence)."""
     name = str(getattr(assistant_state, "value", assistant_state))
     sug = None
     if suggestion is not None:
@@ -275,4 +276,7 @@ def state_json(t: float, assistant_state: str, suggestion: Any = None, *,
     if event is not None:
         d["event"] = {"kind": str(getattr(event.kind, "value", event.kind)),
                       "reason": event.reason, "t": round(float(event.t), 4)}
+    if status is not None:
+        d["status"] = {k: (round(v, 4) if isinstance(v, float) else v)
+                       for k, v in asdict(status).items()}
     return json.dumps(d)

@@ -46,6 +46,8 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import urlparse
 
+import numpy as np
+
 from autocomplete3d.ros.convert import (
     COMPLETION_RGBA,
     SUGGESTION_RGBA,
@@ -66,6 +68,7 @@ from autocomplete3d.ros.convert import (
 )
 from autocomplete3d.ros.env import import_ros
 from autocomplete3d.ros.presets import CommandFrame, NodePreset, Topics, preset
+from autocomplete3d.ui.status import StatusTracker
 
 __all__ = ["NodeConfig", "AssistantNode", "BagRecorder", "run", "master_reachable"]
 
@@ -187,6 +190,7 @@ class AssistantNode:
         self.ros = ros
         self.config = config
         self.assistant = assistant
+        self.status = StatusTracker.for_pipeline(assistant)  # the fly page's HUD lines
         self.recorder = recorder
         self.params = config.preset.vehicle
         tp = config.topics
@@ -352,12 +356,14 @@ class AssistantNode:
         out = self._out
         st = "manual" if out is None else out.state
         sug = None if out is None else out.suggestion
+        hud = self.status.status(t)
         key = (str(st), None if sug is None else (str(sug.shape), id(sug.preview)),
-               hover_reason, id(self._last_event))
+               hover_reason, id(self._last_event), hud.headline, hud.notice)
         now = self.ros.rospy.get_time()
         if not force and key == self._state_key and now - self._state_pub_at < 0.5:
             return
-        text = state_json(t, st, sug, event=self._last_event, hover_reason=hover_reason)
+        text = state_json(t, st, sug, event=self._last_event, hover_reason=hover_reason,
+                          status=hud)
         self.pub_state.publish(self.ros.std_msgs.String(data=text))
         self._state_key, self._state_pub_at = key, now
         if self.recorder is not None:
@@ -438,6 +444,7 @@ class AssistantNode:
         self.steps += 1
         self._t_last = state.t
         self._out = out
+        self.status.step(state.t, out, state.position, float(np.linalg.norm(state.velocity)))
         if pilot is not None:
             self._held = pilot  # the assistant holds the last pilot command likewise
         through = (str(out.state) in ("manual", "suggesting") and out.command == self._held)
