@@ -61,6 +61,13 @@ class Source(StrEnum):
     POSITION = "position"
 
 
+def _source(source) -> Source:
+    try:
+        return Source(source)
+    except ValueError:
+        raise ValueError(f"source must be 'velocity' or 'position'; got {source!r}") from None
+
+
 def _is_int(value) -> bool:
     return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
 
@@ -186,7 +193,7 @@ NO_ORBIT = OrbitEstimate()
 
 # ---------------------------------------------------------------- the path and its knots
 def _moments(x, y):
-    """The monomials summed for the Kasa fit, one formula for a sample and for arrays."""
+    """The monomials summed for the Kasa fit."""
     xx, xy, yy = x * x, x * y, y * y
     return (x * 0.0 + 1.0, x, y, xx, xy, yy, xx * x, xx * y, x * yy, yy * y)
 
@@ -207,8 +214,10 @@ class _Knots:
 def _knot_flags(t: np.ndarray, interval: float) -> np.ndarray:
     """Which usable samples are knots: the first, and each that enters a new interval of
     the grid ``t[0] + k * interval`` (the formula of :meth:`OrbitSegmenter.step`)."""
+    if not len(t):
+        return np.zeros(0, dtype=bool)
     g = np.floor((t - t[0]) / interval)
-    return np.concatenate([[True], g[1:] > g[:-1]]) if len(t) else np.zeros(0, dtype=bool)
+    return np.concatenate([[True], g[1:] > g[:-1]])
 
 
 def _knots(index, t, q, cfg: SegmentConfig) -> _Knots:
@@ -398,11 +407,13 @@ def _evaluate(kn: _Knots, rows: np.ndarray, cfg: SegmentConfig) -> dict[str, np.
 
 
 def _turned(kn: _Knots, ev: dict[str, np.ndarray]) -> np.ndarray:
-    """The turn of the direction of travel over each row's orbit, in its sense."""
+    """The turn of the direction of travel over each row's orbit, in its sense: from the
+    first move of the orbit to its last (the turn into the orbit is not part of it)."""
     s, e = ev["start"], ev["end"]
     ok = s >= 0
     turn = np.zeros(len(s))
-    turn[ok] = ev["sense"][ok] * (kn.heading[e[ok]] - kn.heading[s[ok]])
+    first = np.minimum(s[ok] + 1, e[ok])
+    turn[ok] = ev["sense"][ok] * (kn.heading[e[ok]] - kn.heading[first])
     return turn
 
 
@@ -438,7 +449,7 @@ class OrbitSegmenter:
 
     def __init__(self, source: Source | str = Source.VELOCITY,
                  config: SegmentConfig | None = None) -> None:
-        self.source = Source(source)
+        self.source = _source(source)
         self.config = config or SegmentConfig()
         self.reset()
 
@@ -447,6 +458,8 @@ class OrbitSegmenter:
         self.n_seen = 0
         self.dropped = 0
         self.estimate = NO_ORBIT
+        #: the estimate that had turned furthest round its centre so far (the earliest of equals)
+        self.best = NO_ORBIT
         self._t0 = math.nan
         self._last_t = -math.inf
         self._grid = -math.inf
@@ -506,10 +519,18 @@ class OrbitSegmenter:
             self._evaluate()
         return self.estimate
 
+    @property
+    def span(self) -> OrbitEstimate:
+        """The orbit of the log so far: the current estimate while orbiting, else the one
+        that had turned furthest (an orbit followed by a departure or a landing)."""
+        return self.estimate if self.estimate.orbiting else self.best
+
     def _evaluate(self) -> None:
         kn = self._knots()
         ev = _evaluate(kn, np.array([len(kn.t) - 1]), self.config)
         self.estimate = _estimate(kn, ev, 0, self.config)
+        if self.estimate.found and self.estimate.turned_round_rad > self.best.turned_round_rad:
+            self.best = self.estimate
 
     def _knots(self) -> _Knots:
         return _knots(np.asarray(self._index), np.asarray(self._t), np.asarray(self._q), self.config)
@@ -570,11 +591,23 @@ class OrbitTrack:
         """The estimate after the last sample."""
         return self.at(self.n_samples - 1)
 
+    @property
+    def span(self) -> OrbitEstimate:
+        """:attr:`OrbitSegmenter.span` after the last sample: the final estimate while
+        orbiting, else the one that had turned furthest (the earliest of equals)."""
+        final = self.final
+        if final.orbiting:
+            return final
+        turned = np.where(self.start >= 0, self.turned_round_rad, -np.inf)
+        if not len(turned) or not np.isfinite(turned.max()) or turned.max() <= 0.0:
+            return NO_ORBIT
+        return self.at(int(self.knots[int(np.argmax(turned))]))
+
 
 def usable_samples(t, x, source: Source | str = Source.VELOCITY,
                    config: SegmentConfig | None = None) -> np.ndarray:
     """Which samples of ``t`` (n,), ``x`` (n, 3) a :class:`OrbitSegmenter` keeps."""
-    src = Source(source)
+    src = _source(source)
     cfg = config or SegmentConfig()
     t = np.asarray(t, dtype=float).reshape(-1)
     x = np.asarray(x, dtype=float)
@@ -606,7 +639,7 @@ def orbit_track(t, x, source: Source | str = Source.VELOCITY,
     """What an :class:`OrbitSegmenter` fed ``t`` (n,), ``x`` (n, 3) estimates at every knot,
     vectorised (the same numbers; tested). ``rows``: positions among the knots to evaluate
     (all by default; the others are left as 'no orbit')."""
-    src = Source(source)
+    src = _source(source)
     cfg = config or SegmentConfig()
     t = np.asarray(t, dtype=float).reshape(-1)
     x = np.asarray(x, dtype=float)
@@ -639,8 +672,10 @@ def orbit_track(t, x, source: Source | str = Source.VELOCITY,
 
 
 def orbit_span(t, v, config: SegmentConfig | None = None) -> OrbitEstimate:
-    """The orbit of a velocity log ``t`` (n,) s, ``v`` (n, 3) m/s as it stands at its last
-    sample (:attr:`OrbitTrack.final`; only the last knot is evaluated)."""
+    """The orbit of a velocity log ``t`` (n,) s, ``v`` (n, 3) m/s: what
+    :attr:`OrbitSegmenter.span` is after its last sample -- the final estimate if the pilot
+    is still orbiting (only the last knot is evaluated), else the estimate that had turned
+    furthest round its centre (every knot is)."""
     return _final(t, v, Source.VELOCITY, config)
 
 
@@ -659,4 +694,53 @@ def _final(t, x, source: Source, config: SegmentConfig | None) -> OrbitEstimate:
     if not len(kn.t):
         return NO_ORBIT
     ev = _evaluate(kn, np.array([len(kn.t) - 1]), cfg)
-    return _estimate(kn, ev, 0, cfg)
+    final = _estimate(kn, ev, 0, cfg)
+    if final.orbiting:
+        return final
+    ev = _evaluate(kn, np.arange(len(kn.t)), cfg)
+    turned = np.where(ev["start"] >= 0, np.minimum(ev["sweep"], _turned(kn, ev)), -np.inf)
+    if not np.isfinite(turned.max()) or turned.max() <= 0.0:
+        return NO_ORBIT
+    return _estimate(kn, ev, int(np.argmax(turned)), cfg)
+
+
+class LazyOrbitTrack:
+    """The estimates of :func:`orbit_track` for one log, each knot evaluated when first
+    asked for (with the following ones, in blocks): for readers that need the estimate at a
+    few samples of many logs (the recogniser's decisions in :func:`recognise.recognise_many`).
+    """
+
+    def __init__(self, t, x, source: Source | str = Source.VELOCITY,
+                 config: SegmentConfig | None = None) -> None:
+        self.source = _source(source)
+        self.config = config or SegmentConfig()
+        t = np.asarray(t, dtype=float).reshape(-1)
+        x = np.asarray(x, dtype=float)
+        keep = usable_samples(t, x, self.source, self.config)
+        index = np.flatnonzero(keep)
+        self._kn = _knots_of(index, t[index], path_from_samples(t[index], x[index], self.source),
+                             self.config)
+        m = len(self._kn.t)
+        self._done = np.zeros(m, dtype=bool)
+        self._ev = {"start": np.full(m, -1), "end": np.full(m, -1), "sweep": np.zeros(m),
+                    "centre": np.full((m, 2), np.nan), "radius": np.full(m, np.nan),
+                    "sense": np.zeros(m)}
+
+    @property
+    def knots(self) -> np.ndarray:
+        """(m,) stream indices of the knots (where the estimate is revised)."""
+        return self._kn.index
+
+    def at(self, i: int) -> OrbitEstimate:
+        """The estimate after stream index ``i``."""
+        j = int(np.searchsorted(self._kn.index, i, side="right")) - 1
+        if j < 0:
+            return NO_ORBIT
+        if not self._done[j]:
+            rows = np.arange(j, min(j + _BLOCK_ROWS, len(self._done)))
+            rows = rows[~self._done[rows]]
+            ev = _evaluate(self._kn, rows, self.config)
+            for name, value in ev.items():
+                self._ev[name][rows] = value
+            self._done[rows] = True
+        return _estimate(self._kn, {k: v[j:j + 1] for k, v in self._ev.items()}, 0, self.config)
