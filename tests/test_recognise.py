@@ -192,7 +192,7 @@ def _with_approach(f, seconds: float = 4.0):
 
 
 def test_a_straight_lead_in_is_not_classified(flights, classifier):
-    cfg = RecogniserConfig(threshold=0.999)
+    cfg = RecogniserConfig(threshold=0.999, classify_from="lead_in")
     for f in flights[:2]:  # a cylinder and a cone: round orbits, turning from the start
         assert lead_in_cut(f.t, turn_track(TurnAngleDetector(), f.t, f.command_world), cfg) is None
         t, v, k = _with_approach(f)
@@ -209,10 +209,11 @@ def test_a_straight_lead_in_is_not_classified(flights, classifier):
         first = got.recognitions[0]
         alone = classifier.predict_proba([v[start:first.index + 1]])[0]
         np.testing.assert_allclose(first.probabilities, alone, atol=1e-9)
-        np.testing.assert_allclose(classify_whole(v, classifier, t=t),
-                                   classify_whole(v[start:], classifier, t=t[start:]), atol=1e-9)
+        np.testing.assert_allclose(classify_whole(v, classifier, t=t, config=cfg),
+                                   classify_whole(v[start:], classifier, t=t[start:], config=cfg),
+                                   atol=1e-9)
         # Without the rule (or with Algorithm 1) the lead-in is classified.
-        for off in (RecogniserConfig(threshold=0.999, lead_in_turn_rad=0.0),
+        for off in (RecogniserConfig(threshold=0.999, classify_from="lead_in", lead_in_turn_rad=0.0),
                     RecogniserConfig(threshold=0.999, detector="thesis")):
             rec = Recogniser(classifier, off)
             for ti, vi in zip(t, v, strict=True):

@@ -8,11 +8,14 @@ probability of the best class reaches ``threshold``; before that it abstains
 (``label is None``) rather than suggest the wrong motion.
 
 A motion begins with the first sample at least ``idle_speed_mps`` fast: the samples before it
-(a hover before the orbit, or after :meth:`Recogniser.rearm`) are not part of it. A straight
-lead-in (the flight to the object before circling it) is not classified either: once the
-heading has turned enough, the classified part begins shortly before it first turned
-(:func:`lead_in_cut`; the classifier learnt orbits flown from their first sample, and takes a
-straight approach into a circle for a shrinking cone).
+(a hover before the orbit, or after :meth:`Recogniser.rearm`) are not part of it. The flight
+to the object is not classified either: the classified part begins where the orbit begins
+(:mod:`autocomplete3d.segment`: where the path starts to sweep round one centre; a take-off,
+a climb, a straight or curved transit, the leg out from the object's foot are left out), and
+no decision is taken before the pilot has turned ``min_orbit_turn_rad`` round that centre
+(the classifier learnt orbits flown from their first sample, and takes an approach into a
+circle for a shrinking cone or a box's corner). The older rule that cuts a straight lead-in
+once the heading has turned (:func:`lead_in_cut`) is kept as ``classify_from="lead_in"``.
 A bad sample (wrong shape, NaN/inf, absurd speed, time not increasing) never raises: it is
 dropped and counted in ``dropped``. Indices are those of the caller's stream (every sample
 given to :meth:`Recogniser.step` counts, dropped ones included), so they index rows of a log.
@@ -31,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from autocomplete3d.changepoints import DETECTORS, MAX_SPEED_MPS, ChangePoint, accept_sample
+from autocomplete3d.segment import NO_ORBIT, OrbitSegmenter, SegmentConfig, Source, orbit_span
 from autocomplete3d.types import SHAPES, Shape, check_times
 
 _DEFAULT_CLASSIFIER = None
@@ -41,6 +45,17 @@ IDLE_SPEED_MPS = 0.05
 #: Turn of the heading (rad) that ends a straight lead-in, and how much of it (s) is kept.
 LEAD_IN_TURN_RAD = math.radians(15.0)
 LEAD_IN_KEEP_S = 1.5
+#: No decision before the pilot has turned this far round one centre (rad, both the sweep round
+#: it and the turn of the direction of travel; segment.OrbitEstimate.turned_round_rad). A
+#: quarter turn is not enough: a transit's last metres and the first quarter of the orbit look
+#: like a box's corner, the leg out from the object's foot and the arc after it too, and
+#: orbits begin with the pilot's own curls; from a third of a turn on the orbit's centre is
+#: the one found (crafted flights in tests/test_segment.py). Flights flown from the orbit are
+#: rarely held back: the recogniser's first decision comes at its 2nd change point, about
+#: half a turn in.
+MIN_ORBIT_TURN_RAD = math.radians(120.0)
+#: Where the classified part of a motion begins (RecogniserConfig.classify_from).
+CLASSIFY_FROM = ("orbit", "orbit_or_lead_in", "lead_in")
 #: The most of a whole motion's sweep round its centre (rad) the network classifies: it learnt
 #: motions of 1-1.25 revolutions (99 % of such motions below 1.5 by this measure, which
 #: weaving inflates).
@@ -79,12 +94,23 @@ class RecogniserConfig:
         A motion begins with the first sample at least this fast (m/s); slower ones before
         it are left out of it (not dropped: they are valid, and keep the clock). 0: every
         sample belongs to the motion.
+    classify_from : str
+        Where the classified part of a motion begins (turn-angle detector only; with
+        Algorithm 1 every sample of the motion is classified): ``"orbit"`` where the orbit
+        begins (:mod:`autocomplete3d.segment`), ``"lead_in"`` after a straight lead-in
+        (:func:`lead_in_cut`), ``"orbit_or_lead_in"`` the later of the two.
+    min_orbit_turn_rad : float
+        With ``classify_from`` ``"orbit"`` or ``"orbit_or_lead_in"``: no decision before the
+        pilot has turned this far round the orbit's centre (:data:`MIN_ORBIT_TURN_RAD`);
+        0 disables the rule.
+    segment : SegmentConfig
+        Settings of the orbit's segmentation.
     lead_in_turn_rad, lead_in_keep_s : float
-        Straight lead-ins left out of what is classified (turn-angle detector only; see
-        :func:`lead_in_cut`): once the heading has turned twice ``lead_in_turn_rad``, the
-        classified part begins ``lead_in_keep_s`` before the turn began (extrapolated from
-        when it had turned once and twice ``lead_in_turn_rad``). 0 rad: every sample of the
-        motion is classified.
+        Straight lead-ins left out of what is classified (``classify_from`` ``"lead_in"``
+        or ``"orbit_or_lead_in"``; see :func:`lead_in_cut`): once the heading has turned
+        twice ``lead_in_turn_rad``, the classified part begins ``lead_in_keep_s`` before the
+        turn began (extrapolated from when it had turned once and twice
+        ``lead_in_turn_rad``). 0 rad: no lead-in is cut.
     """
 
     detector: str = "turn"
@@ -93,10 +119,21 @@ class RecogniserConfig:
     decision_interval_s: float = 1.0
     max_speed_mps: float = MAX_SPEED_MPS
     idle_speed_mps: float = IDLE_SPEED_MPS
+    classify_from: str = "orbit"
+    min_orbit_turn_rad: float = MIN_ORBIT_TURN_RAD
+    segment: SegmentConfig = field(default_factory=SegmentConfig)
     lead_in_turn_rad: float = LEAD_IN_TURN_RAD
     lead_in_keep_s: float = LEAD_IN_KEEP_S
 
     def __post_init__(self) -> None:
+        if self.classify_from not in CLASSIFY_FROM:
+            raise ValueError(
+                f"classify_from must be one of {', '.join(CLASSIFY_FROM)}; got {self.classify_from!r}"
+            )
+        if not (math.isfinite(self.min_orbit_turn_rad) and 0 <= self.min_orbit_turn_rad <= 4 * math.pi):
+            raise ValueError(f"min_orbit_turn_rad must be in [0, 4 pi]; got {self.min_orbit_turn_rad}")
+        if not isinstance(self.segment, SegmentConfig):
+            raise ValueError(f"segment must be a SegmentConfig; got {self.segment!r}")
         if self.detector not in DETECTORS:
             raise ValueError(
                 f"detector must be one of {', '.join(sorted(DETECTORS))}; got {self.detector!r}"
@@ -121,7 +158,14 @@ class RecogniserConfig:
     @property
     def cuts_lead_in(self) -> bool:
         """Whether straight lead-ins are left out of what is classified."""
-        return self.detector == "turn" and self.lead_in_turn_rad > 0
+        return (self.detector == "turn" and self.classify_from != "orbit"
+                and self.lead_in_turn_rad > 0)
+
+    @property
+    def segments_orbit(self) -> bool:
+        """Whether the classified part begins where the orbit begins (and decisions wait
+        for ``min_orbit_turn_rad`` of it)."""
+        return self.detector == "turn" and self.classify_from != "lead_in"
 
 
 @dataclass(frozen=True, eq=False)
@@ -196,7 +240,12 @@ class Recogniser:
         self.probabilities: np.ndarray | None = None
         self._last_decision_t = -math.inf
         self._turn_at: list[int] = []  # positions where the heading had turned once, twice
+        self._lead_from = 0  # position where a lead-in ends (lead_in_cut)
         self.classified_from = 0  # position in samples where the classified part begins
+        self._segmenter = (OrbitSegmenter(Source.VELOCITY, self.config.segment)
+                           if self.config.segments_orbit else None)
+        #: where the orbit is (segment.OrbitEstimate; positions in :attr:`samples`)
+        self.orbit = NO_ORBIT
 
     @property
     def samples(self) -> tuple[np.ndarray, np.ndarray]:
@@ -230,12 +279,17 @@ class Recogniser:
         cp = self._detector.step(t, vv)
         if len(self._turn_at) < 2 and self.config.cuts_lead_in:
             self._watch_turn()
+        if self._segmenter is not None:
+            self.orbit = self._segmenter.step(t, vv)
+            self.classified_from = max(self._lead_from, self.orbit.start or 0)
         if cp is not None:
             # The detector sees only accepted samples: map its index back to the stream.
             cp = ChangePoint(index=self._index[cp.index], t=cp.t, velocity=cp.velocity)
             self.change_points.append(cp)
         if self.label is not None or len(self.change_points) < self.config.min_change_points:
             return None
+        if self._segmenter is not None and not _turned_enough(self.orbit, self.config):
+            return None  # not yet round one centre: what there is may be the approach
         due = cp is not None or (
             self.config.decision_interval_s > 0
             and t - self._last_decision_t >= self.config.decision_interval_s
@@ -250,7 +304,8 @@ class Recogniser:
         while len(self._turn_at) < 2 and turned >= (len(self._turn_at) + 1) * self.config.lead_in_turn_rad:
             self._turn_at.append(len(self._t) - 1)
         if len(self._turn_at) == 2:
-            self.classified_from = _cut_start(self._t, *self._turn_at, self.config.lead_in_keep_s)
+            self._lead_from = _cut_start(self._t, *self._turn_at, self.config.lead_in_keep_s)
+            self.classified_from = max(self.classified_from, self._lead_from)
 
     def _decide(self, index: int, t: float) -> Recognition:
         self._last_decision_t = t
@@ -338,6 +393,12 @@ def _moving(v, idle_speed_mps: float):
     return v[0] * v[0] + v[1] * v[1] + v[2] * v[2] >= idle_speed_mps * idle_speed_mps
 
 
+def _turned_enough(orbit, config: RecogniserConfig) -> bool:
+    """Whether the pilot has turned ``config.min_orbit_turn_rad`` round the orbit's centre:
+    one comparison for streaming and arrays."""
+    return config.min_orbit_turn_rad <= 0 or orbit.turned_round_rad >= config.min_orbit_turn_rad
+
+
 def lead_in_cut(t, track, config: RecogniserConfig) -> tuple[int, int] | None:
     """``(start, after)``: a motion's straight lead-in, left out of what is classified from
     position ``after`` on; ``None`` if it has none (or ``config`` cuts none).
@@ -393,16 +454,65 @@ def decision_points(t, change_points, config: RecogniserConfig) -> list[int]:
         k = bisect.bisect_right(cps, last)
         nxt = cps[k] if k < len(cps) else n
         if interval > 0:
-            last_t = t[last]
-            j = max(bisect.bisect_left(t, last_t + interval), last + 1)
-            while j > last + 1 and t[j - 1] - last_t >= interval:
-                j -= 1  # the sum rounded up: an earlier sample already qualifies
-            while j < n and not (t[j] - last_t >= interval):
-                j += 1  # rounded down: this one does not qualify yet
-            nxt = min(nxt, j)
+            nxt = min(nxt, _interval_due(t, last, interval))
         if nxt >= n:
             return out
         out.append(nxt)
+
+
+def _interval_due(t: list[float], last: int, interval: float) -> int:
+    """The first position after ``last`` at least ``interval`` after it (the comparison of
+    :meth:`Recogniser.step`); ``len(t)`` if none."""
+    n = len(t)
+    last_t = t[last]
+    j = max(bisect.bisect_left(t, last_t + interval), last + 1)
+    while j > last + 1 and t[j - 1] - last_t >= interval:
+        j -= 1  # the sum rounded up: an earlier sample already qualifies
+    while j < n and not (t[j] - last_t >= interval):
+        j += 1  # rounded down: this one does not qualify yet
+    return j
+
+
+def gated_decision_points(t, change_points, config: RecogniserConfig, track,
+                          lead_in: tuple[int, int] | None = None) -> tuple[list[int], list[int]]:
+    """Positions in ``t`` at which a recogniser that never commits decides, and where the
+    classified part begins at each, when decisions wait for the orbit
+    (``config.segments_orbit``): :func:`decision_points`' rule, except that a decision due
+    while the pilot has not yet turned ``min_orbit_turn_rad`` round the orbit's centre is
+    not taken (and the next sample is due if the interval had passed).
+
+    ``track`` is the motion's :class:`~autocomplete3d.segment.LazyOrbitTrack` (positions in
+    ``t``), ``lead_in`` its :func:`lead_in_cut` if that rule is also on. The gate changes only
+    at the track's knots, so a closed gate skips to the next knot.
+    """
+    t = np.asarray(t, dtype=float).tolist()
+    cps = [int(k) for k in change_points]
+    m = config.min_change_points
+    if len(cps) < m:
+        return [], []
+    interval = config.decision_interval_s
+    knots = track.knots.tolist()
+    n = len(t)
+    out: list[int] = []
+    starts: list[int] = []
+    due_from = cps[m - 1] if interval > 0 else n  # from here every sample is due by time
+    cursor = cps[m - 1]
+    while cursor < n:
+        k = bisect.bisect_left(cps, cursor)
+        j = min(cps[k] if k < len(cps) else n, max(cursor, due_from))
+        if j >= n:
+            break
+        orbit = track.at(j)
+        if not _turned_enough(orbit, config):
+            nxt = bisect.bisect_right(knots, j)
+            cursor = knots[nxt] if nxt < len(knots) else n  # the gate holds until then
+            continue
+        out.append(j)
+        lead = lead_in[0] if lead_in is not None and j >= lead_in[1] else 0
+        starts.append(max(lead, orbit.start or 0))
+        due_from = _interval_due(t, j, interval) if interval > 0 else n
+        cursor = j + 1
+    return out, starts
 
 
 @dataclass(frozen=True, eq=False)
@@ -414,8 +524,8 @@ class _Prepared:
     v: np.ndarray  # (k, 3) m/s
     change_points: list[int]  # positions in t
     decisions: list[int]  # positions in t, as if never committing
+    starts: list[int]  # position in t where the classified part of each decision begins
     dropped: int
-    lead_in: tuple[int, int] | None  # (start, after): see lead_in_cut
 
 
 def _prepare(t, v, config: RecogniserConfig, detector=None) -> _Prepared:
@@ -439,10 +549,17 @@ def _prepare(t, v, config: RecogniserConfig, detector=None) -> _Prepared:
         lead = lead_in_cut(ta, track, config)
     else:
         at = [cp.index for cp in detect(detector, ta, va)]
+    if config.segments_orbit:
+        from autocomplete3d.segment import LazyOrbitTrack
+
+        orbit = LazyOrbitTrack(ta, va, Source.VELOCITY, config.segment)
+        decisions, starts = gated_decision_points(ta, at, config, orbit, lead)
+    else:
+        decisions = decision_points(ta, at, config)
+        starts = [lead[0] if lead is not None and k >= lead[1] else 0 for k in decisions]
     return _Prepared(
-        index=index, t=ta, v=va, change_points=at,
-        decisions=decision_points(ta, at, config), dropped=int(len(t) - int(keep.sum())),
-        lead_in=lead,
+        index=index, t=ta, v=va, change_points=at, decisions=decisions, starts=starts,
+        dropped=int(len(t) - int(keep.sum())),
     )
 
 
@@ -484,17 +601,17 @@ def recognise_many(
 
     detector = DETECTORS[cfg.detector](max_speed_mps=cfg.max_speed_mps)
     logs = [_prepare(t, v, cfg, detector) for t, v in streams]
-    # Each decision classifies a prefix of its motion as flown, or past a lead-in one of the
-    # motion without it: both are motions of the batch source.
+    # Each decision classifies a prefix of its motion from where its classified part begins
+    # (the orbit's start, after a lead-in, or the first sample): one source per log and start.
     sources: list[np.ndarray] = []
-    whole: list[int] = []  # source of each log's motion as flown
-    cut: list[int] = []  # source of it without its lead-in (as flown, if it has none)
+    source_of: list[dict[int, int]] = []  # per log: start -> source
     for p in logs:
-        whole.append(len(sources))
-        sources.append(p.v)
-        if p.lead_in is not None:
-            sources.append(p.v[p.lead_in[0]:])
-        cut.append(len(sources) - 1)
+        own: dict[int, int] = {}
+        for start in [0, *p.starts]:
+            if start not in own:
+                own[start] = len(sources)
+                sources.append(p.v[start:])
+        source_of.append(own)
     motions = Motions.of(sources)
     decisions: list[list[Recognition]] = [[] for _ in logs]
     labels: list[Shape | None] = [None] * len(logs)
@@ -507,20 +624,18 @@ def recognise_many(
             break
         ahead = -(-min_batch // len(todo))
         batch = [
-            (i, k) for i in todo
-            for k in logs[i].decisions[len(decisions[i]):len(decisions[i]) + ahead]
+            (i, k, start) for i in todo
+            for k, start in zip(
+                logs[i].decisions[len(decisions[i]):len(decisions[i]) + ahead],
+                logs[i].starts[len(decisions[i]):len(decisions[i]) + ahead], strict=True)
         ]  # fmt: skip
-        which, lengths = [], []
-        for i, k in batch:
-            lead = logs[i].lead_in
-            after = lead is not None and k >= lead[1]
-            which.append(cut[i] if after else whole[i])
-            lengths.append(k + 1 - lead[0] if after else k + 1)
+        which = [source_of[i][start] for i, _, start in batch]
+        lengths = [k + 1 - start for _, k, start in batch]
         prefixes = motions.prefixes(which, lengths)
         probs = np.asarray(clf.predict_proba(prefixes), dtype=float)
         best = np.argmax(probs, axis=1)
         commits = (probs[np.arange(len(probs)), best] >= cfg.threshold).tolist()
-        for (i, k), pr, b, committed in zip(batch, probs, best.tolist(), commits, strict=True):
+        for (i, k, _), pr, b, committed in zip(batch, probs, best.tolist(), commits, strict=True):
             if labels[i] is not None:
                 continue  # committed at an earlier decision of this batch
             p = logs[i]
@@ -563,7 +678,7 @@ def first_commit(recognitions, threshold: float) -> Recognition | None:
 def classify_whole(v, classifier=None, t=None, config: RecogniserConfig | None = None) -> np.ndarray:
     """Calibrated probabilities (3,) of an entire motion ``v (n, 3)`` classified at once
     (from its first sample faster than idle stick, as streaming: :func:`moving_span`; with
-    ``t``, without a straight lead-in, as streaming: :func:`lead_in_cut`; ``config``'s
+    ``t``, from where the orbit begins, as streaming: :func:`classified_start`; ``config``'s
     settings of both, the defaults when omitted).
 
     With the sample times ``t`` (n,) s and a classifier that has a geometric-evidence
@@ -587,12 +702,10 @@ def classify_whole(v, classifier=None, t=None, config: RecogniserConfig | None =
     if len(v) - start >= 2:  # idle stick before the motion is not part of it
         v = v[start:]
         t = None if t is None else t[start:]
-    if t is not None and cfg.cuts_lead_in:
-        from autocomplete3d.changepoints import TurnAngleDetector, turn_track
-
-        lead = lead_in_cut(t, turn_track(TurnAngleDetector(max_speed_mps=cfg.max_speed_mps), t, v), cfg)
-        if lead is not None and len(v) - lead[0] >= 2:
-            v, t = v[lead[0]:], t[lead[0]:]
+    if t is not None:
+        begin = classified_start(t, v, cfg)
+        if len(v) - begin >= 2:
+            v, t = v[begin:], t[begin:]
     end = len(v) if t is None else max(2, sweep_end(t, v))
     probs = np.asarray(clf.predict_proba([v[:end]]), dtype=float).reshape(-1)
     combiner = getattr(clf, "evidence_", None)
@@ -605,6 +718,23 @@ def classify_whole(v, classifier=None, t=None, config: RecogniserConfig | None =
     except ValueError:
         return probs
     return combiner.probabilities(probs, feats).reshape(-1)
+
+
+def classified_start(t, v, config: RecogniserConfig | None = None) -> int:
+    """Where the classified part of a whole motion ``t`` (n,) s, ``v`` (n, 3) m/s begins, as
+    a :class:`Recogniser` sees it after its last sample: the orbit's start
+    (:func:`segment.orbit_span`) and/or the end of a straight lead-in (:func:`lead_in_cut`),
+    as ``config.classify_from`` says; 0 for Algorithm 1 or when neither is found."""
+    cfg = config or RecogniserConfig()
+    begin = 0
+    if cfg.cuts_lead_in:
+        from autocomplete3d.changepoints import TurnAngleDetector, turn_track
+
+        lead = lead_in_cut(t, turn_track(TurnAngleDetector(max_speed_mps=cfg.max_speed_mps), t, v), cfg)
+        begin = 0 if lead is None else lead[0]
+    if cfg.segments_orbit:
+        begin = max(begin, orbit_span(t, v, cfg.segment).start or 0)
+    return begin
 
 
 def sweep_end(t, v, sweep_rad: float = WHOLE_SWEEP_RAD) -> int:
