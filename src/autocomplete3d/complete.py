@@ -7,19 +7,25 @@ exactly at the vehicle's current position: the offset between the vehicle and th
 is faded out with a smoothstep over the first ``blend_rad`` of travel (zero slope at both ends,
 so neither the position nor the direction jumps). Positions are resampled at an arc spacing
 <= ``spacing_m`` and timed at the pilot's current speed.
+
+A partial motion that begins with the flight to the object (a take-off, a climb, a transit)
+is fitted from where the orbit begins (:func:`autocomplete3d.segment.orbit_span_from_positions`):
+the approach is not part of the orbit the pilot means to fly. The completion says where
+(``orbit_from``).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
-from autocomplete3d.geometry.fit import DEFAULT_CONE_MODEL, FitResult, fit_helix
+from autocomplete3d.geometry.fit import DEFAULT_CONE_MODEL, MIN_POINTS, FitResult, fit_helix
 from autocomplete3d.geometry.helices import TWO_PI, resample_polyline
+from autocomplete3d.segment import SegmentConfig, orbit_span_from_positions
 from autocomplete3d.types import Shape
 
 #: Window (s) over which the pilot's current speed is measured.
@@ -38,6 +44,8 @@ class Completion:
     velocities : (m, 3) m/s, tangent to the path at ``speed_mps``.
     fit : the :class:`FitResult` the completion follows.
     revolutions : number of revolutions round the axis.  speed_mps : m/s.
+    orbit_from : index of the partial motion's sample the fit began at (0: all of it was
+        fitted; later: what came before was the flight to the object).
     """
 
     positions: np.ndarray
@@ -47,6 +55,7 @@ class Completion:
     revolutions: float
     speed_mps: float
     spacing_m: float
+    orbit_from: int = 0
 
     def __post_init__(self) -> None:
         m = len(self.positions)
@@ -140,14 +149,26 @@ def complete_motion(
     loss: str = "soft_l1",
     cone_model: str = DEFAULT_CONE_MODEL,
     fit_options: Mapping[str, Any] | None = None,
+    orbit_from: int | None = None,
+    segment: SegmentConfig | None = None,
 ) -> Completion:
     """Fit the partial motion (``t`` (n,) s, ``positions`` (n, 3) m) to ``shape`` and complete it.
 
     ``current_position`` defaults to the last sample; ``speed_mps`` to the pilot's speed over
     the last second (or the fitted orbit speed if the pilot is hovering). ``fit_options`` are
     further keyword arguments of :func:`~autocomplete3d.geometry.fit.fit_helix`.
+    ``orbit_from``: the sample the fit begins at; by default where the orbit begins
+    (:func:`orbit_start`, with ``segment``'s settings), 0 to fit every sample.
     """
-    fit = fit_helix(t, positions, shape, method=method, loss=loss, cone_model=cone_model,
+    if orbit_from is None:
+        orbit_from = orbit_start(t, positions, segment)
+    elif isinstance(orbit_from, bool) or not isinstance(orbit_from, (int, np.integer)) or not (
+            orbit_from == 0 or 0 < orbit_from <= len(np.asarray(t)) - MIN_POINTS):
+        raise ValueError(f"orbit_from must be an integer sample index leaving at least "
+                         f"{MIN_POINTS} samples; got {orbit_from!r}")
+    orbit_from = int(orbit_from)
+    fit = fit_helix(np.asarray(t)[orbit_from:], np.asarray(positions)[orbit_from:], shape,
+                    method=method, loss=loss, cone_model=cone_model,
                     **dict(fit_options or {}))  # validates the motion (check_motion)
     t, x = np.array(t, dtype=float), np.array(positions, dtype=float)
     if speed_mps is None:
@@ -157,8 +178,24 @@ def complete_motion(
             pts = fit.params.points(np.array([0.0, ds]))
             speed_mps = float(np.linalg.norm(pts[1] - pts[0]) / ds * fit.params.angular_rate_radps)
     p0 = x[-1] if current_position is None else current_position
-    return completion_from_fit(fit, p0, float(speed_mps), float(t[-1]), revolutions=revolutions,
-                               spacing_m=spacing_m)
+    c = completion_from_fit(fit, p0, float(speed_mps), float(t[-1]), revolutions=revolutions,
+                            spacing_m=spacing_m)
+    return replace(c, orbit_from=orbit_from)
+
+
+def orbit_start(t, positions, segment: SegmentConfig | None = None) -> int:
+    """Where the orbit of a partial motion (``t`` (n,) s, ``positions`` (n, 3) m) begins: the
+    sample :func:`~autocomplete3d.segment.orbit_span_from_positions` finds once the pilot is
+    orbiting, as long as enough samples are left to fit; 0 otherwise (and for input the fit
+    refuses, so that it names the problem)."""
+    try:
+        est = orbit_span_from_positions(t, positions, segment)
+    except ValueError:
+        return 0
+    n = len(np.asarray(t))
+    if not est.orbiting or est.start is None or n - est.start < MIN_POINTS:
+        return 0
+    return int(est.start)
 
 
 def completion_error(completion: np.ndarray, intended: np.ndarray, radius_m: float) -> float:
