@@ -208,3 +208,45 @@ def test_cli_complete_bad_axis_is_one_line(bad, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert "--axis" in err[-1] and "Traceback" not in "\n".join(err)
+
+
+# ------------------------------------------------------------------ the flight to the object
+def _with_approach_positions(t, x, centre_xy, seed=0):
+    """A position log: a climb from the ground, a straight transit of 8 m, then ``t``, ``x``."""
+    rng = np.random.default_rng(seed)
+    dt = float(np.median(np.diff(t)))
+    out = (x[0, :2] - centre_xy) / np.linalg.norm(x[0, :2] - centre_xy)
+    c, s = math.cos(0.5), math.sin(0.5)
+    u = np.array([c * out[0] - s * out[1], s * out[0] + c * out[1], 0.0])
+    far = x[0] + 8.0 * u
+    transit = far + np.outer(np.arange(int(8.0 / 1.2 / dt)) * 1.2 * dt, -u)
+    climb = np.column_stack([np.full(int(far[2] / dt), far[0]), np.full(int(far[2] / dt), far[1]),
+                             np.arange(int(far[2] / dt)) * dt])
+    legs = np.vstack([climb, transit]) + rng.normal(scale=0.03, size=(len(climb) + len(transit), 3))
+    k = len(legs)
+    return np.concatenate([t[0] - dt * np.arange(k, 0, -1), t]), np.vstack([legs, x]), k
+
+
+@pytest.mark.parametrize("shape", [Shape.CYLINDER, Shape.BOX])
+def test_complete_leaves_the_approach_out_of_its_fit(shape):
+    true, t, x = _orbit(shape=shape, climb=0.4)
+    tt, xx, k = _with_approach_positions(t, x, np.array([2.0, -1.0]))
+    c = complete_motion(tt, xx, shape)
+    assert abs(tt[c.orbit_from] - tt[k]) <= 1.0  # where the orbit begins
+    intended = sample_by_arc_length(true, 0.0, 2 * math.pi, 0.05)
+    err = completion_error(c.positions, intended, true.size_m)
+    everything = complete_motion(tt, xx, shape, orbit_from=0)  # the approach in the fit
+    assert everything.orbit_from == 0
+    alone = completion_error(complete_motion(t, x, shape).positions, intended, true.size_m)
+    assert err < 0.05 and err <= 1.5 * alone + 0.01
+    assert err < completion_error(everything.positions, intended, true.size_m)
+
+
+def test_complete_on_an_orbit_alone_fits_every_sample():
+    _, t, x = _orbit()
+    c = complete_motion(t, x, "cylinder")
+    assert c.orbit_from == 0
+    np.testing.assert_array_equal(c.positions, complete_motion(t, x, "cylinder", orbit_from=0).positions)
+    for bad in (-1, len(t), 2.5, True):
+        with pytest.raises(ValueError, match="orbit_from"):
+            complete_motion(t, x, "cylinder", orbit_from=bad)

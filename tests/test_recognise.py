@@ -377,3 +377,91 @@ def test_whole_motions_flown_round_more_than_once(flights, classifier):
     expected = shipped.evidence_.probabilities(shipped.predict_proba([v[:end]])[0],
                                                geometric_features(t, v)).reshape(-1)
     np.testing.assert_allclose(classify_whole(v, shipped, t=t, config=plain), expected, atol=1e-9)
+
+
+# ------------------------------------------------------------------ the orbit's start
+def _after(f, kind: str):
+    """A flight's commands after an approach ending at its first sample: ``(t, v, k)``."""
+    dt = float(np.median(np.diff(f.t)))
+    x0 = f.position[0]
+    centre = f.task.primitive.pose.position
+    out = np.array([x0[0] - centre[0], x0[1] - centre[1], 0.0])
+    out /= np.linalg.norm(out)
+    speed = 0.8
+    climb = np.tile([0.0, 0.0, 1.0], (int(3.0 / dt), 1))
+    if kind == "climb":
+        extra = climb
+    elif kind == "straight":
+        u = np.array([out[0] * 0.8 - out[1] * 0.6, out[0] * 0.6 + out[1] * 0.8, 0.0])
+        extra = np.tile(-u * speed, (int(8.0 / speed / dt), 1))  # 8 m, 37 deg off the radius
+    elif kind == "centre":
+        leg = np.tile(out * speed, (int(np.hypot(*(x0[:2] - centre[:2])) / speed / dt), 1))
+        extra = np.vstack([climb, leg])
+    else:
+        raise ValueError(kind)
+    k = len(extra)
+    t = np.concatenate([f.t[0] - dt * np.arange(k, 0, -1), f.t])
+    return t, np.vstack([extra, f.command_world]), k
+
+
+def test_no_decision_before_the_pilot_has_turned_round_one_centre(flights, classifier):
+    cfg = RecogniserConfig(threshold=1.0)  # never commits: every decision is seen
+    for f in flights[:3]:
+        for kind in ("climb", "straight", "centre"):
+            t, v, k = _after(f, kind)
+            rec = Recogniser(classifier, cfg)
+            decided = []
+            for ti, vi in zip(t, v, strict=True):
+                r = rec.step(ti, vi)
+                if r is not None:
+                    assert rec.orbit.turned_round_rad >= cfg.min_orbit_turn_rad
+                    assert rec.classified_from == rec.orbit.start  # the orbit, not the approach
+                    alone = classifier.predict_proba([v[rec.classified_from:r.index + 1]])[0]
+                    np.testing.assert_allclose(r.probabilities, alone, atol=1e-9)
+                    decided.append(r.index)
+            assert decided, f"{kind}: no decision on a whole orbit"
+            # without the rule the first decision comes no later
+            free = recognise(t, v, classifier, RecogniserConfig(threshold=1.0, min_orbit_turn_rad=0.0))
+            assert free.recognitions and free.recognitions[0].index <= decided[0]
+
+
+@pytest.mark.parametrize(
+    "config",
+    [RecogniserConfig(threshold=0.999), RecogniserConfig(),
+     RecogniserConfig(threshold=0.999, classify_from="orbit_or_lead_in"),
+     RecogniserConfig(threshold=0.999, decision_interval_s=0.0),
+     RecogniserConfig(threshold=0.999, min_orbit_turn_rad=math.radians(200.0)),
+     RecogniserConfig(threshold=0.999, min_orbit_turn_rad=0.0)],
+    ids=["never-commits", "default", "orbit-or-lead-in", "change-points-only", "late-gate",
+         "no-gate"],
+)
+def test_recognise_many_equals_streaming_after_approaches(flights, classifier, config):
+    streams = [_after(f, kind)[:2] for f in flights[:4] for kind in ("climb", "straight", "centre")]
+    streams += [_with_hover(flights[1])[:2], _with_approach(flights[2])[:2]]
+    many = recognise_many(streams, classifier, config)
+    for (t, v), fast in zip(streams, many, strict=True):
+        _same(recognise(t, v, classifier, config), fast)
+    assert sum(len(r.recognitions) for r in many) >= len(streams)  # not vacuous
+
+
+def test_a_whole_motion_is_classified_from_the_orbit(flights, classifier):
+    from autocomplete3d.recognise import classified_start
+
+    for f in flights[:2]:
+        assert classified_start(f.t, f.command_world) == 0  # flown from the orbit
+        t, v, k = _after(f, "centre")
+        start = classified_start(t, v)
+        assert abs(t[start] - t[k]) <= 1.0
+        np.testing.assert_allclose(classify_whole(v, classifier, t=t),
+                                   classify_whole(v[start:], classifier, t=t[start:]), atol=1e-9)
+
+
+def test_recogniser_config_checks_the_orbit_settings():
+    with pytest.raises(ValueError, match="classify_from"):
+        RecogniserConfig(classify_from="somewhere")
+    with pytest.raises(ValueError, match="min_orbit_turn_rad"):
+        RecogniserConfig(min_orbit_turn_rad=-1.0)
+    with pytest.raises(ValueError, match="segment"):
+        RecogniserConfig(segment={"knot_interval_s": 1.0})
+    assert not RecogniserConfig(detector="thesis").segments_orbit  # Algorithm 1 as before
+    assert not RecogniserConfig(classify_from="lead_in").segments_orbit
