@@ -183,6 +183,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", help="dataset directory")
     ap.add_argument("--base", default="/work/main/src", help="the source tree to compare with")
+    ap.add_argument("--this", default=str(HERE), help="this source tree (e.g. a copy, so that "
+                    "editing the tree during a run does not change it)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the approaches and cuts")
     ap.add_argument("--config", action="append", default=None,
                     help="RecogniserConfig overrides for this tree (JSON); repeat for several runs")
@@ -193,20 +195,20 @@ def main() -> None:
         return
     if not args.data:
         ap.error("--data is required")
-    sys.path.insert(0, str(HERE))
+    sys.path.insert(0, args.this)
     made = make_logs(args.data, args.seed)
     with tempfile.TemporaryDirectory() as tmp:
         path = str(Path(tmp) / "logs.npz")
         np.savez(path, logs=json.dumps(made["logs"]), **made["arrays"])
         runs = {"base": _run(args.base, path, None)}
         for j, config in enumerate(args.config or [None]):
-            runs["this" if not j else f"this{j}"] = _run(str(HERE), path, config)
+            runs["this" if not j else f"this{j}"] = _run(args.this, path, config)
     logs = made["logs"]
     shape = np.array(logs["shape"])
     variant = np.array(logs["variant"])
     n = int(np.sum(variant == 0))
     print(f"\n## {n} motions of {args.data} (simulated pilots), each after every approach; "
-          f"base = {args.base}, this = {HERE}")
+          f"base = {args.base}, this = {args.this}")
     for j, config in enumerate(args.config or []):
         print(f"   {'this' if not j else f'this{j}'}: {config}")
     print(f"\n{'log':<20}{'tree':<7}{'right':>7}{'wrong':>7}{'median deg':>11}{'in appr.':>9}"

@@ -485,34 +485,38 @@ def gated_decision_points(t, change_points, config: RecogniserConfig, track,
     ``t``), ``lead_in`` its :func:`lead_in_cut` if that rule is also on. The gate changes only
     at the track's knots, so a closed gate skips to the next knot.
     """
+    pairs = list(_gated_decisions(t, change_points, config, track, lead_in))
+    return [j for j, _ in pairs], [start for _, start in pairs]
+
+
+def _gated_decisions(t, change_points, config: RecogniserConfig, track, lead_in):
+    """:func:`gated_decision_points` one decision at a time: ``(position, start)``."""
     t = np.asarray(t, dtype=float).tolist()
     cps = [int(k) for k in change_points]
     m = config.min_change_points
     if len(cps) < m:
-        return [], []
+        return
     interval = config.decision_interval_s
     knots = track.knots.tolist()
     n = len(t)
-    out: list[int] = []
-    starts: list[int] = []
+    # the estimates are wanted at the decisions of a recogniser that never waits
+    track.hint(decision_points(t, cps, config))
     due_from = cps[m - 1] if interval > 0 else n  # from here every sample is due by time
     cursor = cps[m - 1]
     while cursor < n:
         k = bisect.bisect_left(cps, cursor)
         j = min(cps[k] if k < len(cps) else n, max(cursor, due_from))
         if j >= n:
-            break
+            return
         orbit = track.at(j)
         if not _turned_enough(orbit, config):
             nxt = bisect.bisect_right(knots, j)
             cursor = knots[nxt] if nxt < len(knots) else n  # the gate holds until then
             continue
-        out.append(j)
         lead = lead_in[0] if lead_in is not None and j >= lead_in[1] else 0
-        starts.append(max(lead, orbit.start or 0))
+        yield j, max(lead, orbit.start or 0)
         due_from = _interval_due(t, j, interval) if interval > 0 else n
         cursor = j + 1
-    return out, starts
 
 
 @dataclass(frozen=True, eq=False)
@@ -523,9 +527,23 @@ class _Prepared:
     t: np.ndarray  # (k,) s
     v: np.ndarray  # (k, 3) m/s
     change_points: list[int]  # positions in t
-    decisions: list[int]  # positions in t, as if never committing
+    decisions: list[int]  # positions in t, as if never committing (see more)
     starts: list[int]  # position in t where the classified part of each decision begins
     dropped: int
+    pending: object = None  # iterator of further (decision, start), or None
+
+    def more(self, count: int) -> int:
+        """Make at least ``count`` decisions known if the log has them; how many are known.
+        (Decisions that wait for the orbit are found as needed: a log's estimates of the
+        orbit after its commit are never computed.)"""
+        while len(self.decisions) < count and self.pending is not None:
+            nxt = next(self.pending, None)
+            if nxt is None:
+                object.__setattr__(self, "pending", None)
+                break
+            self.decisions.append(nxt[0])
+            self.starts.append(nxt[1])
+        return len(self.decisions)
 
 
 def _prepare(t, v, config: RecogniserConfig, detector=None) -> _Prepared:
@@ -549,17 +567,19 @@ def _prepare(t, v, config: RecogniserConfig, detector=None) -> _Prepared:
         lead = lead_in_cut(ta, track, config)
     else:
         at = [cp.index for cp in detect(detector, ta, va)]
+    pending = None
     if config.segments_orbit:
         from autocomplete3d.segment import LazyOrbitTrack
 
         orbit = LazyOrbitTrack(ta, va, Source.VELOCITY, config.segment)
-        decisions, starts = gated_decision_points(ta, at, config, orbit, lead)
+        decisions, starts = [], []
+        pending = _gated_decisions(ta, at, config, orbit, lead)
     else:
         decisions = decision_points(ta, at, config)
         starts = [lead[0] if lead is not None and k >= lead[1] else 0 for k in decisions]
     return _Prepared(
         index=index, t=ta, v=va, change_points=at, decisions=decisions, starts=starts,
-        dropped=int(len(t) - int(keep.sum())),
+        dropped=int(len(t) - int(keep.sum())), pending=pending,
     )
 
 
@@ -602,34 +622,32 @@ def recognise_many(
     detector = DETECTORS[cfg.detector](max_speed_mps=cfg.max_speed_mps)
     logs = [_prepare(t, v, cfg, detector) for t, v in streams]
     # Each decision classifies a prefix of its motion from where its classified part begins
-    # (the orbit's start, after a lead-in, or the first sample): one source per log and start.
-    sources: list[np.ndarray] = []
-    source_of: list[dict[int, int]] = []  # per log: start -> source
-    for p in logs:
-        own: dict[int, int] = {}
-        for start in [0, *p.starts]:
-            if start not in own:
-                own[start] = len(sources)
-                sources.append(p.v[start:])
-        source_of.append(own)
-    motions = Motions.of(sources)
+    # (the orbit's start, after a lead-in, or the first sample): each log and start is a
+    # source, summed once when first needed; a round's batch holds the sources it reads.
+    pieces: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
     decisions: list[list[Recognition]] = [[] for _ in logs]
     labels: list[Shape | None] = [None] * len(logs)
     while True:
         todo = [
             i for i, p in enumerate(logs)
-            if labels[i] is None and len(decisions[i]) < len(p.decisions)
+            if labels[i] is None and len(decisions[i]) < p.more(len(decisions[i]) + 1)
         ]  # fmt: skip
         if not todo:
             break
         ahead = -(-min_batch // len(todo))
-        batch = [
-            (i, k, start) for i in todo
-            for k, start in zip(
-                logs[i].decisions[len(decisions[i]):len(decisions[i]) + ahead],
-                logs[i].starts[len(decisions[i]):len(decisions[i]) + ahead], strict=True)
-        ]  # fmt: skip
-        which = [source_of[i][start] for i, _, start in batch]
+        batch = []
+        for i in todo:
+            p, done = logs[i], len(decisions[i])
+            p.more(done + ahead)
+            for k, start in zip(p.decisions[done:done + ahead], p.starts[done:done + ahead],
+                                strict=True):
+                if (i, start) not in pieces:
+                    pieces[i, start] = _piece(p.v[start:])
+                batch.append((i, k, start))
+        used = list(dict.fromkeys((i, start) for i, _, start in batch))
+        slot = {key: j for j, key in enumerate(used)}
+        motions = _motions(Motions, [pieces[key] for key in used])
+        which = [slot[i, start] for i, _, start in batch]
         lengths = [k + 1 - start for _, k, start in batch]
         prefixes = motions.prefixes(which, lengths)
         probs = np.asarray(clf.predict_proba(prefixes), dtype=float)
@@ -658,6 +676,26 @@ def recognise_many(
         )
         for p, recs, label in zip(logs, decisions, labels, strict=True)
     ]
+
+
+def _piece(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A source of :func:`_motions`: the samples and their running sums after a zero row
+    (the sums ``classify.features.Motions.of`` makes of it)."""
+    return v, np.cumsum(np.vstack([np.zeros((1, 3)), v]), axis=0)
+
+
+def _motions(kind, pieces):
+    """``kind`` (:class:`classify.features.Motions`) of the sources ``pieces`` (from
+    :func:`_piece`): the arrays ``Motions.of`` makes of them, each source summed once."""
+    length = np.array([len(v) for v, _ in pieces], dtype=np.int64)
+    zero = np.zeros((0, 3))
+
+    def starts(n):
+        return np.concatenate(([0], np.cumsum(n)[:-1])).astype(np.int64)
+
+    return kind(flat=np.concatenate([zero, *(v for v, _ in pieces)]), start=starts(length),
+                length=length, sums=np.concatenate([zero, *(c for _, c in pieces)]),
+                sums_start=starts(length + 1))
 
 
 def first_commit(recognitions, threshold: float) -> Recognition | None:

@@ -111,8 +111,8 @@ class SegmentConfig:
     min_sweep_rad: float = math.radians(30.0)
     orbit_sweep_rad: float = math.radians(60.0)
     max_knots: int = 400
-    windows: tuple[int, ...] = (2, 4, 8, 16, 32, 64, 128, 256)
-    refinements: int = 2
+    windows: tuple[int, ...] = (4, 16, 64, 256)
+    refinements: int = 1
     max_speed_mps: float = MAX_SPEED_MPS
 
     def __post_init__(self) -> None:
@@ -209,6 +209,7 @@ class _Knots:
     moving: np.ndarray  # (m,) bool, the move from the previous knot is not a hover
     sums: np.ndarray  # (m, 10) moment sums of the moves up to each knot (see _knots)
     heading: np.ndarray  # (m,) rad, the direction of the moves turned so far (unwrapped)
+    path: np.ndarray  # (m,) m, length of the moves (hovers excluded) up to each knot
 
 
 def _knot_flags(t: np.ndarray, interval: float) -> np.ndarray:
@@ -236,7 +237,8 @@ def _knots(index, t, q, cfg: SegmentConfig) -> _Knots:
     # Each move between knots counts in the circle fits as its midpoint weighted by its
     # length: a hover or a climb (many samples in one place) weighs nothing.
     return _Knots(index=np.asarray(index), t=t, q=q, chord=chord, moving=moving,
-                  sums=np.cumsum(mom, axis=0), heading=_heading(q, moving))
+                  sums=np.cumsum(mom, axis=0), heading=_heading(q, moving),
+                  path=np.cumsum(np.where(moving, chord, 0.0)))
 
 
 def _heading(q: np.ndarray, moving: np.ndarray) -> np.ndarray:
@@ -299,53 +301,45 @@ def _scan_rows(kn: _Knots, c0: int, c1: int, k, lo, a, centre, radius, ok, cfg: 
     """Score the candidate circles (``centre`` (r, 2), ``radius`` (r,)) of rows ending at
     knot ``k`` (r,), looking back to knot ``lo`` (r,), on knot columns ``c0..c1``; ``a``
     (r,) starts the window whose sweep sets the orbit's sense. Returns per row: start and
-    end knots, sweep to the end, score, sense, and whether the row holds an orbit."""
-    nr = len(k)
-    cols = np.arange(c0, c1 + 1)
-    ncol = len(cols)
+    end knots, sweep to the end, score, sense, and whether the row holds an orbit.
+
+    Column ``j`` is knot ``c0 + j``; move ``i`` is the one into column ``i + 1``. Sums run
+    from each row's last column backwards (the moves after its knot are zeros), so a row
+    gives the same numbers whatever other rows share the block."""
+    nr, ncol = len(k), c1 - c0 + 1
     kr, lor, ar = (np.asarray(x)[:, None] - c0 for x in (k, lo, a))
     rel = kn.q[None, c0:c1 + 1, :] - centre[:, None, :]
     rx, ry = rel[..., 0], rel[..., 1]
     d = np.sqrt(rx * rx + ry * ry)
     th = np.arctan2(ry, rx)
-    jj = cols[None, :] - c0
-    inside = (jj > lor) & (jj <= kr)  # the move into knot jj belongs to the row
-    moving = inside & kn.moving[None, c0:c1 + 1]
-    dth = np.zeros((nr, ncol))
-    dth[:, 1:] = th[:, 1:] - th[:, :-1]
-    dth = (dth + math.pi) % (2.0 * math.pi) - math.pi
+    i = np.arange(ncol - 1)[None, :]
+    inside = (i >= lor) & (i < kr)  # the move belongs to the row
+    moving = inside & kn.moving[None, c0 + 1:c1 + 1]
+    dth = (th[:, 1:] - th[:, :-1] + math.pi) % (2.0 * math.pi) - math.pi
     dth = np.where(moving, dth, 0.0)
-    dsum = _revcumsum(dth)
-    win = np.take_along_axis(np.concatenate([dsum, np.zeros((nr, 1))], axis=1), ar + 1, axis=1)
-    sense = np.where(win >= 0.0, 1.0, -1.0)
+    turn = np.concatenate([_revcumsum(dth), np.zeros((nr, 1))], axis=1)  # sweep from column j
+    sense = np.where(np.take_along_axis(turn, ar, axis=1) >= 0.0, 1.0, -1.0)
     lo_b, hi_b = cfg.distance_band
     band = (d >= lo_b * radius[:, None]) & (d <= hi_b * radius[:, None])
-    dbar = np.zeros((nr, ncol))
-    dbar[:, 1:] = 0.5 * (d[:, 1:] + d[:, :-1])
+    dbar = 0.5 * (d[:, 1:] + d[:, :-1])
     # a move longer than the distance to the centre passes too near it to sweep round it
-    band_ok = np.ones((nr, ncol), dtype=bool)
-    band_ok[:, 1:] = band[:, 1:] & band[:, :-1] & (kn.chord[None, c0 + 1:c1 + 1] <= dbar[:, 1:])
-    drad = np.zeros((nr, ncol))
-    drad[:, 1:] = np.abs(d[:, 1:] - d[:, :-1])
-    swept = sense * dth
-    earn = np.where(moving, swept * dbar - cfg.radial_weight * drad, 0.0)
-    earn = np.where(inside & ~band_ok, -np.inf, earn)
-    earn = np.where(jj == lor, -np.inf, earn)  # nothing before the look-back
-    total = _revcumsum(earn)
-    # E[:, j]: what the orbit begun at knot j earns up to the row's knot (0 at it)
-    e = np.concatenate([total[:, 1:], np.zeros((nr, 1))], axis=1)
+    band_ok = band[:, 1:] & band[:, :-1] & (kn.chord[None, c0 + 1:c1 + 1] <= dbar)
+    earn = np.where(moving, sense * dth * dbar - cfg.radial_weight * np.abs(d[:, 1:] - d[:, :-1]),
+                    0.0)
+    blocked = (inside & ~band_ok) | (i == lor - 1)  # off the orbit, or before the look-back
+    earn = np.where(blocked, -np.inf, earn)
+    # e[:, j]: what the orbit begun at column j earns up to the row's knot (0 at it)
+    e = np.concatenate([_revcumsum(earn), np.zeros((nr, 1))], axis=1)
+    jj = np.arange(ncol)[None, :]
     e = np.where((jj >= lor) & (jj <= kr), e, -np.inf)
     start = ncol - 1 - np.argmax(e[:, ::-1], axis=1)  # the latest best start
     rows = np.arange(nr)
     best = e[rows, start]
     valid = ok & (start < kr[:, 0]) & np.isfinite(best) & (best > 0.0)
-    sw = np.concatenate([_revcumsum(swept), np.zeros((nr, 1))], axis=1)
-    run = np.concatenate([_revcumsum(np.where(moving, kn.chord[None, c0:c1 + 1], 0.0)),
-                          np.zeros((nr, 1))], axis=1)
     span = (jj >= start[:, None]) & (jj <= kr)
     end = np.argmin(np.where(span, e, np.inf), axis=1)  # earnings peak (earliest)
-    sweep = sw[rows, start + 1] - sw[rows, end + 1]
-    length = run[rows, start + 1]
+    sweep = sense[:, 0] * (turn[rows, start] - turn[rows, end])
+    length = kn.path[np.asarray(k)] - kn.path[c0 + start]
     with np.errstate(invalid="ignore", divide="ignore"):
         score = np.where(valid & (length > 0), best * best / length, -np.inf)
     return start + c0, end + c0, sweep, score, sense[:, 0], valid
@@ -368,18 +362,24 @@ def _evaluate(kn: _Knots, rows: np.ndarray, cfg: SegmentConfig) -> dict[str, np.
             continue
         k, lo, sel = k[usable], lo[usable], b0 + np.flatnonzero(usable)
         c0, c1 = int(lo.min()), int(k.max())
-        # candidates: circles fitted to trailing windows
+        # candidates: circles fitted to trailing windows (those longer than the look-back
+        # are one and the same, and scanned once)
         a = np.maximum(lo[:, None], k[:, None] - windows[None, :])  # (r, w)
-        kk = np.broadcast_to(k[:, None], a.shape).reshape(-1)
-        ll = np.broadcast_to(lo[:, None], a.shape).reshape(-1)
-        aa = a.reshape(-1)
+        reached = a == lo[:, None]
+        keep = np.ones(a.shape, dtype=bool)
+        keep[:, 1:] = ~reached[:, :-1]
+        row, col = np.nonzero(keep)
+        kk, ll, aa = k[row], lo[row], a[row, col]
         centre, radius, ok = _kasa(kn.sums[kk] - kn.sums[aa])
         s, e, sw, score, sense, valid = _scan(kn, c0, c1, kk, ll, aa, centre, radius, ok, cfg)
-        score = np.where(valid & (sw >= cfg.min_sweep_rad), score, -np.inf).reshape(a.shape)
-        pick = np.argmax(score, axis=1)
-        flat = np.arange(len(k)) * a.shape[1] + pick
+        grid = np.full(a.shape, -np.inf)
+        grid[row, col] = np.where(valid & (sw >= cfg.min_sweep_rad), score, -np.inf)
+        where = np.full(a.shape, -1)
+        where[row, col] = np.arange(len(row))
+        pick = np.argmax(grid, axis=1)
+        flat = where[np.arange(len(k)), pick]
         best = {"start": s[flat], "end": e[flat], "sweep": sw[flat],
-                "score": score[np.arange(len(k)), pick], "centre": centre[flat],
+                "score": grid[np.arange(len(k)), pick], "centre": centre[flat],
                 "radius": radius[flat], "sense": sense[flat]}
         for _ in range(cfg.refinements):
             live = np.isfinite(best["score"])
@@ -731,13 +731,24 @@ class LazyOrbitTrack:
         """(m,) stream indices of the knots (where the estimate is revised)."""
         return self._kn.index
 
+    def hint(self, indices) -> None:
+        """Stream indices likely to be asked for (sorted): knots are evaluated with the next
+        of these, rather than with the knots that follow."""
+        j = np.searchsorted(self._kn.index, np.asarray(indices, dtype=np.int64), side="right") - 1
+        self._hinted = np.unique(j[j >= 0])
+
     def at(self, i: int) -> OrbitEstimate:
         """The estimate after stream index ``i``."""
         j = int(np.searchsorted(self._kn.index, i, side="right")) - 1
         if j < 0:
             return NO_ORBIT
         if not self._done[j]:
-            rows = np.arange(j, min(j + _BLOCK_ROWS, len(self._done)))
+            hinted = getattr(self, "_hinted", None)
+            if hinted is None:
+                rows = np.arange(j, min(j + _BLOCK_ROWS, len(self._done)))
+            else:  # the next hinted knots, and the next few (a reader walking knot by knot)
+                rows = np.union1d(np.arange(j, min(j + 4, len(self._done))),
+                                  hinted[hinted > j])[:_BLOCK_ROWS]
             rows = rows[~self._done[rows]]
             ev = _evaluate(self._kn, rows, self.config)
             for name, value in ev.items():
