@@ -416,6 +416,7 @@ def test_no_decision_before_the_pilot_has_turned_round_one_centre(flights, class
                 if r is not None:
                     assert rec.orbit.turned_round_rad >= cfg.min_orbit_turn_rad
                     assert rec.classified_from == rec.orbit.start  # the orbit, not the approach
+                    assert rec.classified_from_index == rec.classified_from  # no idle, no drops
                     alone = classifier.predict_proba([v[rec.classified_from:r.index + 1]])[0]
                     np.testing.assert_allclose(r.probabilities, alone, atol=1e-9)
                     decided.append(r.index)
@@ -454,6 +455,19 @@ def test_a_whole_motion_is_classified_from_the_orbit(flights, classifier):
         assert abs(t[start] - t[k]) <= 1.0
         np.testing.assert_allclose(classify_whole(v, classifier, t=t),
                                    classify_whole(v[start:], classifier, t=t[start:]), atol=1e-9)
+
+
+def test_the_classified_part_in_stream_indices(flights, classifier):
+    t, v, k = _after(flights[0], "straight")
+    hover = 40
+    t = np.concatenate([t[0] - (t[1] - t[0]) * np.arange(hover, 0, -1), t])
+    v = np.vstack([np.zeros((hover, 3)), v])  # idle sticks first: not part of the motion
+    rec = Recogniser(classifier)
+    assert rec.classified_from_index is None
+    for ti, vi in zip(t, v, strict=True):
+        rec.step(ti, vi)
+    assert rec.classified_from_index == rec.classified_from + hover
+    assert abs(t[rec.classified_from_index] - t[k + hover]) <= 1.0
 
 
 def test_recogniser_config_checks_the_orbit_settings():

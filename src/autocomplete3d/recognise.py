@@ -254,6 +254,13 @@ class Recogniser:
             return np.empty(0), np.empty((0, 3))
         return np.asarray(self._t), np.asarray(self._v)
 
+    @property
+    def classified_from_index(self) -> int | None:
+        """Stream index of the first sample of what is classified (where the orbit begins,
+        with ``classify_from="orbit"``): where a fit of the pilot's orbit should begin too.
+        ``None`` before the motion has begun."""
+        return self._index[self.classified_from] if self._index else None
+
     def _accept(self, t, v) -> tuple[float, np.ndarray] | None:
         try:  # a (1, 3) row is a sample too
             v = np.asarray(v, dtype=float).reshape(-1)
