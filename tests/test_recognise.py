@@ -404,8 +404,10 @@ def _after(f, kind: str):
     return t, np.vstack([extra, f.command_world]), k
 
 
-def test_no_decision_before_the_pilot_has_turned_round_one_centre(flights, classifier):
-    cfg = RecogniserConfig(threshold=1.0)  # never commits: every decision is seen
+@pytest.mark.parametrize("classify_from", ["orbit", "orbit_or_lead_in"])
+def test_no_decision_before_the_pilot_has_turned_round_one_centre(flights, classifier,
+                                                                  classify_from):
+    cfg = RecogniserConfig(threshold=1.0, classify_from=classify_from)  # sees every decision
     for f in flights[:3]:
         for kind in ("climb", "straight", "centre"):
             t, v, k = _after(f, kind)
@@ -415,25 +417,30 @@ def test_no_decision_before_the_pilot_has_turned_round_one_centre(flights, class
                 r = rec.step(ti, vi)
                 if r is not None:
                     assert rec.orbit.turned_round_rad >= cfg.min_orbit_turn_rad
-                    assert rec.classified_from == rec.orbit.start  # the orbit, not the approach
+                    # the orbit, not the approach (or later, after a straight lead-in)
+                    if classify_from == "orbit":
+                        assert rec.classified_from == rec.orbit.start
+                    else:
+                        assert rec.classified_from >= rec.orbit.start
                     assert rec.classified_from_index == rec.classified_from  # no idle, no drops
                     alone = classifier.predict_proba([v[rec.classified_from:r.index + 1]])[0]
                     np.testing.assert_allclose(r.probabilities, alone, atol=1e-9)
                     decided.append(r.index)
             assert decided, f"{kind}: no decision on a whole orbit"
             # without the rule the first decision comes no later
-            free = recognise(t, v, classifier, RecogniserConfig(threshold=1.0, min_orbit_turn_rad=0.0))
+            free = recognise(t, v, classifier, RecogniserConfig(
+                threshold=1.0, classify_from=classify_from, min_orbit_turn_rad=0.0))
             assert free.recognitions and free.recognitions[0].index <= decided[0]
 
 
 @pytest.mark.parametrize(
     "config",
     [RecogniserConfig(threshold=0.999), RecogniserConfig(),
-     RecogniserConfig(threshold=0.999, classify_from="orbit_or_lead_in"),
+     RecogniserConfig(threshold=0.999, classify_from="orbit"),
      RecogniserConfig(threshold=0.999, decision_interval_s=0.0),
      RecogniserConfig(threshold=0.999, min_orbit_turn_rad=math.radians(200.0)),
      RecogniserConfig(threshold=0.999, min_orbit_turn_rad=0.0)],
-    ids=["never-commits", "default", "orbit-or-lead-in", "change-points-only", "late-gate",
+    ids=["never-commits", "default", "orbit-only", "change-points-only", "late-gate",
          "no-gate"],
 )
 def test_recognise_many_equals_streaming_after_approaches(flights, classifier, config):

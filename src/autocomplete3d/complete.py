@@ -183,10 +183,19 @@ def complete_motion(
     return replace(c, orbit_from=orbit_from)
 
 
+#: The part of a partial motion before the orbit's start is fitted as well if it swept this
+#: far round the orbit's centre, or is an orbit of this much turn round a centre of its own
+#: (rad; segment.OrbitEstimate.turned_round_rad): a pilot weaving in and out of the orbit,
+#: not a flight to it (a transit, even a curved one, turns less).
+MAX_APPROACH_TURN_RAD = math.radians(120.0)
+
+
 def orbit_start(t, positions, segment: SegmentConfig | None = None) -> int:
     """Where the orbit of a partial motion (``t`` (n,) s, ``positions`` (n, 3) m) begins: the
     sample :func:`~autocomplete3d.segment.orbit_span_from_positions` finds once the pilot is
-    orbiting, as long as enough samples are left to fit; 0 otherwise (and for input the fit
+    orbiting, unless what comes before it turned round the orbit's centre or a centre of
+    its own by :data:`MAX_APPROACH_TURN_RAD` (losing part of the orbit costs a fit more
+    than a little approach does) or too few samples would be left; 0 otherwise (and for input the fit
     refuses, so that it names the problem)."""
     try:
         est = orbit_span_from_positions(t, positions, segment)
@@ -195,7 +204,28 @@ def orbit_start(t, positions, segment: SegmentConfig | None = None) -> int:
     n = len(np.asarray(t))
     if not est.orbiting or est.start is None or n - est.start < MIN_POINTS:
         return 0
+    x = np.asarray(positions, dtype=float)[:est.start + 1]
+    if _swept_before(x[:, :2], est) > MAX_APPROACH_TURN_RAD:
+        return 0  # it circled the orbit's centre
+    before = orbit_span_from_positions(np.asarray(t)[:est.start + 1], x, segment)
+    if before.turned_round_rad >= MAX_APPROACH_TURN_RAD:
+        return 0  # it circled a centre of its own
     return int(est.start)
+
+
+def _swept_before(xy: np.ndarray, est) -> float:
+    """How far (rad) the path ``xy`` (k, 2) ending at the orbit's start swept round its centre
+    in its sense, back from the start at most (points nearer the centre than half the radius,
+    where the angle means little, are left out)."""
+    rel = xy - est.centre_m
+    d = np.hypot(rel[:, 0], rel[:, 1])
+    keep = np.isfinite(d) & (d >= 0.5 * est.radius_m)
+    if np.count_nonzero(keep) < 2:
+        return 0.0
+    ang = np.arctan2(rel[keep, 1], rel[keep, 0])
+    step = (np.diff(ang) + math.pi) % (2.0 * math.pi) - math.pi
+    back = est.direction * np.cumsum(step[::-1])  # swept from each point to the start
+    return float(max(back.max(), 0.0))
 
 
 def completion_error(completion: np.ndarray, intended: np.ndarray, radius_m: float) -> float:

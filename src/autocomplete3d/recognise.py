@@ -14,8 +14,9 @@ to the object is not classified either: the classified part begins where the orb
 a climb, a straight or curved transit, the leg out from the object's foot are left out), and
 no decision is taken before the pilot has turned ``min_orbit_turn_rad`` round that centre
 (the classifier learnt orbits flown from their first sample, and takes an approach into a
-circle for a shrinking cone or a box's corner). The older rule that cuts a straight lead-in
-once the heading has turned (:func:`lead_in_cut`) is kept as ``classify_from="lead_in"``.
+circle for a shrinking cone or a box's corner). A straight lead-in is also cut once the
+heading has turned (:func:`lead_in_cut`; the later of the two starts is kept), which alone
+is ``classify_from="lead_in"``.
 A bad sample (wrong shape, NaN/inf, absurd speed, time not increasing) never raises: it is
 dropped and counted in ``dropped``. Indices are those of the caller's stream (every sample
 given to :meth:`Recogniser.step` counts, dropped ones included), so they index rows of a log.
@@ -98,7 +99,9 @@ class RecogniserConfig:
         Where the classified part of a motion begins (turn-angle detector only; with
         Algorithm 1 every sample of the motion is classified): ``"orbit"`` where the orbit
         begins (:mod:`autocomplete3d.segment`), ``"lead_in"`` after a straight lead-in
-        (:func:`lead_in_cut`), ``"orbit_or_lead_in"`` the later of the two.
+        (:func:`lead_in_cut`), ``"orbit_or_lead_in"`` (default) the later of the two: a
+        transit that meets the orbit at a tangent looks like a box's side to the
+        segmentation, and the heading rule cuts it (benchmarks/bench_approaches.py).
     min_orbit_turn_rad : float
         With ``classify_from`` ``"orbit"`` or ``"orbit_or_lead_in"``: no decision before the
         pilot has turned this far round the orbit's centre (:data:`MIN_ORBIT_TURN_RAD`);
@@ -119,7 +122,7 @@ class RecogniserConfig:
     decision_interval_s: float = 1.0
     max_speed_mps: float = MAX_SPEED_MPS
     idle_speed_mps: float = IDLE_SPEED_MPS
-    classify_from: str = "orbit"
+    classify_from: str = "orbit_or_lead_in"
     min_orbit_turn_rad: float = MIN_ORBIT_TURN_RAD
     segment: SegmentConfig = field(default_factory=SegmentConfig)
     lead_in_turn_rad: float = LEAD_IN_TURN_RAD

@@ -156,8 +156,8 @@ class OrbitEstimate:
         corner round a box; a sharp corner between two straight legs sweeps about twice as
         far round a centre just inside it as it turns.
     centre_m : np.ndarray or None
-        (2,) horizontal centre, m, in the frame of the path: a position log's own frame; a
-        velocity log's path integrated from 0 at its first usable sample.
+        (2,) horizontal centre, m: in a position log's own frame; for a velocity log, in the
+        frame of its path integrated from 0 at its first usable sample.
     radius_m : float
         Fitted radius, m (nan without orbit).
     direction : int
@@ -210,6 +210,7 @@ class _Knots:
     sums: np.ndarray  # (m, 10) moment sums of the moves up to each knot (see _knots)
     heading: np.ndarray  # (m,) rad, the direction of the moves turned so far (unwrapped)
     path: np.ndarray  # (m,) m, length of the moves (hovers excluded) up to each knot
+    origin: np.ndarray  # (2,) m, where q is measured from (the path's first sample)
 
 
 def _knot_flags(t: np.ndarray, interval: float) -> np.ndarray:
@@ -221,9 +222,9 @@ def _knot_flags(t: np.ndarray, interval: float) -> np.ndarray:
     return np.concatenate([[True], g[1:] > g[:-1]])
 
 
-def _knots(index, t, q, cfg: SegmentConfig) -> _Knots:
+def _knots(index, t, q, cfg: SegmentConfig, origin) -> _Knots:
     """The knots at stream ``index`` (m,), times ``t`` (m,) s, horizontal positions ``q``
-    (m, 2) m, with what :func:`_evaluate` reads of them."""
+    (m, 2) m from ``origin`` (2,) m, with what :func:`_evaluate` reads of them."""
     chord = np.zeros(len(q))
     moving = np.zeros(len(q), dtype=bool)
     mom = np.zeros((len(q), _N_MOMENTS))
@@ -238,7 +239,8 @@ def _knots(index, t, q, cfg: SegmentConfig) -> _Knots:
     # length: a hover or a climb (many samples in one place) weighs nothing.
     return _Knots(index=np.asarray(index), t=t, q=q, chord=chord, moving=moving,
                   sums=np.cumsum(mom, axis=0), heading=_heading(q, moving),
-                  path=np.cumsum(np.where(moving, chord, 0.0)))
+                  path=np.cumsum(np.where(moving, chord, 0.0)),
+                  origin=np.asarray(origin, dtype=float))
 
 
 def _heading(q: np.ndarray, moving: np.ndarray) -> np.ndarray:
@@ -257,8 +259,9 @@ def _heading(q: np.ndarray, moving: np.ndarray) -> np.ndarray:
 def _knots_of(index, t, p, cfg: SegmentConfig) -> _Knots:
     """Knots of usable samples at stream ``index`` (n,), times ``t`` (n,), path ``p`` (n, 3)."""
     at = np.flatnonzero(_knot_flags(t, cfg.knot_interval_s))
-    q = p[at, :2] - p[:1, :2] if len(p) else np.zeros((0, 2))
-    return _knots(np.asarray(index)[at], t[at], q, cfg)
+    origin = p[0, :2] if len(p) else np.zeros(2)
+    q = p[at, :2] - origin if len(p) else np.zeros((0, 2))
+    return _knots(np.asarray(index)[at], t[at], q, cfg, origin)
 
 
 # ---------------------------------------------------------------- the evaluation
@@ -400,7 +403,7 @@ def _evaluate(kn: _Knots, rows: np.ndarray, cfg: SegmentConfig) -> dict[str, np.
         out["start"][sel] = np.where(found, best["start"], -1)
         out["end"][sel] = np.where(found, best["end"], -1)
         out["sweep"][sel] = np.where(found, best["sweep"], 0.0)
-        out["centre"][sel] = np.where(found[:, None], best["centre"], np.nan)
+        out["centre"][sel] = np.where(found[:, None], best["centre"] + kn.origin, np.nan)
         out["radius"][sel] = np.where(found, best["radius"], np.nan)
         out["sense"][sel] = np.where(found, best["sense"], 0.0)
     return out
@@ -533,7 +536,8 @@ class OrbitSegmenter:
             self.best = self.estimate
 
     def _knots(self) -> _Knots:
-        return _knots(np.asarray(self._index), np.asarray(self._t), np.asarray(self._q), self.config)
+        return _knots(np.asarray(self._index), np.asarray(self._t), np.asarray(self._q),
+                      self.config, self._origin)
 
 
 # ---------------------------------------------------------------- arrays
