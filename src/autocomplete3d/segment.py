@@ -13,8 +13,9 @@ straight or curved transit, the leg out from the object's foot. Orbiting is what
 those do: the horizontal path sweeps a growing angle round one centre, moving across the
 line to it rather than along it. The path is looked at every ``knot_interval_s`` (the
 knots); at each knot, circles are fitted to trailing windows of the path (the algebraic
-Kasa fit, from running sums of the positions' moments, so any window costs the same), and
-each candidate centre is scored on the knots before the current one:
+Kasa fit, from running sums of the moves' moments, each move between knots weighted by its
+length, so any window costs the same and a hover weighs nothing), and each candidate
+centre is scored on the knots before the current one:
 
 * every move between knots earns the metres it travelled across the radius in the sense of
   the orbit, minus ``radial_weight`` times the metres it travelled along it (a hover or a
@@ -26,6 +27,12 @@ each candidate centre is scored on the knots before the current one:
   left out); the candidate whose orbit earns most for the metres flown in it
   (``earnings**2 / path length``) is kept, and refined by refitting the circle to its own
   orbit.
+
+Whether the pilot is orbiting is judged on both the sweep and the turn of the direction of
+travel (:attr:`OrbitEstimate.turned_round_rad`): a sharp corner sweeps about twice as far
+round a centre just inside it as it turns. :attr:`OrbitSegmenter.span` and
+:func:`orbit_span` give the orbit of a whole log: the current estimate while orbiting, else
+the one that had turned furthest (an orbit followed by a departure or a landing).
 
 Boxes are orbits too: round a rounded rectangle the distance to the centre changes with
 the corners, the motion stays mostly across the radius, and the distance band is wide.
@@ -726,6 +733,7 @@ class LazyOrbitTrack:
                              self.config)
         m = len(self._kn.t)
         self._done = np.zeros(m, dtype=bool)
+        self._hinted: np.ndarray | None = None
         self._ev = {"start": np.full(m, -1), "end": np.full(m, -1), "sweep": np.zeros(m),
                     "centre": np.full((m, 2), np.nan), "radius": np.full(m, np.nan),
                     "sense": np.zeros(m)}
@@ -747,7 +755,7 @@ class LazyOrbitTrack:
         if j < 0:
             return NO_ORBIT
         if not self._done[j]:
-            hinted = getattr(self, "_hinted", None)
+            hinted = self._hinted
             if hinted is None:
                 rows = np.arange(j, min(j + _BLOCK_ROWS, len(self._done)))
             else:  # the next hinted knots, and the next few (a reader walking knot by knot)
