@@ -321,3 +321,21 @@ def test_complete_on_an_orbit_alone_fits_every_sample():
     for bad in (-1, len(t), 2.5, True):
         with pytest.raises(ValueError, match="orbit_from"):
             complete_motion(t, x, "cylinder", orbit_from=bad)
+
+
+def test_the_complete_command_says_where_the_orbit_begins(tmp_path, capsys):
+    """``complete --json`` on a log with a climb and a transit: ``orbit_from`` is the sample
+    where the orbit begins, the fit is the orbit's, every other field as without it."""
+    from autocomplete3d.cli import main
+
+    _, t, x = _orbit(shape=Shape.CYLINDER, climb=0.4)
+    tt, xx, k = _with_approach_positions(t, x, np.array([2.0, -1.0]))
+    path = tmp_path / "approach.csv"
+    np.savetxt(path, np.column_stack([tt, xx]), delimiter=",", header="t,x,y,z", comments="")
+    assert main(["complete", "--json", "--shape", "cylinder", str(path)]) == 0
+    line = json.loads(capsys.readouterr().out)
+    assert abs(tt[line["orbit_from"]] - tt[k]) <= 1.0
+    assert list(line)[-1] == "orbit_from"
+    assert {"file", "shape", "params", "rotation", "translation", "rmse", "reliable",
+            "completion"} <= set(line)
+    assert line["params"]["radius_m"] == pytest.approx(4.0, rel=0.05)

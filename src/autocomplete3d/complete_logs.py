@@ -166,6 +166,7 @@ def _complete(path, shape, revolutions, axis, topic=None) -> dict:
         "reliable": reliable,
         "completion": [[round(float(v), 4) for v in row] for row in c.positions],
         "reason": reason,
+        "orbit_from": int(c.orbit_from),
     }
 
 
