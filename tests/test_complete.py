@@ -134,8 +134,8 @@ def test_cli_complete_json_and_errors(tmp_path, capsys):
     assert [o["file"] for o in out] == files
     ok = out[0]
     assert set(ok) == {"file", "shape", "params", "rotation", "translation", "rmse", "reliable",
-                       "completion"}
-    assert ok["shape"] == "cylinder" and ok["reliable"] is True
+                       "completion", "orbit_from"}
+    assert ok["shape"] == "cylinder" and ok["reliable"] is True and ok["orbit_from"] == 0
     assert ok["params"]["radius_m"] == pytest.approx(4.0, abs=0.05)
     assert np.array(ok["rotation"]).shape == (3, 3) and len(ok["translation"]) == 3
     comp = np.array(ok["completion"])
