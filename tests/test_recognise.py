@@ -22,7 +22,7 @@ from autocomplete3d.recognise import (
     recognise_many,
     velocities_from_positions,
 )
-from autocomplete3d.types import SHAPES
+from autocomplete3d.types import SHAPES, Shape
 
 
 @pytest.fixture(scope="module")
@@ -439,9 +439,11 @@ def test_no_decision_before_the_pilot_has_turned_round_one_centre(flights, class
      RecogniserConfig(threshold=0.999, classify_from="orbit"),
      RecogniserConfig(threshold=0.999, decision_interval_s=0.0),
      RecogniserConfig(threshold=0.999, min_orbit_turn_rad=math.radians(200.0)),
-     RecogniserConfig(threshold=0.999, min_orbit_turn_rad=0.0)],
+     RecogniserConfig(threshold=0.999, min_orbit_turn_rad=0.0),
+     RecogniserConfig(threshold=0.999, orbit_settle_s=0.0),
+     RecogniserConfig(threshold=0.999, orbit_settle_s=4.0)],
     ids=["never-commits", "default", "orbit-only", "change-points-only", "late-gate",
-         "no-gate"],
+         "no-gate", "no-settle", "long-settle"],
 )
 def test_recognise_many_equals_streaming_after_approaches(flights, classifier, config):
     streams = [_after(f, kind)[:2] for f in flights[:4] for kind in ("climb", "straight", "centre")]
@@ -477,7 +479,55 @@ def test_the_classified_part_in_stream_indices(flights, classifier):
     assert abs(t[rec.classified_from_index] - t[k + hover]) <= 1.0
 
 
+def test_no_decision_while_the_orbit_start_is_being_revised(flights, classifier):
+    """Every decision comes when the orbit's start estimate has held for orbit_settle_s:
+    the estimates of that window, streamed, all lie within ORBIT_START_TOL_S of the current
+    one; without the rule the first decision comes no later."""
+    from autocomplete3d.recognise import ORBIT_START_TOL_S
+
+    cfg = RecogniserConfig(threshold=1.0)  # sees every decision
+    held_back = 0
+    for f in flights[:4]:
+        for kind in ("climb", "straight", "centre"):
+            t, v, _ = _after(f, kind)
+            rec = Recogniser(classifier, cfg)
+            starts: list[tuple[float, int | None]] = []
+            first = None
+            for ti, vi in zip(t, v, strict=True):
+                r = rec.step(ti, vi)
+                starts.append((float(ti), rec.orbit.start))
+                if r is not None:
+                    first = r.index if first is None else first
+                    tt = rec.samples[0]
+                    window = [st for tj, st in starts if tj >= ti - cfg.orbit_settle_s]
+                    assert all(st is not None and abs(tt[st] - tt[rec.orbit.start])
+                               <= ORBIT_START_TOL_S for st in window)
+            free = recognise(t, v, classifier, RecogniserConfig(threshold=1.0,
+                                                                orbit_settle_s=0.0))
+            assert first is not None and free.recognitions[0].index <= first
+
+
+def test_a_circle_flown_after_a_take_off_at_its_centre_is_not_called_a_box(classifier):
+    """As a PX4 offboard mission flies it (10 Hz log): climb 2.5 m at the circle's centre,
+    fly 3 m straight out, then circle at 0.3 rad/s: the streaming recogniser (and its batch
+    form, the same) calls it a cylinder or abstains, never a box."""
+    dt, omega, r = 0.1, 0.3, 3.0
+    climb = np.tile([0.0, 0.0, 0.8], (int(2.5 / 0.8 / dt), 1))
+    out = np.tile([1.0, 0.0, 0.0], (int(3.0 / dt), 1))
+    a = -omega * dt * np.arange(int(math.radians(350) / omega / dt))  # clockwise
+    circle = np.column_stack([r * omega * np.sin(a), -r * omega * np.cos(a), 0 * a])
+    v = np.vstack([climb, out, circle])
+    v = v + np.random.default_rng(0).normal(scale=0.02, size=v.shape)
+    t = dt * np.arange(len(v))
+    for cfg in (RecogniserConfig(), RecogniserConfig(threshold=0.999)):
+        res = recognise(t, v, classifier, cfg)
+        assert res.label in (None, Shape.CYLINDER), res.label
+        _same(res, recognise_many([(t, v)], classifier, cfg)[0])
+
+
 def test_recogniser_config_checks_the_orbit_settings():
+    with pytest.raises(ValueError, match="orbit_settle_s"):
+        RecogniserConfig(orbit_settle_s=-1.0)
     with pytest.raises(ValueError, match="classify_from"):
         RecogniserConfig(classify_from="somewhere")
     with pytest.raises(ValueError, match="min_orbit_turn_rad"):

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import bisect
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -55,6 +56,13 @@ LEAD_IN_KEEP_S = 1.5
 #: rarely held back: the recogniser's first decision comes at its 2nd change point, about
 #: half a turn in.
 MIN_ORBIT_TURN_RAD = math.radians(120.0)
+#: No decision while the orbit's start has moved in the last ORBIT_SETTLE_S (s) by more than
+#: ORBIT_START_TOL_S (s of flight): the segmentation is revising where the orbit is. After a
+#: take-off at the object's centre, the leg out and the first arc fit a smaller circle off
+#: the centre, with 120 deg turned round it, until the orbit itself takes over (a public PX4
+#: SITL circle flown from its centre: the two estimates alternate for about 2 s).
+ORBIT_SETTLE_S = 1.5
+ORBIT_START_TOL_S = 1.0
 #: Where the classified part of a motion begins (RecogniserConfig.classify_from).
 CLASSIFY_FROM = ("orbit", "orbit_or_lead_in", "lead_in")
 #: The most of a whole motion's sweep round its centre (rad) the network classifies: it learnt
@@ -106,6 +114,10 @@ class RecogniserConfig:
         With ``classify_from`` ``"orbit"`` or ``"orbit_or_lead_in"``: no decision before the
         pilot has turned this far round the orbit's centre (:data:`MIN_ORBIT_TURN_RAD`);
         0 disables the rule.
+    orbit_settle_s : float
+        With the same settings: no decision while the orbit's start estimate has moved by
+        more than :data:`ORBIT_START_TOL_S` within the last ``orbit_settle_s`` s
+        (:data:`ORBIT_SETTLE_S`); 0 disables the rule.
     segment : SegmentConfig
         Settings of the orbit's segmentation.
     lead_in_turn_rad, lead_in_keep_s : float
@@ -124,6 +136,7 @@ class RecogniserConfig:
     idle_speed_mps: float = IDLE_SPEED_MPS
     classify_from: str = "orbit_or_lead_in"
     min_orbit_turn_rad: float = MIN_ORBIT_TURN_RAD
+    orbit_settle_s: float = ORBIT_SETTLE_S
     segment: SegmentConfig = field(default_factory=SegmentConfig)
     lead_in_turn_rad: float = LEAD_IN_TURN_RAD
     lead_in_keep_s: float = LEAD_IN_KEEP_S
@@ -135,6 +148,8 @@ class RecogniserConfig:
             )
         if not (math.isfinite(self.min_orbit_turn_rad) and 0 <= self.min_orbit_turn_rad <= 4 * math.pi):
             raise ValueError(f"min_orbit_turn_rad must be in [0, 4 pi]; got {self.min_orbit_turn_rad}")
+        if not (math.isfinite(self.orbit_settle_s) and 0 <= self.orbit_settle_s <= 60):
+            raise ValueError(f"orbit_settle_s must be in [0, 60] s; got {self.orbit_settle_s}")
         if not isinstance(self.segment, SegmentConfig):
             raise ValueError(f"segment must be a SegmentConfig; got {self.segment!r}")
         if self.detector not in DETECTORS:
@@ -249,6 +264,7 @@ class Recogniser:
                            if self.config.segments_orbit else None)
         #: where the orbit is (segment.OrbitEstimate; positions in :attr:`samples`)
         self.orbit = NO_ORBIT
+        self._starts: deque[tuple[float, int | None]] = deque()  # (t, orbit start) of late
 
     @property
     def samples(self) -> tuple[np.ndarray, np.ndarray]:
@@ -292,6 +308,9 @@ class Recogniser:
         if self._segmenter is not None:
             self.orbit = self._segmenter.step(t, vv)
             self.classified_from = max(self._lead_from, self.orbit.start or 0)
+            self._starts.append((t, self.orbit.start))
+            while self._starts[0][0] < t - self.config.orbit_settle_s:
+                self._starts.popleft()
         if cp is not None:
             # The detector sees only accepted samples: map its index back to the stream.
             cp = ChangePoint(index=self._index[cp.index], t=cp.t, velocity=cp.velocity)
@@ -300,6 +319,9 @@ class Recogniser:
             return None
         if self._segmenter is not None and not _turned_enough(self.orbit, self.config):
             return None  # not yet round one centre: what there is may be the approach
+        if self._segmenter is not None and not _orbit_settled(
+                [st for _, st in self._starts], self.orbit.start, self._t, self.config):
+            return None  # where the orbit begins is still being revised
         due = cp is not None or (
             self.config.decision_interval_s > 0
             and t - self._last_decision_t >= self.config.decision_interval_s
@@ -407,6 +429,18 @@ def _turned_enough(orbit, config: RecogniserConfig) -> bool:
     """Whether the pilot has turned ``config.min_orbit_turn_rad`` round the orbit's centre:
     one comparison for streaming and arrays."""
     return config.min_orbit_turn_rad <= 0 or orbit.turned_round_rad >= config.min_orbit_turn_rad
+
+
+def _orbit_settled(starts, current: int | None, t, config: RecogniserConfig) -> bool:
+    """Whether every orbit start in ``starts`` (the estimates of the last
+    ``config.orbit_settle_s`` s, positions in ``t``) is within :data:`ORBIT_START_TOL_S` of
+    ``current``'s: one test for streaming and arrays."""
+    if config.orbit_settle_s <= 0:
+        return True
+    if current is None:
+        return False
+    tc = t[current]
+    return all(s is not None and abs(t[s] - tc) <= ORBIT_START_TOL_S for s in starts)
 
 
 def lead_in_cut(t, track, config: RecogniserConfig) -> tuple[int, int] | None:
@@ -523,6 +557,13 @@ def _gated_decisions(t, change_points, config: RecogniserConfig, track, lead_in)
             nxt = bisect.bisect_right(knots, j)
             cursor = knots[nxt] if nxt < len(knots) else n  # the gate holds until then
             continue
+        if config.orbit_settle_s > 0:
+            # the estimates of the window: at its first sample and at every knot after it
+            i0 = bisect.bisect_left(t, t[j] - config.orbit_settle_s)
+            seen = [i0, *knots[bisect.bisect_right(knots, i0):bisect.bisect_right(knots, j)]]
+            if not _orbit_settled([track.at(i).start for i in seen], orbit.start, t, config):
+                cursor = j + 1  # settles with time, not only at a knot
+                continue
         lead = lead_in[0] if lead_in is not None and j >= lead_in[1] else 0
         yield j, max(lead, orbit.start or 0)
         due_from = _interval_due(t, j, interval) if interval > 0 else n
