@@ -468,6 +468,12 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
                                                          rule="must be in (1/3, 1]"), default=0.8,
                    help="confidence at which a suggestion is offered (the simulated pilot "
                         "rejects a wrong one)")
+    p.add_argument("--approach-share", type=_number(float, at_least=0, at_most=1,
+                                                    rule="must be a share in [0, 1]"),
+                   default=0.0, metavar="F",
+                   help="share of the trials whose flights take off, hover or fly to the "
+                        "object first (both conditions the same approach; default 0: every "
+                        "flight starts on the orbit)")
     p.add_argument("--independent-noise", action="store_true",
                    help="give each condition of a trial its own flight seed (default: the "
                         "same seed, so the conditions differ only by the assistant)")
@@ -536,6 +542,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
                          round_offers=not args.no_round_offers,
                          offer_unreliable=args.offer_unreliable,
                          scene_axis=not args.no_scene_axis,
+                         approach_share=args.approach_share,
                          **({"scene_centre_m": None} if args.no_scene_centre else
                             {} if args.scene_centre is None else
                             {"scene_centre_m": args.scene_centre}))
@@ -550,6 +557,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
                            *(["--pilot-style", args.pilot_style]
                              if args.pilot_style != "steady" else []),
                            *(["--threshold", args.threshold] if args.threshold != 0.8 else []),
+                           *(["--approach-share", f"{args.approach_share:g}"]
+                             if args.approach_share > 0 else []),
                            *(["--independent-noise"] if args.independent_noise else []),
                            *(["--no-round-offers"] if args.no_round_offers else []),
                            *(["--offer-unreliable"] if args.offer_unreliable else []),
@@ -563,6 +572,12 @@ def _cmd_study(args: argparse.Namespace) -> int:
         print(f"{metric:<15} manual {m['manual_mean']:8.2f}  assisted {m['assisted_mean']:8.2f}  "
               f"reduction {100 * red if red is not None else float('nan'):5.1f} %  "
               f"p {m['p_value'] if m['p_value'] is not None else float('nan'):.2g}")
+    if "approach" in s:
+        o = s["approach"]["orbit_metrics"]
+        print("orbit part only: " + ", ".join(
+            f"{metric} {100 * o[metric]['reduction']:.1f} %" if o[metric]["reduction"]
+            is not None else f"{metric} -" for metric in ("time_s", "distance_m",
+                                                          "smoothness_rad")))
     print(f"collisions manual {s['collisions']['manual']} assisted "
           f"{s['collisions']['assisted']}; suggestion accuracy {s['suggestion_accuracy']}; "
           f"report in {args.out}/report.md")

@@ -13,6 +13,10 @@ lose the link for a while (input dropout: no samples reach the assistant).
 The flight ends ``hover_after_s`` after the pilot's task is covered and the assistant is back
 in MANUAL (or on a collision, or at ``max_time_s``).
 
+With an ``approach`` (:class:`~autocomplete3d.sim.operators.approach.Approach`) the flight
+starts where it does (on the ground, or metres away) and the pilot flies to the orbit first
+(:class:`ApproachingPilot`); the assistant is on from the first sample, as a person's would be.
+
 :func:`fly_assisted_sequence` flies several tasks one after the other in one scene (a cylinder
 then a cone round a "tree", the thesis's consecutive motions, §5.2): when a task is covered
 and the assistant is back in MANUAL, the same pilot starts the next one from wherever the
@@ -24,7 +28,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -40,7 +44,13 @@ from autocomplete3d.loop import ControlLoop, Tick
 from autocomplete3d.metrics import FlightMetrics, flight_metrics
 from autocomplete3d.sim.orbits import OrbitTask
 from autocomplete3d.sim.pilots import PilotParams, SimulatedPilot
-from autocomplete3d.sim.runner import ClearanceScene, seeds_for, start_state_for
+from autocomplete3d.sim.runner import (
+    ClearanceScene,
+    approach_start_state,
+    orbit_start_index,
+    seeds_for,
+    start_state_for,
+)
 from autocomplete3d.sim.vehicle import (
     TUM_SIMULATOR,
     Command,
@@ -51,8 +61,11 @@ from autocomplete3d.sim.vehicle import (
 )
 from autocomplete3d.sim.world import Scene
 
-__all__ = ["PilotBehaviour", "AssistedFlight", "AssistedPilot", "FlightLog", "fly_assisted",
-           "fly_assisted_sequence", "substeps", "STATE_CODES"]
+if TYPE_CHECKING:
+    from autocomplete3d.sim.operators.approach import Approach
+
+__all__ = ["PilotBehaviour", "AssistedFlight", "AssistedPilot", "ApproachingPilot", "FlightLog",
+           "fly_assisted", "fly_assisted_sequence", "substeps", "STATE_CODES"]
 
 #: Integer code of each assistant state in :attr:`AssistedFlight.state`.
 STATE_CODES: dict[AssistantState, int] = {s: i for i, s in enumerate(AssistantState)}
@@ -120,6 +133,8 @@ class AssistedFlight:
     assistant back in MANUAL), or ``None``.
     tasks : every task flown, in order.  task_starts : (len(tasks),) sample index at which each
     task began.
+    orbit_start_index : the sample at which the pilot began the first task's orbit after an
+        approach (0 without one; the last sample if the approach was never finished by hand).
     """
 
     t: np.ndarray
@@ -144,6 +159,7 @@ class AssistedFlight:
     done_index: int | None = None
     tasks: tuple[OrbitTask, ...] = ()
     task_starts: tuple[int, ...] = ()
+    orbit_start_index: int = 0
 
     def __post_init__(self) -> None:
         if not self.tasks:
@@ -188,6 +204,54 @@ def substeps(t: float, t_next: float, sim_rate_hz: float) -> tuple[int, float]:
     number (at least 1, at most ``sim_rate_hz`` apart) and their equal length, s
     (:func:`~autocomplete3d.sim.vehicle.integration_steps`)."""
     return integration_steps(t_next - t, sim_rate_hz)
+
+
+class ApproachingPilot:
+    """A simulated pilot who flies an approach before its orbit, with the interface of a
+    :class:`SimulatedPilot` that :class:`AssistedPilot` drives.
+
+    The approach legs are flown by a
+    :class:`~autocomplete3d.sim.operators.project.ProjectOperator` (the pilot's own delay,
+    gain and speed), which hands the sticks to the pilot's :class:`SimulatedPilot` at the
+    orbit's start. Handing over and taking back act on that pilot; while handed over, the
+    sticks are centred (``None``) whichever part is being flown, and the operator still
+    watches the vehicle (its progress along the approach, the pilot's round the orbit).
+    """
+
+    def __init__(self, params: PilotParams, task: OrbitTask, approach: Approach,
+                 vehicle_params: VehicleParams, seed: int | None = 0) -> None:
+        from autocomplete3d.sim.operators.project import ProjectOperator
+
+        self.operator = ProjectOperator(params, task, approach, vehicle_params, seed=seed)
+
+    @property
+    def pilot(self) -> SimulatedPilot:
+        """The pilot who flies the orbit."""
+        return self.operator.pilot
+
+    @property
+    def orbit_start_t(self) -> float | None:
+        """When the pilot began the orbit, s (``-inf`` without legs, ``None`` not yet)."""
+        return self.operator.orbit_start_t
+
+    @property
+    def done(self) -> bool:
+        return self.operator.done
+
+    @property
+    def engaged(self) -> bool:
+        return self.pilot.engaged
+
+    def hand_over(self) -> None:
+        self.pilot.hand_over()
+
+    def take_back(self) -> None:
+        self.pilot.take_back()
+
+    def step(self, t: float, state: Any) -> Command | None:
+        """The stick at ``t`` s (``None`` while handed over)."""
+        cmd = self.operator.step(t, state)
+        return cmd if self.pilot.engaged else None
 
 
 class AssistedPilot:
@@ -314,8 +378,10 @@ class FlightLog:
 
     def flight(self, assistant: Any, state: Any, *, tasks: Sequence[OrbitTask], scene: Scene,
                pilot: PilotParams, vehicle_params: VehicleParams, seed: int,
-               done_index: int | None, task_starts: tuple[int, ...]) -> AssistedFlight:
-        """The flight so far; ``state`` is the vehicle's last (for ``collided``)."""
+               done_index: int | None, task_starts: tuple[int, ...],
+               orbit_start_t: float | None = -math.inf) -> AssistedFlight:
+        """The flight so far; ``state`` is the vehicle's last (for ``collided``);
+        ``orbit_start_t`` when the pilot began the orbit, s (``None``: not yet)."""
         rows = self._rows
         return AssistedFlight(
             t=np.array(rows["t"]), position=np.array(rows["p"]), velocity=np.array(rows["v"]),
@@ -327,6 +393,7 @@ class FlightLog:
             vehicle=vehicle_params.name, seed=int(seed),
             vehicle_radius_m=vehicle_params.radius_m, dropped=assistant.dropped,
             done_index=done_index, tasks=tuple(tasks), task_starts=tuple(task_starts),
+            orbit_start_index=orbit_start_index(np.array(rows["t"]), orbit_start_t),
         )
 
 
@@ -378,6 +445,7 @@ def fly_assisted(
     sim_rate_hz: float = 100.0,
     hover_after_s: float = 3.0,
     assistant: Assistant | None = None,
+    approach: Approach | None = None,
 ) -> AssistedFlight:
     """Fly ``task`` with the assistant in the loop (see the module docstring).
 
@@ -391,11 +459,14 @@ def fly_assisted(
     max_time_s : give up after this long, s.  sim_rate_hz : vehicle integration rate, Hz.
     hover_after_s : keep simulating this long after the task is covered, s.
     assistant : an existing assistant to use (reset first); overrides config/recogniser.
+    approach : how the pilot gets to the orbit first (:class:`ApproachingPilot`); ``None``:
+        the flight starts hovering on the orbit.
     """
     return fly_assisted_sequence(
         (task,), pilot, scene=scene, vehicle_params=vehicle_params, seed=seed, config=config,
         recogniser=recogniser, behaviour=behaviour, max_time_s=max_time_s,
-        sim_rate_hz=sim_rate_hz, hover_after_s=hover_after_s, assistant=assistant)
+        sim_rate_hz=sim_rate_hz, hover_after_s=hover_after_s, assistant=assistant,
+        approach=approach)
 
 
 def fly_assisted_sequence(
@@ -412,6 +483,7 @@ def fly_assisted_sequence(
     sim_rate_hz: float = 100.0,
     hover_after_s: float = 3.0,
     assistant: Assistant | None = None,
+    approach: Approach | None = None,
 ) -> AssistedFlight:
     """Fly ``tasks`` one after the other with the assistant in the loop.
 
@@ -419,7 +491,7 @@ def fly_assisted_sequence(
     one starts when the previous is covered and the assistant is back in MANUAL, with a new
     simulated pilot of the same ``pilot`` parameters (task ``j`` > 0 seeded from the flight's
     seed and ``j``). ``scene`` defaults to the tasks' primitives; the other parameters are
-    those of :func:`fly_assisted`.
+    those of :func:`fly_assisted` (an ``approach`` leads to the first task).
     """
     tasks = tuple(tasks)
     if not tasks:
@@ -446,8 +518,13 @@ def fly_assisted_sequence(
     pilot_seed, vehicle_seed = seeds_for(seed)
     quad = Quadrotor(vehicle_params, scene=ClearanceScene(scene, vehicle_params.radius_m + 1.0),
                      seed=vehicle_seed)
-    backend = SimulatedVehicle(quad, start_state_for(task, pilot, quad), sim_rate_hz)
-    sim = SimulatedPilot(pilot, task, vehicle_params, seed=pilot_seed)
+    if approach is None:
+        start = start_state_for(task, pilot, quad)
+        sim: Any = SimulatedPilot(pilot, task, vehicle_params, seed=pilot_seed)
+    else:
+        start = approach_start_state(task, approach, quad)
+        sim = ApproachingPilot(pilot, task, approach, vehicle_params, seed=pilot_seed)
+    backend = SimulatedVehicle(quad, start, sim_rate_hz)
     if assistant is None:
         assistant = Assistant(vehicle_params, scene=scene, config=config, seed=seed,
                               recogniser=recogniser)
@@ -463,4 +540,5 @@ def fly_assisted_sequence(
     loop.run(t0, fs, int(math.floor(max_time_s * fs)) + 1, stop=progress.stop)
     return log.flight(assistant, backend.state(), tasks=tasks, scene=scene, pilot=pilot,
                       vehicle_params=vehicle_params, seed=seed, done_index=progress.done_index,
-                      task_starts=tuple(progress.starts))
+                      task_starts=tuple(progress.starts),
+                      orbit_start_t=-math.inf if approach is None else sim.orbit_start_t)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -27,7 +27,11 @@ from autocomplete3d.sim.vehicle import (
 from autocomplete3d.sim.world import Box, Scene
 from autocomplete3d.types import check_times
 
-__all__ = ["Flight", "fly", "start_state_for", "seeds_for", "ClearanceScene"]
+if TYPE_CHECKING:
+    from autocomplete3d.sim.operators.approach import Approach
+
+__all__ = ["Flight", "fly", "start_state_for", "approach_start_state", "orbit_start_index",
+           "seeds_for", "ClearanceScene"]
 
 
 def _frozen(a, dtype=float) -> np.ndarray:
@@ -55,6 +59,8 @@ class Flight:
     vehicle : vehicle preset name.
     seed : the seed the flight was flown with.
     sample_rate_hz : the joystick sample rate, Hz.
+    orbit_start_index : the sample at which the pilot began the orbit (0 without an
+        approach; the last sample if the approach was never finished).
     """
 
     t: np.ndarray
@@ -71,6 +77,7 @@ class Flight:
     vehicle: str
     seed: int
     sample_rate_hz: float
+    orbit_start_index: int = 0
 
     def __post_init__(self) -> None:
         n = len(np.asarray(self.t))
@@ -219,6 +226,28 @@ def start_state_for(task: OrbitTask, pilot: PilotParams, vehicle: Quadrotor) -> 
     return vehicle.initial_state(p0, yaw=yaw)
 
 
+def approach_start_state(task: OrbitTask, approach: Approach, vehicle: Quadrotor
+                         ) -> VehicleState:
+    """Hovering (or standing on the ground) at the start of ``approach``, facing the end of
+    its first leg, or the object's axis when that is straight above or below."""
+    p0 = approach.start
+    target = approach.legs[0].end if approach.legs else task.primitive.base_center
+    d = target - p0
+    if math.hypot(d[0], d[1]) < 0.5:
+        prim = task.primitive
+        foot = prim.base_center + float(np.dot(p0 - prim.base_center, prim.axis)) * prim.axis
+        d = foot - p0
+    return vehicle.initial_state(p0, yaw=math.atan2(d[1], d[0]))
+
+
+def orbit_start_index(t: np.ndarray, orbit_start_t: float | None) -> int:
+    """The first sample of times ``t`` (n,) s at or after ``orbit_start_t`` s (the last
+    sample if the orbit was never begun, 0 if it was from the start)."""
+    if orbit_start_t is None:
+        return max(len(t) - 1, 0)
+    return int(min(np.searchsorted(t, orbit_start_t - 1e-9), max(len(t) - 1, 0)))
+
+
 def fly(
     task: OrbitTask,
     pilot: PilotParams,
@@ -229,6 +258,7 @@ def fly(
     max_time_s: float = 180.0,
     sim_rate_hz: float = 100.0,
     start_state: VehicleState | None = None,
+    approach: Approach | None = None,
 ) -> Flight:
     """Fly the whole ``task`` by hand (the study's manual condition).
 
@@ -241,7 +271,12 @@ def fly(
     seed : seeds the pilot's tremor/wander and the vehicle (via :func:`seeds_for`).
     max_time_s : give up after this long, s.
     sim_rate_hz : vehicle integration rate, Hz (>= the pilot's sample rate).
-    start_state : where the vehicle starts; default hovering at the start of the path.
+    start_state : where the vehicle starts; default hovering at the start of the path, or
+        at the start of ``approach``.
+    approach : how the pilot gets to the orbit first
+        (:class:`~autocomplete3d.sim.operators.approach.Approach`; flown by
+        :class:`~autocomplete3d.sim.operators.project.ProjectOperator` with the pilot's own
+        delay, gain and speed); ``None``: the flight starts on the orbit.
 
     Returns
     -------
@@ -265,9 +300,16 @@ def fly(
         scene = Scene((task.primitive,))
     fast = ClearanceScene(scene, exact_below_m=vehicle_params.radius_m + 1.0)
     quad = Quadrotor(vehicle_params, scene=fast, seed=vehicle_seed)
-    state = start_state_for(task, pilot, quad) if start_state is None else start_state
+    if approach is None:
+        state = start_state_for(task, pilot, quad) if start_state is None else start_state
+        sim: Any = SimulatedPilot(pilot, task, vehicle_params, seed=pilot_seed)
+    else:
+        from autocomplete3d.sim.operators.project import ProjectOperator
+
+        state = approach_start_state(task, approach, quad) if start_state is None \
+            else start_state
+        sim = ProjectOperator(pilot, task, approach, vehicle_params, seed=pilot_seed)
     backend = SimulatedVehicle(quad, state, sim_rate_hz)
-    sim = SimulatedPilot(pilot, task, vehicle_params, seed=pilot_seed)
     fs = pilot.sample_rate_hz
     log = _ManualLog()
     loop = ControlLoop(backend, _ManualPilot(sim), record=log.add)
@@ -290,4 +332,6 @@ def fly(
         vehicle=vehicle_params.name,
         seed=int(seed),
         sample_rate_hz=fs,
+        orbit_start_index=0 if approach is None else orbit_start_index(
+            np.array(log.t), sim.orbit_start_t),
     )

@@ -15,6 +15,13 @@ shapes stand upright at the origin with a random yaw, as the Gazebo shapes did.
 All randomness comes from ``numpy.random.SeedSequence([seed, ...])`` keyed by participant and
 trial, so a trial's shape, task and flight seeds do not depend on how many participants or
 trials the study has, nor on the order the trials are run in.
+
+With an ``approach_share`` above 0, that share of the trials (each trial by its own seeded
+draw) start away from the orbit, as real flights do: a :class:`TrialApproach` (take-off, hover,
+straight or curved transit, or out from the object's foot;
+:func:`~autocomplete3d.sim.operators.approach.random_approach`), the same for both conditions
+of the trial. Which approach a trial gets does not depend on the share: a larger share only
+gives more trials theirs.
 """
 
 from __future__ import annotations
@@ -25,6 +32,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from autocomplete3d.geometry.fit import KNOWN_CENTRE_PRIOR_M
+from autocomplete3d.sim.operators.approach import (
+    APPROACH_KINDS,
+    Approach,
+    ApproachKind,
+    random_approach,
+)
 from autocomplete3d.sim.orbits import OrbitTask, random_task
 from autocomplete3d.sim.pilots import SKILLS, PilotParams, Skill
 from autocomplete3d.sim.world import Box, Cone, Cylinder, Pose, Primitive, primitive_from_dict
@@ -34,6 +47,7 @@ __all__ = [
     "CONDITIONS",
     "SHAPE_SIZES",
     "StudyConfig",
+    "TrialApproach",
     "TrialSpec",
     "StudyPlan",
     "make_plan",
@@ -127,6 +141,9 @@ class StudyConfig:
         (``AssistantConfig.scene_centre_prior_m``; default 0.1 m); ``None``: the centre comes
         from the partial motion alone. Only with ``scene_axis``: without it the assistant
         knows nothing of the scene's geometry.
+    approach_share : share (0..1) of the trials whose flights take off, hover or fly to the
+        object first (:class:`TrialApproach`; both conditions the same); 0: every flight
+        starts hovering on the orbit, as the thesis's did.
     """
 
     n_pilots: int = 14
@@ -150,6 +167,7 @@ class StudyConfig:
     offer_unreliable: bool = False
     scene_axis: bool = True
     scene_centre_m: float | None = KNOWN_CENTRE_PRIOR_M
+    approach_share: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("n_pilots", "n_trials", "max_attempts"):
@@ -204,14 +222,19 @@ class StudyConfig:
                 raise ValueError(f"scene_centre_m must be a positive length in m or None, "
                                  f"got {v!r}")
             object.__setattr__(self, "scene_centre_m", float(v))
+        v = self.approach_share
+        if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating) \
+                or not (math.isfinite(v) and 0.0 <= v <= 1.0):
+            raise ValueError(f"approach_share must be a share in [0, 1], got {v!r}")
+        object.__setattr__(self, "approach_share", float(v))
         from autocomplete3d.sim.vehicle import PRESETS
 
         if self.vehicle not in PRESETS:
             raise ValueError(f"vehicle must be one of {sorted(PRESETS)}, got {self.vehicle!r}")
 
     def to_dict(self) -> dict:
-        """JSON-ready dict of the settings."""
-        return {
+        """JSON-ready dict of the settings (``approach_share`` only when above 0)."""
+        out = {
             "n_pilots": self.n_pilots, "n_trials": self.n_trials, "seed": self.seed,
             "skill_mix": dict(zip([s.value for s in SKILLS], self.skill_mix, strict=True)),
             "radius_range_m": list(self.radius_range_m),
@@ -227,6 +250,45 @@ class StudyConfig:
             "offer_unreliable": self.offer_unreliable, "scene_axis": self.scene_axis,
             "scene_centre_m": self.scene_centre_m,
         }
+        if self.approach_share > 0.0:
+            out["approach_share"] = self.approach_share
+        return out
+
+
+@dataclass(frozen=True)
+class TrialApproach:
+    """How both flights of a trial get to the orbit: the approach of ``kind``
+    :func:`~autocomplete3d.sim.operators.approach.random_approach` draws with ``seed``."""
+
+    kind: ApproachKind
+    seed: int
+
+    def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "kind", ApproachKind(self.kind))
+        except ValueError:
+            raise ValueError(f"approach kind must be one of "
+                             f"{[k.value for k in ApproachKind]}, got {self.kind!r}") from None
+        if self.kind is ApproachKind.NONE:
+            raise ValueError("a trial without an approach has approach None, not kind none")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) \
+                or self.seed < 0:
+            raise ValueError(f"approach seed must be a non-negative integer, got {self.seed!r}")
+        object.__setattr__(self, "seed", int(self.seed))
+
+    def approach(self, task: OrbitTask, vehicle_radius_m: float) -> Approach:
+        """The approach to ``task`` for a vehicle of radius ``vehicle_radius_m`` m."""
+        return random_approach(self.seed, task, self.kind, vehicle_radius_m=vehicle_radius_m)
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind.value, "seed": self.seed}
+
+    @staticmethod
+    def from_dict(d: dict) -> TrialApproach:
+        try:
+            return TrialApproach(ApproachKind(d["kind"]), int(d["seed"]))
+        except KeyError as exc:
+            raise ValueError(f"approach dict lacks {exc.args[0]!r}") from None
 
 
 @dataclass(frozen=True)
@@ -240,6 +302,7 @@ class TrialSpec:
     task : the orbit to fly (its primitive is the trial's shape, kind, size and pose).
     order : the two conditions in the order they are flown.
     seeds : flight seed of each condition (attempt 0; restarts use :func:`attempt_seed`).
+    approach : how both flights get to the orbit, or ``None``: they start on it.
     """
 
     pilot_index: int
@@ -248,6 +311,7 @@ class TrialSpec:
     task: OrbitTask
     order: tuple[str, str]
     seeds: dict[str, int] = field(default_factory=dict)
+    approach: TrialApproach | None = None
 
     def __post_init__(self) -> None:
         if tuple(sorted(self.order)) != tuple(sorted(CONDITIONS)):
@@ -258,6 +322,9 @@ class TrialSpec:
                              f"{self.pilot_index}")
         if self.seeds and set(self.seeds) != set(CONDITIONS):
             raise ValueError(f"seeds must have one entry per condition {CONDITIONS}")
+        if self.approach is not None and not isinstance(self.approach, TrialApproach):
+            raise ValueError(f"approach must be a TrialApproach or None, got "
+                             f"{type(self.approach).__name__}")
 
     @property
     def key(self) -> str:
@@ -270,18 +337,24 @@ class TrialSpec:
         return self.task.shape
 
     def to_dict(self) -> dict:
-        """JSON-ready dict; :meth:`from_dict` restores it."""
-        return {"pilot_index": self.pilot_index, "pilot_id": self.pilot_id,
-                "trial": self.trial, "shape": self.shape.value, "order": list(self.order),
-                "seeds": dict(self.seeds), "task": task_to_dict(self.task)}
+        """JSON-ready dict (``approach`` only when there is one); :meth:`from_dict` restores
+        it."""
+        out = {"pilot_index": self.pilot_index, "pilot_id": self.pilot_id,
+               "trial": self.trial, "shape": self.shape.value, "order": list(self.order),
+               "seeds": dict(self.seeds), "task": task_to_dict(self.task)}
+        if self.approach is not None:
+            out["approach"] = self.approach.to_dict()
+        return out
 
     @staticmethod
     def from_dict(d: dict) -> TrialSpec:
         """Inverse of :meth:`to_dict`."""
         try:
+            ap = d.get("approach")
             return TrialSpec(int(d["pilot_index"]), str(d["pilot_id"]), int(d["trial"]),
                              task_from_dict(d["task"]), tuple(d["order"]),
-                             {str(k): int(v) for k, v in d.get("seeds", {}).items()})
+                             {str(k): int(v) for k, v in d.get("seeds", {}).items()},
+                             None if ap is None else TrialApproach.from_dict(ap))
         except KeyError as exc:
             raise ValueError(f"trial dict lacks {exc.args[0]!r}") from None
 
@@ -369,7 +442,7 @@ def participant_trials(
     specs = []
     for k in range(config.n_trials):
         ss = np.random.SeedSequence([config.seed, _TAG_TRIAL, pilot_index, k])
-        shape_ss, manual_ss, assisted_ss = ss.spawn(3)
+        shape_ss, manual_ss, assisted_ss, approach_ss = ss.spawn(4)  # the first 3 as spawn(3)
         rng = np.random.default_rng(shape_ss)
         prim = _primitive(rng, SHAPES[int(shapes[k])], config)
         task = random_task(rng, prim, revolutions=1.0, standoff_range_m=config.standoff_range_m)
@@ -379,8 +452,34 @@ def participant_trials(
                  "assisted": int(assisted_ss.generate_state(1)[0])}
         if config.common_noise:
             seeds["assisted"] = seeds["manual"]
-        specs.append(TrialSpec(pilot_index, pid, k + 1, task, order, seeds))
+        approach = _trial_approach(np.random.default_rng(approach_ss), task, config)
+        specs.append(TrialSpec(pilot_index, pid, k + 1, task, order, seeds, approach))
     return tuple(specs)
+
+
+def _trial_approach(rng: np.random.Generator, task: OrbitTask, config: StudyConfig
+                    ) -> TrialApproach | None:
+    """A trial's approach, or ``None`` (the share's draw). The kind is the first of a seeded
+    order of :data:`~autocomplete3d.sim.operators.approach.APPROACH_KINDS` that has a clear
+    path to this task (a take-off below the start of an orbit over a cone's base has none);
+    every draw is made whatever the share, so the share only decides which trials fly theirs."""
+    on = float(rng.uniform()) < config.approach_share
+    order = [APPROACH_KINDS[int(i)] for i in rng.permutation(len(APPROACH_KINDS))]
+    seed = int(rng.integers(2**31))
+    if not on:
+        return None
+    from autocomplete3d.sim.vehicle import PRESETS
+
+    radius = PRESETS[config.vehicle].radius_m
+    for kind in order:
+        choice = TrialApproach(kind, seed)
+        try:
+            choice.approach(task, radius)
+        except ValueError:
+            continue
+        return choice
+    raise ValueError(f"no approach of any kind keeps clear of the trial's "
+                     f"{task.shape.value}")
 
 
 def _manual_first(seed: int, pilot_index: int) -> bool:

@@ -21,7 +21,7 @@ import numpy as np
 from autocomplete3d.study.stats import compare, wilcoxon
 from autocomplete3d.study.trials import FlightPath, FlightRecord
 
-__all__ = ["METRICS", "SHAPE_NAMES", "THESIS", "TARGETS", "analyse", "write_trials_csv",
+__all__ = ["METRICS", "ORBIT_METRICS", "SHAPE_NAMES", "THESIS", "TARGETS", "analyse", "write_trials_csv",
            "read_trials_csv", "write_report", "render_markdown", "plot_bars",
            "plot_trajectories"]
 
@@ -31,6 +31,9 @@ METRICS: dict[str, tuple[str, str]] = {
     "distance_m": ("Distance", "m"),
     "smoothness_rad": ("Total turning", "rad"),
 }
+#: The same metrics of the orbit part of a flight with an approach: metric -> record field.
+ORBIT_METRICS: dict[str, str] = {"time_s": "orbit_time_s", "distance_m": "orbit_distance_m",
+                                 "smoothness_rad": "orbit_smoothness_rad"}
 SHAPE_NAMES: tuple[str, ...] = ("cylinder", "cone", "box")
 
 #: The thesis's human figures (Table 4.2 means, Table 4.4 p-values), 14 participants.
@@ -54,14 +57,18 @@ CALIBRATION_TOLERANCE = 0.25
 
 # ------------------------------------------------------------------------------ CSV
 def write_trials_csv(path: str | Path, records: Iterable[FlightRecord]) -> Path:
-    """Write one row per flight record to ``path``."""
+    """Write one row per flight record to ``path`` (the approach columns only if a record
+    has an approach)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    records = list(records)
+    names = FlightRecord.columns(approach=any(r.approach is not None for r in records))
     with path.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=FlightRecord.columns())
+        w = csv.DictWriter(fh, fieldnames=names)
         w.writeheader()
         for r in records:
-            w.writerow(r.to_row())
+            row = r.to_row()
+            w.writerow({k: row[k] for k in names})
     return path
 
 
@@ -175,9 +182,46 @@ def analyse(records: Sequence[FlightRecord], tlx: Sequence[Mapping] | None = Non
         "ideal_orbit": _ideal(pairs),
         "meta": dict(meta or {}),
     }
+    if any(r.approach is not None for r in records):
+        summary["approach"] = _approach_summary(records, pairs)
     if tlx:
         summary["tlx"] = _tlx_summary(tlx)
     return summary
+
+
+def _orbit_value(r: FlightRecord, metric: str) -> float:
+    """``metric`` of the orbit part of ``r`` (the whole flight's when it had no approach)."""
+    v = getattr(r, ORBIT_METRICS[metric])
+    return getattr(r, metric) if v is None else v
+
+
+def _approach_summary(records: Sequence[FlightRecord], pairs) -> dict[str, Any]:
+    """The approaches flown and the paired comparisons of the orbit part of every flight
+    (from where the pilot began the orbit, or the autopilot took over if that came first),
+    beside those of the whole flights."""
+    kinds: dict[str, int] = {}
+    for r in records:
+        if r.condition == "manual" and r.approach is not None:
+            kinds[r.approach] = kinds.get(r.approach, 0) + 1
+
+    def group(ps) -> dict[str, Any]:
+        return {metric: compare([_orbit_value(m, metric) for m, _ in ps],
+                                [_orbit_value(a, metric) for _, a in ps]).to_dict()
+                for metric in METRICS}
+
+    with_ap = [(m, a) for m, a in pairs if m.approach is not None]
+    return {
+        "trials": int(sum(r.condition == "manual" for r in records)),
+        "with_approach": int(sum(kinds.values())), "kinds": dict(sorted(kinds.items())),
+        # (turning is resampled by arc length from each part's first sample, so the parts'
+        # turning need not add up to the whole's)
+        "approach_part": {metric: _mean(getattr(m, metric) - _orbit_value(m, metric)
+                                        for m, _ in with_ap)
+                          for metric in ("time_s", "distance_m")},
+        "orbit_metrics": group(pairs),
+        "orbit_per_shape": {s: group([p for p in pairs if p[0].shape == s])
+                            for s in SHAPE_NAMES},
+    }
 
 
 def _targets(overall: Mapping[str, Any], records) -> dict[str, Any]:
@@ -281,7 +325,23 @@ def render_markdown(summary: Mapping[str, Any], figures: Sequence[str] = ()) -> 
         if k in meta and meta[k] is not None:
             facts.append(f"{k} {meta[k]}")
     L += ["; ".join(facts) + ".", ""]
+    ap = summary.get("approach")
+    if ap:
+        kinds = ", ".join(f"{k} {n}" for k, n in ap["kinds"].items())
+        L += [f"**Approach share {config.get('approach_share', 0):g}**: {ap['with_approach']} "
+              f"of {ap['trials']} trials start away from the orbit ({kinds}) and fly to it "
+              "first, the same approach in both conditions; the assistant is on from the "
+              "first sample.", ""]
     L += _method_lines()
+    if ap:
+        L[-1:] = ["- With an approach (take-off, hover, transit to the object), time, distance "
+                  "and turning still cover the whole flight from its first sample, approach "
+                  "included; the same metrics of the **orbit part** alone (from the sample "
+                  "where the pilot began the orbit, or where the autopilot took over if that "
+                  "came first) are set beside them in their own table, since the approach "
+                  "is the same in both conditions and dilutes every reduction of the whole "
+                  "flight. Hand fraction and the pilots' yardstick over the autopilot's span "
+                  "count the orbit part only.", ""]
     noise = config.get("common_noise")
     if not human and noise is not None:
         L[-1:] = ["- Both conditions of a trial fly with the same flight seed (common random "
@@ -314,7 +374,8 @@ def render_markdown(summary: Mapping[str, Any], figures: Sequence[str] = ()) -> 
     if not human and config.get("offer_unreliable"):
         L[-1:] = ["- Unreliable fits offered too (`--offer-unreliable`, an ablation): by "
                   "default a completion whose fit is flagged unreliable is not offered.", ""]
-    L += _table42(summary) + _table44(summary) + _stats_tables(summary)
+    L += _table42(summary) + _approach_lines(summary) + _table44(summary)
+    L += _stats_tables(summary)
     L += _other_lines(summary)
     if not human:
         L += _calibration_lines(summary)
@@ -374,6 +435,36 @@ def _table42(s) -> list[str]:
     for metric in METRICS:
         cells += [_f(g[metric]["manual_mean"]), _f(g[metric]["assisted_mean"])]
     L += [f"| **all** | {g['time_s']['n']} | " + " | ".join(cells) + " |", ""]
+    return L
+
+
+def _approach_lines(s) -> list[str]:
+    ap = s.get("approach")
+    if not ap:
+        return []
+    L = ["## Whole flight and orbit part", "",
+         "Reductions (1 - assisted / manual mean, paired t-test p) of the whole flight, "
+         "approach included, and of its orbit part alone.", "",
+         "| group | n | time: whole | time: orbit part | distance: whole | distance: orbit "
+         "part | turning: whole | turning: orbit part |", "|---|---|---|---|---|---|---|---|"]
+    for shape in [*SHAPE_NAMES, "all"]:
+        whole = s["metrics"] if shape == "all" else s["per_shape"][shape]
+        orbit = ap["orbit_metrics"] if shape == "all" else ap["orbit_per_shape"][shape]
+        cells = []
+        for metric in METRICS:
+            for g in (whole, orbit):
+                c = g[metric]
+                cells.append(f"{_pct(c['reduction'])} (p {_p(c['p_value'])})")
+        L.append(f"| {shape} | {whole['time_s']['n']} | " + " | ".join(cells) + " |")
+    o = ap["orbit_metrics"]
+    part = ap["approach_part"]
+    L += ["", "Orbit part, means manual / assisted: time "
+          f"{_f(o['time_s']['manual_mean'])} / {_f(o['time_s']['assisted_mean'])} s, distance "
+          f"{_f(o['distance_m']['manual_mean'])} / {_f(o['distance_m']['assisted_mean'])} m, "
+          f"turning {_f(o['smoothness_rad']['manual_mean'])} / "
+          f"{_f(o['smoothness_rad']['assisted_mean'])} rad. The approach itself (manual "
+          f"flights with one) took {_f(part['time_s'], '.1f')} s and "
+          f"{_f(part['distance_m'], '.1f')} m on average.", ""]
     return L
 
 

@@ -12,6 +12,13 @@ with a fresh flight seed (:func:`~autocomplete3d.study.plan.attempt_seed`), as t
 restarted a trial, up to ``max_attempts`` flights. The metrics are those of the completed
 flight (:mod:`autocomplete3d.metrics`: time, distance, smoothness = total absolute turning at a
 fixed arc-length spacing, minimum clearance).
+
+A trial with an approach (:class:`~autocomplete3d.study.plan.TrialApproach`) starts both
+flights where the approach does; the pilot flies to the orbit first and the assistant is on
+from the first sample. Time, distance and turning still cover the whole flight from its first
+sample; the same metrics of the orbit part alone (from the sample where the pilot began the
+orbit, or where the autopilot took over if that came first) are kept beside them, since the
+approach, the same in both conditions, would otherwise dilute every reduction.
 """
 
 from __future__ import annotations
@@ -25,10 +32,14 @@ import numpy as np
 from autocomplete3d.metrics import flight_metrics, smoothness_rad
 from autocomplete3d.study.plan import CONDITIONS, StudyConfig, TrialSpec, attempt_seed
 
-__all__ = ["FlightRecord", "FlightPath", "TrialResult", "run_trial", "PATH_DT_S"]
+__all__ = ["FlightRecord", "FlightPath", "TrialResult", "run_trial", "PATH_DT_S",
+           "APPROACH_COLUMNS"]
 
 #: Time step of the stored paths (for plots), s.
 PATH_DT_S = 0.2
+#: The columns of ``trials.csv`` that only a study with approaches writes.
+APPROACH_COLUMNS: tuple[str, ...] = ("approach", "orbit_time_s", "orbit_distance_m",
+                                     "orbit_smoothness_rad")
 
 
 def _opt_float(v: Any) -> float | None:
@@ -75,6 +86,9 @@ class FlightRecord:
     pilot_span_error : its yardstick, on the same row: how far the pilot's manual flight of
         the trial was from the intended orbit over the orbit span the autopilot flew
         (:func:`orbit_span_error`), i.e. what flying that part by hand gave.
+    approach : the trial's approach kind (``None``: the flight started on the orbit).
+    orbit_time_s, orbit_distance_m, orbit_smoothness_rad : time, distance and turning of the
+        orbit part of a flight with an approach (``None`` without one).
     """
 
     pilot_id: str
@@ -101,6 +115,10 @@ class FlightRecord:
     seed: int | None = None
     completion_error: float | None = None
     pilot_span_error: float | None = None
+    approach: str | None = None
+    orbit_time_s: float | None = None
+    orbit_distance_m: float | None = None
+    orbit_smoothness_rad: float | None = None
 
     def __post_init__(self) -> None:
         if self.condition not in CONDITIONS:
@@ -123,9 +141,11 @@ class FlightRecord:
         return f"{self.pilot_id}-t{self.trial}"
 
     @staticmethod
-    def columns() -> list[str]:
-        """CSV column names, in order."""
-        return [f.name for f in fields(FlightRecord)]
+    def columns(approach: bool = True) -> list[str]:
+        """CSV column names, in order (without :data:`APPROACH_COLUMNS` if not
+        ``approach``)."""
+        return [f.name for f in fields(FlightRecord)
+                if approach or f.name not in APPROACH_COLUMNS]
 
     def to_row(self) -> dict:
         """CSV row: floats rounded to 6 digits, ``None`` as an empty cell."""
@@ -162,6 +182,10 @@ class FlightRecord:
                 seed=None if not row.get("seed") else int(row["seed"]),
                 completion_error=_opt_float(row.get("completion_error")),
                 pilot_span_error=_opt_float(row.get("pilot_span_error")),
+                approach=row.get("approach") or None,
+                orbit_time_s=_opt_float(row.get("orbit_time_s")),
+                orbit_distance_m=_opt_float(row.get("orbit_distance_m")),
+                orbit_smoothness_rad=_opt_float(row.get("orbit_smoothness_rad")),
             )
         except KeyError as exc:
             raise ValueError(f"trials row lacks column {exc.args[0]!r}") from None
@@ -216,15 +240,30 @@ def _size(prim: Any) -> float:
     return float(getattr(prim, "radius", getattr(prim, "base_radius", 0.0)))
 
 
+def _approach(spec: TrialSpec, vehicle):
+    """The trial's approach for ``vehicle``, or ``None``."""
+    return None if spec.approach is None else spec.approach.approach(spec.task, vehicle.radius_m)
+
+
+def _orbit_part(t: np.ndarray, p: np.ndarray, start: int, end: int) -> dict:
+    """Time, distance and turning of samples ``start`` to ``end`` (exclusive) of a flight."""
+    start = min(max(int(start), 0), max(end - 1, 0))
+    return dict(orbit_time_s=float(t[end - 1] - t[start]),
+                orbit_distance_m=float(np.linalg.norm(np.diff(p[start:end], axis=0),
+                                                      axis=1).sum()),
+                orbit_smoothness_rad=smoothness_rad(p[start:end]))
+
+
 def _fly_manual(spec: TrialSpec, pilot, config: StudyConfig, vehicle
                 ) -> tuple[dict, FlightPath, np.ndarray]:
     from autocomplete3d.sim.runner import fly
 
+    approach = _approach(spec, vehicle)
     collisions, seed = 0, spec.seeds["manual"]
     for attempt in range(config.max_attempts):
         seed = attempt_seed(spec.seeds["manual"], attempt)
         f = fly(spec.task, pilot, vehicle_params=vehicle, seed=seed,
-                max_time_s=config.max_time_s)
+                max_time_s=config.max_time_s, approach=approach)
         if not f.collided:
             break
         collisions += 1
@@ -232,7 +271,11 @@ def _fly_manual(spec: TrialSpec, pilot, config: StudyConfig, vehicle
     out = dict(time_s=m.duration_s, distance_m=m.distance_m, smoothness_rad=m.smoothness_rad,
                min_clearance_m=m.min_clearance_m, collisions=collisions,
                completed=bool(f.completed), seed=seed)
-    return out, _decimate(f.t, f.position, np.zeros(len(f), bool), len(f)), f.position
+    if approach is not None:
+        out.update(approach=approach.kind.value,
+                   **_orbit_part(f.t, f.position, f.orbit_start_index, len(f)))
+    return (out, _decimate(f.t, f.position, np.zeros(len(f), bool), len(f)),
+            f.position[f.orbit_start_index:])
 
 
 def _scene(spec: TrialSpec):
@@ -303,6 +346,7 @@ def _fly_assisted(spec: TrialSpec, pilot, config: StudyConfig, vehicle,
                                scene_centre_prior_m=config.scene_centre_m,
                                **({} if config.scene_axis else {"scene_axis_prior_rad": None}))
     beh = PilotBehaviour(answer_delay_s=config.answer_delay_s)
+    approach = _approach(spec, vehicle)
     collisions, seed = 0, spec.seeds["assisted"]
     for attempt in range(config.max_attempts):
         seed = attempt_seed(spec.seeds["assisted"], attempt)
@@ -310,19 +354,25 @@ def _fly_assisted(spec: TrialSpec, pilot, config: StudyConfig, vehicle,
                          recogniser=Recogniser(
                              classifier, RecogniserConfig(threshold=config.threshold)),
                          behaviour=beh,
-                         max_time_s=config.max_time_s, hover_after_s=0.0)
+                         max_time_s=config.max_time_s, hover_after_s=0.0, approach=approach)
         if not a.collided:
             break
         collisions += 1
     m = a.metrics()
     end = len(a) if a.done_index is None else a.done_index + 1
+    auto = a.state == STATE_CODES[AssistantState.AUTOPILOT]
+    # The orbit part begins where the pilot began the orbit, or where the autopilot took over
+    # if it did before (0 without an approach).
+    i0 = a.orbit_start_index
+    if auto[:end].any():
+        i0 = min(i0, int(np.argmax(auto)))
     suggested = a.suggestions[0][1].shape.value if a.suggestions else None
     acc = a.first_event(EventKind.ACCEPTED)
     accept_time = hand = None
     if acc is not None:
         accept_time = float(acc.t - a.t[0])
         k = int(np.searchsorted(a.t, acc.t))
-        angle = spec.task.orbit_angle(a.position[: max(k, 1) + 1])
+        angle = spec.task.orbit_angle(a.position[i0: max(k, i0 + 1) + 1])
         hand = float(np.clip(np.max(np.abs(angle)) / spec.task.total_angle_rad, 0.0, 1.0))
     out = dict(time_s=m.duration_s, distance_m=m.distance_m, smoothness_rad=m.smoothness_rad,
                min_clearance_m=m.min_clearance_m, collisions=collisions,
@@ -330,7 +380,8 @@ def _fly_assisted(spec: TrialSpec, pilot, config: StudyConfig, vehicle,
                suggested=suggested,
                suggestion_right=None if suggested is None else suggested == spec.shape.value,
                accepted=acc is not None, accept_time_s=accept_time, hand_fraction=hand)
-    auto = a.state == STATE_CODES[AssistantState.AUTOPILOT]
+    if approach is not None:
+        out.update(approach=approach.kind.value, **_orbit_part(a.t, a.position, i0, end))
     out["completion_error"] = flown_completion_error(spec.task, a.position[:end], auto[:end])
     return (out, _decimate(a.t, a.position, auto, end),
             autopilot_span(spec.task, a.position[:end], auto[:end]))
