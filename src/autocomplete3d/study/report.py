@@ -139,7 +139,7 @@ def analyse(records: Sequence[FlightRecord], tlx: Sequence[Mapping] | None = Non
         row: dict[str, Any] = {"n": len(ms), "intended_length_m": _mean(
             m.intended_length_m for m in ms), "size_m": _mean(m.size_m for m in ms)}
         for metric in ("time_s", "distance_m"):
-            sim = _mean(getattr(m, metric) for m in ms)
+            sim = _mean(_orbit_value(m, metric) for m in ms)  # approach left out
             th = THESIS[s][metric]["manual"]
             ratio = None if sim is None else sim / th
             row[metric] = {"simulated": sim, "thesis": th, "ratio": ratio,
@@ -242,14 +242,15 @@ def _targets(overall: Mapping[str, Any], records) -> dict[str, Any]:
 def _ideal(pairs) -> dict[str, Any]:
     """What flying exactly the intended orbit would give against the manual means: a yardstick
     of how much any assistant could save with these pilots and shapes (not a strict bound: a
-    pilot who cuts inside the orbit flies less)."""
+    pilot who cuts inside the orbit flies less). A flight with an approach counts its orbit
+    part: no assistant shortens the approach."""
     if not pairs or any(m.intended_length_m is None or m.intended_turning_rad is None
                         for m, _ in pairs):
         return {}
     length = float(np.mean([m.intended_length_m for m, _ in pairs]))
     turning = float(np.mean([m.intended_turning_rad for m, _ in pairs]))
-    dist = float(np.mean([m.distance_m for m, _ in pairs]))
-    turn = float(np.mean([m.smoothness_rad for m, _ in pairs]))
+    dist = float(np.mean([_orbit_value(m, "distance_m") for m, _ in pairs]))
+    turn = float(np.mean([_orbit_value(m, "smoothness_rad") for m, _ in pairs]))
     return {"distance_m": {"orbit_mean": length, "reduction": 1.0 - length / dist,
                            "manual_over_orbit": dist / length},
             "smoothness_rad": {"orbit_mean": turning, "reduction": 1.0 - turning / turn}}
@@ -571,7 +572,9 @@ def _calibration_lines(s) -> list[str]:
     L = ["## Calibration of the manual condition against the thesis", "",
          f"The simulated manual means should lie within +-{100 * CALIBRATION_TOLERANCE:.0f} % "
          "of the thesis's manual means for shapes of comparable size (thesis manual flights "
-         "were 27.5-30.6 m: one revolution a few metres off shapes a few metres across).", "",
+         "were 27.5-30.6 m: one revolution a few metres off shapes a few metres across)"
+         + ("; with an approach, the orbit part of each flight." if s.get("approach") else "."),
+         "",
          "| shape | n | mean shape size [m] | intended revolution [m] | time sim / thesis [s] "
          "| ratio | distance sim / thesis [m] | ratio | within +-25 % |",
          "|---|---|---|---|---|---|---|---|---|"]
