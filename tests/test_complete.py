@@ -134,8 +134,8 @@ def test_cli_complete_json_and_errors(tmp_path, capsys):
     assert [o["file"] for o in out] == files
     ok = out[0]
     assert set(ok) == {"file", "shape", "params", "rotation", "translation", "rmse", "reliable",
-                       "completion"}
-    assert ok["shape"] == "cylinder" and ok["reliable"] is True
+                       "completion", "orbit_from"}
+    assert ok["shape"] == "cylinder" and ok["reliable"] is True and ok["orbit_from"] == 0
     assert ok["params"]["radius_m"] == pytest.approx(4.0, abs=0.05)
     assert np.array(ok["rotation"]).shape == (3, 3) and len(ok["translation"]) == 3
     comp = np.array(ok["completion"])
@@ -279,3 +279,63 @@ def test_a_picked_box_that_is_a_circle_is_completed_round(tmp_path):
     assert isinstance(pick, ShapePick) and pick.shape is Shape.BOX and pick.committed
     assert c.fit.params.shape is Shape.CONE  # cone 0.03 > cylinder 0.02
     assert c.fit.reliable
+
+
+# ------------------------------------------------------------------ the flight to the object
+def _with_approach_positions(t, x, centre_xy, seed=0):
+    """A position log: a climb from the ground, a straight transit of 8 m, then ``t``, ``x``."""
+    rng = np.random.default_rng(seed)
+    dt = float(np.median(np.diff(t)))
+    out = (x[0, :2] - centre_xy) / np.linalg.norm(x[0, :2] - centre_xy)
+    c, s = math.cos(0.5), math.sin(0.5)
+    u = np.array([c * out[0] - s * out[1], s * out[0] + c * out[1], 0.0])
+    far = x[0] + 8.0 * u
+    transit = far + np.outer(np.arange(int(8.0 / 1.2 / dt)) * 1.2 * dt, -u)
+    climb = np.column_stack([np.full(int(far[2] / dt), far[0]), np.full(int(far[2] / dt), far[1]),
+                             np.arange(int(far[2] / dt)) * dt])
+    legs = np.vstack([climb, transit]) + rng.normal(scale=0.03, size=(len(climb) + len(transit), 3))
+    k = len(legs)
+    return np.concatenate([t[0] - dt * np.arange(k, 0, -1), t]), np.vstack([legs, x]), k
+
+
+@pytest.mark.parametrize("shape", [Shape.CYLINDER, Shape.BOX])
+def test_complete_leaves_the_approach_out_of_its_fit(shape):
+    true, t, x = _orbit(shape=shape, climb=0.4)
+    tt, xx, k = _with_approach_positions(t, x, np.array([2.0, -1.0]))
+    c = complete_motion(tt, xx, shape)
+    assert abs(tt[c.orbit_from] - tt[k]) <= 1.0  # where the orbit begins
+    intended = sample_by_arc_length(true, 0.0, 2 * math.pi, 0.05)
+    err = completion_error(c.positions, intended, true.size_m)
+    everything = complete_motion(tt, xx, shape, orbit_from=0)  # the approach in the fit
+    assert everything.orbit_from == 0
+    alone = completion_error(complete_motion(t, x, shape).positions, intended, true.size_m)
+    assert err < 0.05 and err <= 1.5 * alone + 0.01
+    assert err < completion_error(everything.positions, intended, true.size_m)
+
+
+def test_complete_on_an_orbit_alone_fits_every_sample():
+    _, t, x = _orbit()
+    c = complete_motion(t, x, "cylinder")
+    assert c.orbit_from == 0
+    np.testing.assert_array_equal(c.positions, complete_motion(t, x, "cylinder", orbit_from=0).positions)
+    for bad in (-1, len(t), 2.5, True):
+        with pytest.raises(ValueError, match="orbit_from"):
+            complete_motion(t, x, "cylinder", orbit_from=bad)
+
+
+def test_the_complete_command_says_where_the_orbit_begins(tmp_path, capsys):
+    """``complete --json`` on a log with a climb and a transit: ``orbit_from`` is the sample
+    where the orbit begins, the fit is the orbit's, every other field as without it."""
+    from autocomplete3d.cli import main
+
+    _, t, x = _orbit(shape=Shape.CYLINDER, climb=0.4)
+    tt, xx, k = _with_approach_positions(t, x, np.array([2.0, -1.0]))
+    path = tmp_path / "approach.csv"
+    np.savetxt(path, np.column_stack([tt, xx]), delimiter=",", header="t,x,y,z", comments="")
+    assert main(["complete", "--json", "--shape", "cylinder", str(path)]) == 0
+    line = json.loads(capsys.readouterr().out)
+    assert abs(tt[line["orbit_from"]] - tt[k]) <= 1.0
+    assert list(line)[-1] == "orbit_from"
+    assert {"file", "shape", "params", "rotation", "translation", "rmse", "reliable",
+            "completion"} <= set(line)
+    assert line["params"]["radius_m"] == pytest.approx(4.0, rel=0.05)

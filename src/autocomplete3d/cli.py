@@ -71,8 +71,9 @@ _PORT = _number(int, at_least=1, at_most=65535)
 
 def _add_dataset(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "dataset", help="generate datasets of simulated flights",
-        description="Datasets of simulated flights: 'dataset generate' writes one.")
+        "dataset", help="generate datasets of simulated flights, export them",
+        description="Datasets of simulated flights: 'dataset generate' writes one, "
+                    "'dataset export' writes one as CSV or Parquet.")
     dsub = p.add_subparsers(dest="dataset_cmd", required=True)
     g = dsub.add_parser(
         "generate", help="generate simulated motions with their full truth",
@@ -104,6 +105,26 @@ def _add_dataset(sub: argparse._SubParsersAction) -> None:
              "(0: every flight starts on its orbit)",
     )
     g.set_defaults(func=_cmd_dataset_generate)
+    e = dsub.add_parser(
+        "export", help="write a dataset as CSV files (one per motion) or as Parquet",
+        description="Write the dataset SRC (either layout) to a new directory: --csv as one "
+                    "CSV per motion (schema version 1), --parquet as one samples.parquet.")
+    e.add_argument("src", metavar="SRC", help="dataset directory to read")
+    to = e.add_mutually_exclusive_group(required=True)
+    to.add_argument("--csv", metavar="DIR", help="write one CSV per motion into DIR")
+    to.add_argument("--parquet", metavar="DIR", help="write samples.parquet into DIR")
+    e.set_defaults(func=_cmd_dataset_export)
+
+
+def _cmd_dataset_export(args: argparse.Namespace) -> int:
+    from autocomplete3d.dataset.io import export_dataset, load_dataset
+
+    ds = load_dataset(args.src)
+    for w in ds.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    out = export_dataset(ds, args.csv or args.parquet, "csv" if args.csv else "parquet")
+    print(f"wrote {len(ds)} motions to {out}")
+    return 0
 
 
 def _cmd_dataset_generate(args: argparse.Namespace) -> int:
@@ -590,9 +611,11 @@ def _add_ros(sub: argparse._SubParsersAction) -> None:
         description="A rospy node (ROS 1 from Debian) that reads the pilot's command and the "
                     "vehicle's state and publishes the vehicle command, the assistant's state "
                     "and its markers; topic names are ROS private parameters (_NAME:=TOPIC).")
-    p.add_argument("--preset", choices=["tum_simulator", "mavros"], default="tum_simulator")
-    p.add_argument("--rate", type=float, default=50.0, metavar="HZ",
-                   help="step and command rate (default 50; mavros needs >= 20)")
+    p.add_argument("--preset", choices=["tum_simulator", "mavros"], default="tum_simulator",
+                   help="topic names and message types: the thesis's AR.Drone in Gazebo's "
+                        "tum_simulator, or PX4 / ArduPilot through MAVROS")
+    p.add_argument("--rate", type=_number(float, above=0), default=50.0, metavar="HZ",
+                   help="step and command rate (mavros needs >= 20)")
     p.add_argument("--scene", default=None, metavar="FILE", help="known obstacles (scene JSON)")
     p.add_argument("--model", default=None, metavar="MODEL", help="classifier directory")
     p.add_argument("--record", default=None, metavar="BAG",
@@ -607,6 +630,7 @@ def _cmd_ros(args: argparse.Namespace) -> int:
 
     record = None if args.no_record else (args.record or default_record_path(args.preset))
     return run(args.preset, args.rate, args.scene, args.model, record, tuple(args.ros_args))
+
 
 #: Registration functions, in the order shown by ``--help``.
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_add_dataset, _add_predict]
