@@ -598,3 +598,70 @@ def test_the_fit_takes_the_circled_objects_axis_line_from_the_scene_when_asked()
     assert "axis_point" not in Assistant(TUM_SIMULATOR)._fit_kw(x)  # no scene, no centre
     with pytest.raises(ValueError, match="scene_centre_prior_m"):
         AssistantConfig(scene_centre_prior_m=-0.1)
+
+
+def _takeoff_transit_orbit(rate_hz: float = 30.0, radius_m: float = 4.0, speed_mps: float = 1.0,
+                           height_m: float = 3.0, transit_m: float = 8.0):
+    """A crafted flight: 0.5 s on the ground, a climb at 0.8 m/s, a straight transit at 45 deg
+    to the orbit's tangent, then 1.25 revolutions of a level circle anticlockwise round the
+    origin. Returns ``t`` (n,), positions and velocities (n, 3) (exact kinematics) and the
+    sample where the orbit begins."""
+    dt = 1.0 / rate_hz
+    into = np.array([-math.sqrt(0.5), math.sqrt(0.5), 0.0])
+    start = np.array([radius_m, 0.0, 0.0]) - transit_m * into
+    vel = [np.zeros(3)] * int(round(0.5 * rate_hz))
+    vel += [np.array([0.0, 0.0, 0.8])] * int(round(height_m / 0.8 * rate_hz))
+    vel += [speed_mps * into] * int(round(transit_m / speed_mps * rate_hz))
+    k_orbit = len(vel)
+    w = speed_mps / radius_m
+    for k in range(int(round(1.25 * 2.0 * math.pi / w * rate_hz))):
+        a = w * (k + 0.5) * dt
+        vel.append(speed_mps * np.array([-math.sin(a), math.cos(a), 0.0]))
+    vel = np.array(vel)
+    pos = start + np.vstack([np.zeros(3), np.cumsum(vel[:-1] * dt, axis=0)])
+    return np.arange(len(vel)) * dt, pos, vel, k_orbit
+
+
+def test_no_suggestion_during_an_approach_and_the_fit_starts_at_the_orbit(make_recogniser):
+    """Take-off, a straight transit and a circle round a known pole: the assistant, on from
+    the first sample, offers nothing before the pilot has turned a quarter round the pole,
+    and fits from where the recogniser sees the orbit begin, not from the take-off."""
+    t, pos, vel, k_orbit = _takeoff_transit_orbit()
+    t_orbit = float(t[k_orbit])
+    quarter_s = 0.25 * 2.0 * math.pi * 4.0 / 1.0
+    a = Assistant(TUM_SIMULATOR, scene=Scene((Cylinder(2.0, 6.0, Pose([0, 0, 0], np.eye(3))),)),
+                  recogniser=make_recogniser())
+    first = start = None
+    for i in range(len(t)):
+        st = VehicleState(t=float(t[i]), position=pos[i], velocity=vel[i], yaw=0.0)
+        out = a.step(float(t[i]), Command(*map(float, vel[i])), st)
+        if first is None and any(e.kind == EventKind.SUGGESTED for e in out.events):
+            first, start = float(t[i]), a.orbit_start_t
+            tt, _ = a._partial()
+            assert start is not None and tt[0] == pytest.approx(start, abs=1e-9)
+    assert first is not None, [e.reason for e in a.events]
+    assert first >= t_orbit + quarter_s
+    # what was fitted leaves out the take-off and most of the transit (8 s long)
+    assert t_orbit - 2.0 <= start <= t_orbit + quarter_s
+
+
+def test_a_rejected_suggestion_keeps_the_orbits_start(make_recogniser):
+    """After a reject the recogniser decides afresh from the next sample, but the motion goes
+    on: its fit still starts where the orbit began, not where the recogniser restarted."""
+    t, pos, vel, _ = _takeoff_transit_orbit()
+    a = Assistant(TUM_SIMULATOR, scene=Scene((Cylinder(2.0, 6.0, Pose([0, 0, 0], np.eye(3))),)),
+                  recogniser=make_recogniser())
+    before = rejected_at = None
+    for i in range(len(t)):
+        st = VehicleState(t=float(t[i]), position=pos[i], velocity=vel[i], yaw=0.0)
+        reject = a.state is AssistantState.SUGGESTING and rejected_at is None
+        if reject:
+            before = a.orbit_start_t
+        out = a.step(float(t[i]), Command(*map(float, vel[i])), st, reject=reject)
+        if reject:
+            rejected_at = i
+            assert any(e.kind == EventKind.REJECTED for e in out.events)
+        if rejected_at is not None and i > rejected_at:
+            assert a.orbit_start_t == before
+            assert a._partial()[0][0] == pytest.approx(before, abs=1e-9)
+    assert before is not None and rejected_at is not None and rejected_at < len(t) - 30

@@ -4,10 +4,11 @@ Fed one joystick sample and the vehicle state per tick (time passed in), it
 
 * **MANUAL**: passes the pilot's command through and feeds its world velocity to the
   :class:`~autocomplete3d.recognise.Recogniser`; when the recogniser commits to a shape, the
-  partial motion (positions since the motion began) is fitted, completed to
-  ``revolutions`` round the axis and checked by :mod:`autocomplete3d.safety`. A safe,
-  reliable completion is offered (-> SUGGESTING); otherwise the reason is reported and the fit
-  is retried every ``refit_interval_s`` as the pilot flies on (more data, better fit: the
+  partial motion (positions since the orbit began as the recogniser sees it, so not a
+  take-off or the flight to the object: :attr:`Assistant.orbit_start_t`) is fitted,
+  completed to ``revolutions`` round the axis and checked by :mod:`autocomplete3d.safety`.
+  A safe, reliable completion is offered (-> SUGGESTING); otherwise the reason is reported
+  and the fit is retried every ``refit_interval_s`` as the pilot flies on (more data, better fit: the
   thesis's unreliable partial motions, §5.2).
 * **SUGGESTING**: the pilot still flies; the preview is refreshed every ``refresh_interval_s``.
   *accept* refits on everything flown so far, checks again, and hands over (-> AUTOPILOT);
@@ -252,14 +253,20 @@ class Assistant:
         decides afresh but the positions flown so far still belong to it;
         ``keep_recogniser``: it goes on undisturbed too, as after a round-orbit offer, which
         it had not decided)."""
+        same_motion = keep_motion and t is not None
         if not keep_recogniser:
+            if same_motion and self._orbit_held is None:
+                # The recogniser starts afresh within the orbit: where it saw the orbit begin
+                # still holds for this motion (None: from its first moving sample).
+                self._orbit_held = (self.orbit_start_t,)
             self.recogniser.rearm()
         self._gen += 1  # a fit of the previous motion still in flight is discarded
         self._fit_worker.discard()
         self._fit_t = -math.inf
-        if not keep_motion or t is None:
+        if not same_motion:
             self._pt: list[float] = []
             self._pp: list[np.ndarray] = []
+            self._orbit_held: tuple[float | None] | None = None
         self._plan: Plan | None = None
         self._suggestion: Suggestion | None = None
         self._suggested_at = -math.inf
@@ -277,9 +284,33 @@ class Assistant:
         self.state = to
 
     # ------------------------------------------------------------------ planning
+    @property
+    def orbit_start_t(self) -> float | None:
+        """When the orbit of the current motion begins as the recogniser sees it, s: the start
+        of its orbit estimate (``Recogniser.orbit``, :mod:`autocomplete3d.segment`), so a
+        take-off, hover or flight to the object before it is no part of the fit. (What the
+        recogniser classifies may begin later still, after a straight lead-in; a box's first
+        side is part of the orbit all the same.) ``None`` while no orbit is seen after the
+        motion's first sample: the partial motion then begins with its first moving sample.
+        """
+        if self._orbit_held is not None:
+            return self._orbit_held[0]
+        rec = self.recogniser
+        k = getattr(getattr(rec, "orbit", None), "start", None)
+        if not k:
+            return None
+        t = rec.samples[0]
+        return float(t[k]) if k < len(t) else None
+
     def _partial(self) -> tuple[np.ndarray, np.ndarray]:
-        """The partial motion (t, positions), without a stationary lead-in."""
-        return moving_part(np.asarray(self._pt), np.asarray(self._pp).reshape(-1, 3))
+        """The partial motion (t, positions) from the orbit's start (:attr:`orbit_start_t`),
+        without a stationary lead-in."""
+        tt, pp = np.asarray(self._pt), np.asarray(self._pp).reshape(-1, 3)
+        start = self.orbit_start_t
+        if start is not None:
+            k = int(np.searchsorted(tt, start))
+            tt, pp = tt[k:], pp[k:]
+        return moving_part(tt, pp)
 
     def _fit_data(self) -> tuple[np.ndarray, np.ndarray]:
         """The partial motion to fit: :meth:`_partial`, subsampled by arc length."""
