@@ -230,3 +230,16 @@ def test_a_tiny_study_with_approaches_says_so(tmp_path, tiny_model_dir):
     assert all("approach" in t for t in json.loads((out / "plan.json").read_text())["trials"])
     assert all(r.approach is not None and r.orbit_time_s is not None
                for r in read_trials_csv(out / "trials.csv"))
+
+
+def test_the_report_breaks_the_reductions_down_by_approach():
+    recs = _pairs(True)
+    recs[:4] = [dataclasses.replace(r, approach="takeoff") for r in recs[:4]]
+    s = analyse(recs)
+    kinds = s["approach"]["per_kind"]
+    assert set(kinds) == {"takeoff", "straight"}
+    assert kinds["takeoff"]["pairs"] == kinds["takeoff"]["accepted"] == 2
+    assert kinds["straight"]["orbit"]["time_s"]["n"] == 4
+    md = render_markdown(s)
+    assert "| after takeoff (accepted 2) | 2 |" in md
+    assert "| after straight (accepted 4) | 4 |" in md

@@ -210,6 +210,12 @@ def _approach_summary(records: Sequence[FlightRecord], pairs) -> dict[str, Any]:
                 for metric in METRICS}
 
     with_ap = [(m, a) for m, a in pairs if m.approach is not None]
+
+    def by_kind(kind: str) -> dict[str, Any]:
+        ps = [(m, a) for m, a in pairs if m.approach == kind]
+        return {"pairs": len(ps), "accepted": int(sum(bool(a.accepted) for _, a in ps)),
+                "whole": _group(ps), "orbit": group(ps)}
+
     return {
         "trials": int(sum(r.condition == "manual" for r in records)),
         "with_approach": int(sum(kinds.values())), "kinds": dict(sorted(kinds.items())),
@@ -221,6 +227,7 @@ def _approach_summary(records: Sequence[FlightRecord], pairs) -> dict[str, Any]:
         "orbit_metrics": group(pairs),
         "orbit_per_shape": {s: group([p for p in pairs if p[0].shape == s])
                             for s in SHAPE_NAMES},
+        "per_kind": {k: by_kind(k) for k in sorted(kinds)},
     }
 
 
@@ -445,18 +452,22 @@ def _approach_lines(s) -> list[str]:
         return []
     L = ["## Whole flight and orbit part", "",
          "Reductions (1 - assisted / manual mean, paired t-test p) of the whole flight, "
-         "approach included, and of its orbit part alone.", "",
+         "approach included, and of its orbit part alone; per shape, then per kind of "
+         "approach (with the assisted flights whose completion was accepted).", "",
          "| group | n | time: whole | time: orbit part | distance: whole | distance: orbit "
          "part | turning: whole | turning: orbit part |", "|---|---|---|---|---|---|---|---|"]
-    for shape in [*SHAPE_NAMES, "all"]:
-        whole = s["metrics"] if shape == "all" else s["per_shape"][shape]
-        orbit = ap["orbit_metrics"] if shape == "all" else ap["orbit_per_shape"][shape]
+    rows = [(shape, s["metrics"] if shape == "all" else s["per_shape"][shape],
+             ap["orbit_metrics"] if shape == "all" else ap["orbit_per_shape"][shape])
+            for shape in [*SHAPE_NAMES, "all"]]
+    rows += [(f"after {kind} (accepted {g['accepted']})", g["whole"], g["orbit"])
+             for kind, g in ap.get("per_kind", {}).items()]
+    for name, whole, orbit in rows:
         cells = []
         for metric in METRICS:
             for g in (whole, orbit):
                 c = g[metric]
                 cells.append(f"{_pct(c['reduction'])} (p {_p(c['p_value'])})")
-        L.append(f"| {shape} | {whole['time_s']['n']} | " + " | ".join(cells) + " |")
+        L.append(f"| {name} | {whole['time_s']['n']} | " + " | ".join(cells) + " |")
     o = ap["orbit_metrics"]
     part = ap["approach_part"]
     L += ["", "Orbit part, means manual / assisted: time "
