@@ -21,7 +21,7 @@ import numpy as np
 from autocomplete3d.study.stats import compare, wilcoxon
 from autocomplete3d.study.trials import FlightPath, FlightRecord
 
-__all__ = ["METRICS", "SHAPE_NAMES", "THESIS", "TARGETS", "analyse", "write_trials_csv",
+__all__ = ["METRICS", "ORBIT_METRICS", "SHAPE_NAMES", "THESIS", "TARGETS", "analyse", "write_trials_csv",
            "read_trials_csv", "write_report", "render_markdown", "plot_bars",
            "plot_trajectories"]
 
@@ -31,6 +31,9 @@ METRICS: dict[str, tuple[str, str]] = {
     "distance_m": ("Distance", "m"),
     "smoothness_rad": ("Total turning", "rad"),
 }
+#: The same metrics of the orbit part of a flight with an approach: metric -> record field.
+ORBIT_METRICS: dict[str, str] = {"time_s": "orbit_time_s", "distance_m": "orbit_distance_m",
+                                 "smoothness_rad": "orbit_smoothness_rad"}
 SHAPE_NAMES: tuple[str, ...] = ("cylinder", "cone", "box")
 
 #: The thesis's human figures (Table 4.2 means, Table 4.4 p-values), 14 participants.
@@ -54,14 +57,18 @@ CALIBRATION_TOLERANCE = 0.25
 
 # ------------------------------------------------------------------------------ CSV
 def write_trials_csv(path: str | Path, records: Iterable[FlightRecord]) -> Path:
-    """Write one row per flight record to ``path``."""
+    """Write one row per flight record to ``path`` (the approach columns only if a record
+    has an approach)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    records = list(records)
+    names = FlightRecord.columns(approach=any(r.approach is not None for r in records))
     with path.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=FlightRecord.columns())
+        w = csv.DictWriter(fh, fieldnames=names)
         w.writeheader()
         for r in records:
-            w.writerow(r.to_row())
+            row = r.to_row()
+            w.writerow({k: row[k] for k in names})
     return path
 
 
@@ -132,7 +139,7 @@ def analyse(records: Sequence[FlightRecord], tlx: Sequence[Mapping] | None = Non
         row: dict[str, Any] = {"n": len(ms), "intended_length_m": _mean(
             m.intended_length_m for m in ms), "size_m": _mean(m.size_m for m in ms)}
         for metric in ("time_s", "distance_m"):
-            sim = _mean(getattr(m, metric) for m in ms)
+            sim = _mean(_orbit_value(m, metric) for m in ms)  # approach left out
             th = THESIS[s][metric]["manual"]
             ratio = None if sim is None else sim / th
             row[metric] = {"simulated": sim, "thesis": th, "ratio": ratio,
@@ -175,9 +182,53 @@ def analyse(records: Sequence[FlightRecord], tlx: Sequence[Mapping] | None = Non
         "ideal_orbit": _ideal(pairs),
         "meta": dict(meta or {}),
     }
+    if any(r.approach is not None for r in records):
+        summary["approach"] = _approach_summary(records, pairs)
     if tlx:
         summary["tlx"] = _tlx_summary(tlx)
     return summary
+
+
+def _orbit_value(r: FlightRecord, metric: str) -> float:
+    """``metric`` of the orbit part of ``r`` (the whole flight's when it had no approach)."""
+    v = getattr(r, ORBIT_METRICS[metric])
+    return getattr(r, metric) if v is None else v
+
+
+def _approach_summary(records: Sequence[FlightRecord], pairs) -> dict[str, Any]:
+    """The approaches flown and the paired comparisons of the orbit part of every flight
+    (from where the pilot began the orbit, or the autopilot took over if that came first),
+    beside those of the whole flights."""
+    kinds: dict[str, int] = {}
+    for r in records:
+        if r.condition == "manual" and r.approach is not None:
+            kinds[r.approach] = kinds.get(r.approach, 0) + 1
+
+    def group(ps) -> dict[str, Any]:
+        return {metric: compare([_orbit_value(m, metric) for m, _ in ps],
+                                [_orbit_value(a, metric) for _, a in ps]).to_dict()
+                for metric in METRICS}
+
+    with_ap = [(m, a) for m, a in pairs if m.approach is not None]
+
+    def by_kind(kind: str) -> dict[str, Any]:
+        ps = [(m, a) for m, a in pairs if m.approach == kind]
+        return {"pairs": len(ps), "accepted": int(sum(bool(a.accepted) for _, a in ps)),
+                "whole": _group(ps), "orbit": group(ps)}
+
+    return {
+        "trials": int(sum(r.condition == "manual" for r in records)),
+        "with_approach": int(sum(kinds.values())), "kinds": dict(sorted(kinds.items())),
+        # (turning is resampled by arc length from each part's first sample, so the parts'
+        # turning need not add up to the whole's)
+        "approach_part": {metric: _mean(getattr(m, metric) - _orbit_value(m, metric)
+                                        for m, _ in with_ap)
+                          for metric in ("time_s", "distance_m")},
+        "orbit_metrics": group(pairs),
+        "orbit_per_shape": {s: group([p for p in pairs if p[0].shape == s])
+                            for s in SHAPE_NAMES},
+        "per_kind": {k: by_kind(k) for k in sorted(kinds)},
+    }
 
 
 def _targets(overall: Mapping[str, Any], records) -> dict[str, Any]:
@@ -198,14 +249,15 @@ def _targets(overall: Mapping[str, Any], records) -> dict[str, Any]:
 def _ideal(pairs) -> dict[str, Any]:
     """What flying exactly the intended orbit would give against the manual means: a yardstick
     of how much any assistant could save with these pilots and shapes (not a strict bound: a
-    pilot who cuts inside the orbit flies less)."""
+    pilot who cuts inside the orbit flies less). A flight with an approach counts its orbit
+    part: no assistant shortens the approach."""
     if not pairs or any(m.intended_length_m is None or m.intended_turning_rad is None
                         for m, _ in pairs):
         return {}
     length = float(np.mean([m.intended_length_m for m, _ in pairs]))
     turning = float(np.mean([m.intended_turning_rad for m, _ in pairs]))
-    dist = float(np.mean([m.distance_m for m, _ in pairs]))
-    turn = float(np.mean([m.smoothness_rad for m, _ in pairs]))
+    dist = float(np.mean([_orbit_value(m, "distance_m") for m, _ in pairs]))
+    turn = float(np.mean([_orbit_value(m, "smoothness_rad") for m, _ in pairs]))
     return {"distance_m": {"orbit_mean": length, "reduction": 1.0 - length / dist,
                            "manual_over_orbit": dist / length},
             "smoothness_rad": {"orbit_mean": turning, "reduction": 1.0 - turning / turn}}
@@ -281,7 +333,23 @@ def render_markdown(summary: Mapping[str, Any], figures: Sequence[str] = ()) -> 
         if k in meta and meta[k] is not None:
             facts.append(f"{k} {meta[k]}")
     L += ["; ".join(facts) + ".", ""]
+    ap = summary.get("approach")
+    if ap:
+        kinds = ", ".join(f"{k} {n}" for k, n in ap["kinds"].items())
+        L += [f"**Approach share {config.get('approach_share', 0):g}**: {ap['with_approach']} "
+              f"of {ap['trials']} trials start away from the orbit ({kinds}) and fly to it "
+              "first, the same approach in both conditions; the assistant is on from the "
+              "first sample.", ""]
     L += _method_lines()
+    if ap:
+        L[-1:] = ["- With an approach (take-off, hover, transit to the object), time, distance "
+                  "and turning still cover the whole flight from its first sample, approach "
+                  "included; the same metrics of the **orbit part** alone (from the sample "
+                  "where the pilot began the orbit, or where the autopilot took over if that "
+                  "came first) are set beside them in their own table, since the approach "
+                  "is the same in both conditions and dilutes every reduction of the whole "
+                  "flight. Hand fraction and the pilots' yardstick over the autopilot's span "
+                  "count the orbit part only.", ""]
     noise = config.get("common_noise")
     if not human and noise is not None:
         L[-1:] = ["- Both conditions of a trial fly with the same flight seed (common random "
@@ -314,7 +382,8 @@ def render_markdown(summary: Mapping[str, Any], figures: Sequence[str] = ()) -> 
     if not human and config.get("offer_unreliable"):
         L[-1:] = ["- Unreliable fits offered too (`--offer-unreliable`, an ablation): by "
                   "default a completion whose fit is flagged unreliable is not offered.", ""]
-    L += _table42(summary) + _table44(summary) + _stats_tables(summary)
+    L += _table42(summary) + _approach_lines(summary) + _table44(summary)
+    L += _stats_tables(summary)
     L += _other_lines(summary)
     if not human:
         L += _calibration_lines(summary)
@@ -374,6 +443,40 @@ def _table42(s) -> list[str]:
     for metric in METRICS:
         cells += [_f(g[metric]["manual_mean"]), _f(g[metric]["assisted_mean"])]
     L += [f"| **all** | {g['time_s']['n']} | " + " | ".join(cells) + " |", ""]
+    return L
+
+
+def _approach_lines(s) -> list[str]:
+    ap = s.get("approach")
+    if not ap:
+        return []
+    L = ["## Whole flight and orbit part", "",
+         "Reductions (1 - assisted / manual mean, paired t-test p) of the whole flight, "
+         "approach included, and of its orbit part alone; per shape, then per kind of "
+         "approach (with the assisted flights whose completion was accepted).", "",
+         "| group | n | time: whole | time: orbit part | distance: whole | distance: orbit "
+         "part | turning: whole | turning: orbit part |", "|---|---|---|---|---|---|---|---|"]
+    rows = [(shape, s["metrics"] if shape == "all" else s["per_shape"][shape],
+             ap["orbit_metrics"] if shape == "all" else ap["orbit_per_shape"][shape])
+            for shape in [*SHAPE_NAMES, "all"]]
+    rows += [(f"after {kind} (accepted {g['accepted']})", g["whole"], g["orbit"])
+             for kind, g in ap.get("per_kind", {}).items()]
+    for name, whole, orbit in rows:
+        cells = []
+        for metric in METRICS:
+            for g in (whole, orbit):
+                c = g[metric]
+                cells.append(f"{_pct(c['reduction'])} (p {_p(c['p_value'])})")
+        L.append(f"| {name} | {whole['time_s']['n']} | " + " | ".join(cells) + " |")
+    o = ap["orbit_metrics"]
+    part = ap["approach_part"]
+    L += ["", "Orbit part, means manual / assisted: time "
+          f"{_f(o['time_s']['manual_mean'])} / {_f(o['time_s']['assisted_mean'])} s, distance "
+          f"{_f(o['distance_m']['manual_mean'])} / {_f(o['distance_m']['assisted_mean'])} m, "
+          f"turning {_f(o['smoothness_rad']['manual_mean'])} / "
+          f"{_f(o['smoothness_rad']['assisted_mean'])} rad. The approach itself (manual "
+          f"flights with one) took {_f(part['time_s'], '.1f')} s and "
+          f"{_f(part['distance_m'], '.1f')} m on average.", ""]
     return L
 
 
@@ -480,7 +583,9 @@ def _calibration_lines(s) -> list[str]:
     L = ["## Calibration of the manual condition against the thesis", "",
          f"The simulated manual means should lie within +-{100 * CALIBRATION_TOLERANCE:.0f} % "
          "of the thesis's manual means for shapes of comparable size (thesis manual flights "
-         "were 27.5-30.6 m: one revolution a few metres off shapes a few metres across).", "",
+         "were 27.5-30.6 m: one revolution a few metres off shapes a few metres across)"
+         + ("; with an approach, the orbit part of each flight." if s.get("approach") else "."),
+         "",
          "| shape | n | mean shape size [m] | intended revolution [m] | time sim / thesis [s] "
          "| ratio | distance sim / thesis [m] | ratio | within +-25 % |",
          "|---|---|---|---|---|---|---|---|---|"]
