@@ -8,7 +8,7 @@ completion is and how fast it is flown), so they live apart from both.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -106,7 +106,9 @@ class AssistantConfig:
         comes from the partial motion alone.
     reliability : the fit's thresholds of :attr:`FitResult.reliable
         <autocomplete3d.geometry.fit.FitResult>`: what is reliable enough to offer (unless
-        ``offer_unreliable``).
+        ``offer_unreliable``). The default also offers a fit of a weaving pilot's orbit once
+        it is pinned and its completion is expected closer to the orbit than the pilot's own
+        flying (``ReliabilityConfig.wander_gate``; benchmarks/bench_weaving.py).
     autopilot, safety : settings of those stages.
     """
 
@@ -134,7 +136,8 @@ class AssistantConfig:
     keep_standoff_fraction: float = 0.7
     scene_axis_prior_rad: float | None = KNOWN_AXIS_PRIOR_RAD
     scene_centre_prior_m: float | None = KNOWN_CENTRE_PRIOR_M
-    reliability: ReliabilityConfig = field(default_factory=ReliabilityConfig)
+    reliability: ReliabilityConfig = field(
+        default_factory=lambda: ReliabilityConfig(wander_gate=True))
     autopilot: AutopilotConfig = field(default_factory=AutopilotConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
 
@@ -165,6 +168,9 @@ class AssistantConfig:
             raise ValueError(f"safety must be a SafetyConfig, got {self.safety!r}")
         if not isinstance(self.reliability, ReliabilityConfig):
             raise ValueError(f"reliability must be a ReliabilityConfig, got {self.reliability!r}")
+        if self.reliability.wander_gate:  # the gate judges what is left of this orbit
+            object.__setattr__(self, "reliability", replace(
+                self.reliability, orbit_rev=min(max(float(self.revolutions), 0.2), 1.0)))
         object.__setattr__(self, "offer_unreliable", bool(self.offer_unreliable))
         object.__setattr__(self, "offer_round", bool(self.offer_round))
         if self.speed_mode not in SPEED_MODES:
