@@ -487,6 +487,35 @@ def render_json(data, depth: int = 3) -> str:
     return "\n\n".join((["\n".join(scalars)] if scalars else []) + parts)
 
 
+#: How the cross-family run is made: its datasets, its models and the command (the models other
+#: than the shipped one are not in the repository; these commands remake them).
+CROSS_FAMILY_MADE = """\
+Flights (90 each, seed 11; `--family` and `--approach-share` as named in each row;
+`autocomplete3d dataset generate --n 90 --seed 11 --out fam_FAMILY_aA --family FAMILY
+--approach-share A`), and the public real logs of `scripts/real_logs.json`
+(`scripts/fetch_real_logs.py`).
+
+Models:
+
+- `before`: the classifier shipped before the operator families existed, trained on the
+  project's own pilots only (`dataset generate --n 2400 --seed 2`), run with the code of that
+  time (the `--src` column: no orbit segmentation) and, as `before-seg`, with this code;
+- `shipped`: `src/autocomplete3d/models/`, trained across the three families
+  (`dataset generate --n 2400 --seed 21 --family mix`, then `autocomplete3d train --data DIR
+  --out MODEL --channels axis` and `python -m autocomplete3d.training.evidence --data DIR
+  --model MODEL`); the human-like family's pilots in those rows are other individuals of the
+  same family (seed 11 against 21);
+- `no-human`: the same data and command with `--families project autopilot` (and the same
+  for the evidence combiner): the human-like family is held out from its training and from
+  the tuning of its evidence combiner, so its human-like rows are a family it was not built on.
+
+Command: `python benchmarks/bench_cross_family.py --model before=BEFORE --src
+before=BEFORE_SRC --model before-seg=BEFORE --model shipped=src/autocomplete3d/models
+--model no-human=NO_HUMAN --data project_a0=fam_project_a0 ... --real --json
+docs/results/raw/cross_family.json --plots docs/results/img`.
+"""
+
+
 def render_cross_family(raw: Path) -> str:
     path = raw / "cross_family.json"
     parts = ["## Trained on some families, measured on another", "",
@@ -501,7 +530,15 @@ def render_cross_family(raw: Path) -> str:
         data = json.loads(path.read_text())
     except ValueError as exc:
         return "\n".join(parts + [f"*Unreadable* `raw/cross_family.json`: {exc}", ""])
-    parts += [render_json(data), ""]
+    tables = data.get("tables")
+    if not isinstance(tables, dict):
+        return "\n".join(parts + [render_json(data), ""])
+    parts += [CROSS_FAMILY_MADE]
+    images = sorted((raw.parent / "img").glob("reliability_*.png"))
+    parts += [""] + [tables[k].strip() + "\n" for k in tables if isinstance(tables[k], str)]
+    if images:
+        parts += ["Reliability diagrams (every streamed decision; 10 bins, counts on the bars):",
+                  ""] + [f"![{p.stem}](img/{p.name})" for p in images] + [""]
     return "\n".join(parts)
 
 

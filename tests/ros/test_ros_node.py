@@ -164,6 +164,19 @@ def test_assisted_orbit_through_ros(roscore, ros, tmp_path, preset_name):
     xy = np.array([[m.pose.pose.position.x, m.pose.pose.position.y] for _, m in rows])
     turned = np.unwrap(np.arctan2(xy[:, 1], xy[:, 0]))
     assert turned[-1] - turned[0] > 2 * math.pi  # more than one orbit round the cylinder
+    # ... and it is a flight log that predict and complete read (the twist turned to the world)
+    from autocomplete3d.logs import read_position_log, read_velocity_log
+
+    vel = read_velocity_log(bag, topic="/autocomplete3d/odom")
+    pos = read_position_log(bag, topic="/autocomplete3d/odom")
+    assert len(vel.t) == len(rows) and len(pos.t) == len(rows)
+    np.testing.assert_allclose(pos.values[:, :2], xy, atol=1e-9)
+    moved = np.diff(pos.values, axis=0) / np.diff(pos.t)[:, None]  # world velocity from poses
+    fast = np.linalg.norm(moved[:, :2], axis=1) > 0.5
+    cos = np.sum(moved[fast, :2] * vel.values[1:][fast, :2], axis=1) / (
+        np.linalg.norm(moved[fast, :2], axis=1) * np.linalg.norm(vel.values[1:][fast, :2],
+                                                                  axis=1))
+    assert np.median(cos) > 0.95  # the logged twist, rotated, points where the vehicle went
 
 
 def test_no_vehicle_state_hovers_with_a_warning(roscore, tmp_path):
