@@ -486,7 +486,6 @@ def test_no_decision_while_the_orbit_start_is_being_revised(flights, classifier)
     from autocomplete3d.recognise import ORBIT_START_TOL_S
 
     cfg = RecogniserConfig(threshold=1.0)  # sees every decision
-    held_back = 0
     for f in flights[:4]:
         for kind in ("climb", "straight", "centre"):
             t, v, _ = _after(f, kind)
