@@ -33,6 +33,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shlex
 import shutil
 import subprocess
@@ -114,8 +115,8 @@ def _family_sets() -> tuple[Dataset, ...]:
 FAMILY_SETS = _family_sets()
 DATASETS: dict[str, Dataset] = {d.key: d for d in (
     *FAMILY_SETS,
-    # The default recipe (the project's pilots, half steady, half intermittent); seed 1 is not
-    # the shipped model's training data, seed 2 is (its test pilots are held out).
+    # The default recipe (the project's pilots, half steady, half intermittent); neither seed
+    # is the shipped model's training data (dataset generate --n 2400 --seed 21 --family mix).
     Dataset("seed1", 1, 150, 2400, "seed1_n2400"),
     Dataset("seed2", 2, 150, 2400, "seed2_n2400"),
     Dataset("seed2_small", 2, 60, 200, "cli200"),
@@ -201,7 +202,7 @@ RUNS: tuple[Run, ...] = (
     # ------------------------------------------------------------------ recognition
     Run("families", "recognition", "By operator family, with and without approaches",
         "The shipped recogniser on flights of three families of simulated operators: the "
-        "project's own pilots (`sim/pilots.py`, the family the model was trained on), the "
+        "project's own pilots (`sim/pilots.py`), the "
         "second family built independently from the manual-control literature (human-like "
         "operators, `sim/operators/human.py`) and autopilot-like operators (PX4 Orbit-like "
         "and ArduPilot Circle-like setpoints, `sim/operators/autopilot.py`), each flown "
@@ -535,7 +536,10 @@ def render_cross_family(raw: Path) -> str:
         return "\n".join(parts + [render_json(data), ""])
     parts += [CROSS_FAMILY_MADE]
     images = sorted((raw.parent / "img").glob("reliability_*.png"))
-    parts += [""] + [tables[k].strip() + "\n" for k in tables if isinstance(tables[k], str)]
+    # a column named by the source tree it ran with: that tree's folder is this machine's
+    tree = re.compile(r" \((/[^)]*)\)")
+    parts += [""] + [tree.sub(" (the code of that time)", tables[k].strip()) + "\n"
+                     for k in tables if isinstance(tables[k], str)]
     if images:
         parts += ["Reliability diagrams (every streamed decision; 10 bins, counts on the bars):",
                   ""] + [f"![{p.stem}](img/{p.name})" for p in images] + [""]
@@ -697,11 +701,14 @@ def render_pages(out: Path, raw: Path) -> list[Path]:
         "every run is in [raw/](raw/).", "",
         "Who flew the flights:", "",
         "- **the project's own simulated pilots** (`sim/pilots.py`: steady and intermittent "
-        "styles), the family the shipped model was trained on and every threshold tuned on;",
+        "styles), the family every threshold of the recogniser, the fits and the assistant "
+        "was tuned on;",
         "- **a second family of simulated operators** built independently from the "
         "manual-control literature (`sim/operators/`: human-like operators with crossover "
         "dynamics, remnant and intermittent corrections; autopilot-like orbit setpoints), "
-        "with and without a take-off and approach before the orbit;",
+        "with and without a take-off and approach before the orbit; the shipped classifier is "
+        "trained across the three families (other individuals: seed 21), and a model without "
+        "the human-like family measures that family held out;",
         "- **real logs**: public PX4 SITL, PX4/Gazebo and Crazyflie flight logs "
         "(`scripts/real_logs.json`).", "",
         f"Figures of {THESIS} are quoted beside ours; they are not computed here.", "",
