@@ -409,8 +409,10 @@ def test_scripted_orbit_is_suggested_and_accepting_engages_the_autopilot(fly_ser
         assert pilot.error is None, pilot.error
         shown = pg.page.wait_for_function("""() => {  // read in one go: HUD and overlays
             const d = window.__ac3d, p = document.getElementById("prompt");
+            // the suggestion message and the next state message arrive apart: wait for both
             if (!(d.suggestion && d.suggestion.active && d.world.preview !== null &&
-                  !p.classList.contains("hidden"))) return null;
+                  !p.classList.contains("hidden") && p.dataset.state === "suggesting"))
+                return null;
             return { shape: d.suggestion.shape, state: p.dataset.state, text: p.textContent,
                      markers: d.world.changePointCount };
         }""", timeout=20000).json_value()

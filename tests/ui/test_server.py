@@ -124,10 +124,12 @@ def test_every_client_gets_states_and_input_loss_hovers(fly_server):
 def test_state_endpoint_reflects_the_simulation(fly_server):
     srv = fly_server(3)
     a = srv.state()
-    for _ in range(50):
+    deadline = time.monotonic() + 20.0  # the first ticks may wait for the model under load
+    while True:
         b = srv.state()
-        if b["t"] > a["t"]:
+        if b["t"] > a["t"] or time.monotonic() > deadline:
             break
+        time.sleep(0.02)
     assert b["t"] > a["t"]
     assert json.dumps(b)
 
