@@ -364,6 +364,18 @@ def _shown(path: Path | str) -> str:
         return str(path)
 
 
+def _placeholders(text: str, args: argparse.Namespace) -> str:
+    """``text`` with the dataset and real-log folders outside the repository named ``DATA``
+    and ``LOGS``, as the pages name them (not this machine's paths)."""
+    for folder, name in ((args.datasets, "DATA"), (args.real_logs, "LOGS")):
+        path = Path(folder).resolve()
+        try:
+            path.relative_to(ROOT)
+        except ValueError:
+            text = text.replace(str(path), name).replace(str(folder), name)
+    return text
+
+
 def _resolve(run: Run, args: argparse.Namespace, paths: dict[str, Path]) -> list[str]:
     out = []
     for a in run.argv(args.full):
@@ -395,6 +407,7 @@ def execute(run: Run, args: argparse.Namespace, raw: Path) -> None:
     argv = _resolve(run, args, paths)
     shown = "python " + " ".join(shlex.quote(_shown(a) if Path(a).is_absolute() else a)
                                  for a in (run.script, *argv))
+    shown = _placeholders(shown, args)
     print(f"{run.name}: {shown}", flush=True)
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, str(ROOT / run.script), *argv], cwd=ROOT, env=_env(),
@@ -406,7 +419,8 @@ def execute(run: Run, args: argparse.Namespace, raw: Path) -> None:
         print(f"{run.name}: exit status {proc.returncode}\n" + proc.stderr[-2000:],
               file=sys.stderr, flush=True)
     # Paths inside the repository as the pages show them (relative), not this machine's.
-    (raw / f"{run.name}.txt").write_text(proc.stdout.replace(f"{ROOT}{os.sep}", ""))
+    (raw / f"{run.name}.txt").write_text(
+        _placeholders(proc.stdout.replace(f"{ROOT}{os.sep}", ""), args))
     (raw / f"{run.name}.json").write_text(json.dumps(meta, indent=1) + "\n")
 
 
