@@ -265,13 +265,14 @@ def test_keys_ramp_have_a_speed_level_and_a_yaw_rate_and_m_toggles_the_map(share
                                                                           open_page):
     pg = open_page(shared_fly_server.url, query="?keyyaw=15&ramp=0.5")
     full = pg.js("window.__ac3d.hello.vehicle")
-    assert pg.page.inner_text("#keyspeed").startswith("5/9")
+    # the HUD shows each setting on its next update: wait for it (a frame later under load)
+    pg.wait("document.getElementById('keyspeed').textContent.startsWith('5/9')")
     pg.page.keyboard.press("Digit9")
-    assert pg.page.inner_text("#keyspeed").startswith("9/9")
+    pg.wait("document.getElementById('keyspeed').textContent.startsWith('9/9')")
     pg.page.mouse.move(200, 150)
     pg.page.mouse.wheel(0, 100)  # down: one level slower
     pg.wait("document.getElementById('keyspeed').textContent.startsWith('8/9')")
-    assert pg.page.inner_text("#keyyaw") == "15"
+    pg.wait("document.getElementById('keyyaw').textContent === '15'")
     pg.page.keyboard.down("KeyW")
     pg.page.keyboard.down("KeyQ")
     try:  # the ramp, on the page's own clock: a quarter, a half, then all of the setting
@@ -296,10 +297,11 @@ def test_keys_ramp_have_a_speed_level_and_a_yaw_rate_and_m_toggles_the_map(share
     # half of the 0.15 s release, then none
     assert released[0]["forward"] == pytest.approx(dz + 0.5 * (8 / 9) * (1 - dz))
     assert released[1]["forward"] == 0 and released[1]["yaw"] == 0
+    # the HUD shows the view on its next update: wait for it (a frame later under load)
     pg.page.keyboard.press("KeyM")
-    assert pg.page.inner_text("#viewname") == "map"
+    pg.wait("document.getElementById('viewname').textContent === 'map'")
     pg.page.click("#mapbtn")
-    assert pg.page.inner_text("#viewname") == "FPV"
+    pg.wait("document.getElementById('viewname').textContent === 'FPV'")
     assert pg.errors == []
 
 
