@@ -41,8 +41,31 @@ def _frozen(a, dtype=float) -> np.ndarray:
     return arr
 
 
+class FlightRecord:
+    """What every logged flight record derives from its samples (``t``, ``position``) and its
+    ``task``: the project's pilots' :class:`Flight` and the operator families' flights."""
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    @property
+    def shape(self):
+        """The class of the motion (the primitive's kind)."""
+        return self.task.shape
+
+    @property
+    def duration_s(self) -> float:
+        """Time from the first to the last sample, s."""
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def path_length_m(self) -> float:
+        """Distance flown, m."""
+        return path_length(self.position)
+
+
 @dataclass(frozen=True, eq=False)
-class Flight:
+class Flight(FlightRecord):
     """One logged flight with its truth; arrays are time-major and read-only.
 
     Parameters
@@ -93,23 +116,6 @@ class Flight:
             raise ValueError(f"a flight needs at least 2 samples, got {n}")
         check_times(self.t, n)
 
-    def __len__(self) -> int:
-        return len(self.t)
-
-    @property
-    def shape(self):
-        """The class of the motion (the primitive's kind)."""
-        return self.task.shape
-
-    @property
-    def duration_s(self) -> float:
-        """Time from the first to the last sample, s."""
-        return float(self.t[-1] - self.t[0])
-
-    @property
-    def path_length_m(self) -> float:
-        """Distance flown, m."""
-        return path_length(self.position)
 
     def standoff(self) -> np.ndarray:
         """(n,) distance of the vehicle from the primitive's surface at each sample, m."""

@@ -19,7 +19,6 @@ from enum import StrEnum
 
 import numpy as np
 
-from autocomplete3d.geometry.arc import path_length
 from autocomplete3d.geometry.frames import wrap_angle
 from autocomplete3d.sim.operators.approach import Approach, no_approach
 from autocomplete3d.sim.operators.autopilot import AutopilotOperator, AutopilotParams
@@ -28,7 +27,7 @@ from autocomplete3d.sim.operators.project import ProjectOperator
 from autocomplete3d.sim.operators.stick import LogParams, log_times
 from autocomplete3d.sim.orbits import OrbitTask
 from autocomplete3d.sim.pilots import PilotParams
-from autocomplete3d.sim.runner import ClearanceScene, seeds_for
+from autocomplete3d.sim.runner import ClearanceScene, FlightRecord, seeds_for
 from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command, Quadrotor, VehicleParams
 from autocomplete3d.sim.world import Scene
 from autocomplete3d.types import check_times
@@ -130,7 +129,7 @@ def orbit_angle_from(task: OrbitTask, position, start_index: int = 0) -> np.ndar
 
 
 @dataclass(frozen=True, eq=False)
-class OperatorFlight:
+class OperatorFlight(FlightRecord):
     """One logged flight with its truth; arrays time-major and read-only.
 
     Parameters
@@ -181,24 +180,9 @@ class OperatorFlight:
             raise ValueError(f"orbit indices {self.orbit_start_index}, {self.orbit_end_index} "
                              f"are not within 0 <= start <= end < {n}")
 
-    def __len__(self) -> int:
-        return len(self.t)
-
-    @property
-    def shape(self):
-        return self.task.shape
-
     @property
     def family(self) -> Family:
         return family_of(self.operator)
-
-    @property
-    def duration_s(self) -> float:
-        return float(self.t[-1] - self.t[0])
-
-    @property
-    def path_length_m(self) -> float:
-        return path_length(self.position)
 
     def orbit_slice(self) -> slice:
         """The samples of the orbit."""
