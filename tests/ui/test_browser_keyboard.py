@@ -72,6 +72,10 @@ def _fly_one(browser, srv: FlyServer, seed: int, take_over: bool) -> dict:
            "errors": errors}
     try:
         pilot.observe()
+        for _ in range(600):  # until the page's first input reaches the server (a hover before)
+            if not pilot.hud["headline"].startswith("No input"):
+                break
+            pilot.observe()
         assert pilot.hud["headline"].startswith("Watching")
         assert pilot.hud["badge"] == "MANUAL"
 
