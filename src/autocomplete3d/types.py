@@ -57,3 +57,11 @@ def check_times(t, n: int | None = None, min_samples: int = 2) -> np.ndarray:
         bad = int(np.argmax(steps <= 0)) + 1
         raise ValueError(f"t must be strictly increasing (sample {bad} is not after {bad - 1})")
     return arr
+
+
+def read_only(a, dtype=float) -> np.ndarray:
+    """A copy of ``a`` as an array of ``dtype`` that cannot be written: the arrays held by
+    frozen records (flights, motions, primitives, approach legs)."""
+    arr = np.array(a, dtype=dtype)
+    arr.flags.writeable = False
+    return arr

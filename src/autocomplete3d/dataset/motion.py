@@ -11,18 +11,12 @@ from pathlib import Path
 
 import numpy as np
 
-from autocomplete3d.types import SHAPES, Shape, parse_shape
+from autocomplete3d.types import SHAPES, Shape, parse_shape, read_only
 
 __all__ = ["SOURCES", "Motion", "Dataset"]
 
 #: Where a motion comes from: the simulator (``dataset generate``) or the UI's recorder.
 SOURCES = ("sim", "ui")
-
-
-def _frozen(a) -> np.ndarray:
-    arr = np.array(a, dtype=float)
-    arr.flags.writeable = False
-    return arr
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,18 +52,18 @@ class Motion:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "shape", parse_shape(self.shape))
-        object.__setattr__(self, "t", _frozen(self.t))
+        object.__setattr__(self, "t", read_only(self.t))
         n = self.t.shape[0]
         if self.t.ndim != 1:
             raise ValueError(f"motion {self.id}: t must have shape (n,), got {self.t.shape}")
         for name in ("velocity", "position"):
-            arr = _frozen(getattr(self, name))
+            arr = read_only(getattr(self, name))
             if arr.shape != (n, 3):
                 raise ValueError(f"motion {self.id}: {name} must have shape ({n}, 3), "
                                  f"got {arr.shape}")
             object.__setattr__(self, name, arr)
         if self.orbit_angle is not None:
-            oa = _frozen(self.orbit_angle)
+            oa = read_only(self.orbit_angle)
             if oa.shape != (n,):
                 raise ValueError(f"motion {self.id}: orbit_angle must have shape ({n},)")
             object.__setattr__(self, "orbit_angle", oa)

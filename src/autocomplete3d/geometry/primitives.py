@@ -24,7 +24,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from autocomplete3d.geometry.frames import check_rotation, check_vector3, rot_z
-from autocomplete3d.types import Shape, parse_shape
+from autocomplete3d.types import Shape, parse_shape, read_only
 
 __all__ = [
     "Pose",
@@ -88,12 +88,6 @@ def _as_rng(rng: Any) -> np.random.Generator:
     raise ValueError(f"rng must be a numpy.random.Generator or an int seed; got {rng!r}")
 
 
-def _frozen(arr: np.ndarray) -> np.ndarray:
-    arr = np.array(arr, dtype=float)
-    arr.setflags(write=False)
-    return arr
-
-
 def _require_keys(d: Any, keys: Sequence[str], what: str) -> None:
     if not isinstance(d, dict):
         raise ValueError(f"{what} must be a dict; got {type(d).__name__}")
@@ -123,8 +117,8 @@ class Pose:
         except (TypeError, ValueError):
             raise ValueError("rotation must be a numeric (3, 3) matrix") from None
         rot = check_rotation(rot, "rotation")
-        object.__setattr__(self, "position", _frozen(pos))
-        object.__setattr__(self, "rotation", _frozen(rot))
+        object.__setattr__(self, "position", read_only(pos))
+        object.__setattr__(self, "rotation", read_only(rot))
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Pose):

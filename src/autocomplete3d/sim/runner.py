@@ -26,19 +26,13 @@ from autocomplete3d.sim.vehicle import (
     VehicleState,
 )
 from autocomplete3d.sim.world import Box, Scene
-from autocomplete3d.types import check_times
+from autocomplete3d.types import check_times, read_only
 
 if TYPE_CHECKING:
     from autocomplete3d.sim.operators.approach import Approach
 
 __all__ = ["Flight", "fly", "start_state_for", "approach_start_state", "orbit_start_index",
            "seeds_for", "ClearanceScene"]
-
-
-def _frozen(a, dtype=float) -> np.ndarray:
-    arr = np.array(a, dtype=dtype)
-    arr.flags.writeable = False
-    return arr
 
 
 class FlightRecord:
@@ -108,7 +102,7 @@ class Flight(FlightRecord):
         shapes = {"t": (n,), "command_world": (n, 3), "command_body": (n, 4),
                   "position": (n, 3), "velocity": (n, 3), "yaw": (n,), "orbit_angle": (n,)}
         for name, shape in shapes.items():
-            arr = _frozen(getattr(self, name))
+            arr = read_only(getattr(self, name))
             if arr.shape != shape:
                 raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
             object.__setattr__(self, name, arr)

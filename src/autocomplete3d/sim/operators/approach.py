@@ -21,6 +21,7 @@ import numpy as np
 
 from autocomplete3d.geometry.arc import cumulative_arc_length
 from autocomplete3d.sim.orbits import OrbitTask
+from autocomplete3d.types import read_only
 
 __all__ = [
     "ApproachKind",
@@ -86,12 +87,6 @@ class LegKind(StrEnum):
     TRANSIT = "transit"
 
 
-def _frozen(a) -> np.ndarray:
-    arr = np.array(a, dtype=float)
-    arr.flags.writeable = False
-    return arr
-
-
 @dataclass(frozen=True, eq=False)
 class Leg:
     """One part of an approach.
@@ -109,7 +104,7 @@ class Leg:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kind", LegKind(self.kind))
-        p = _frozen(self.path)
+        p = read_only(self.path)
         if p.ndim != 2 or p.shape[1] != 3 or len(p) < 1 or not np.all(np.isfinite(p)):
             raise ValueError(f"path must be finite with shape (m, 3), got {p.shape}")
         if self.kind is not LegKind.HOVER and len(p) < 2:
@@ -117,7 +112,7 @@ class Leg:
         if not (math.isfinite(self.hold_s) and self.hold_s >= 0.0):
             raise ValueError(f"hold_s must be >= 0, got {self.hold_s!r}")
         object.__setattr__(self, "path", p)
-        object.__setattr__(self, "_s", _frozen(cumulative_arc_length(p)))
+        object.__setattr__(self, "_s", read_only(cumulative_arc_length(p)))
 
     @property
     def length_m(self) -> float:
@@ -176,7 +171,7 @@ class Approach:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kind", ApproachKind(self.kind))
-        object.__setattr__(self, "start", _frozen(self.start))
+        object.__setattr__(self, "start", read_only(self.start))
         if self.start.shape != (3,):
             raise ValueError(f"start must have shape (3,), got {self.start.shape}")
         object.__setattr__(self, "legs", tuple(self.legs))

@@ -30,7 +30,7 @@ from autocomplete3d.sim.pilots import PilotParams
 from autocomplete3d.sim.runner import ClearanceScene, FlightRecord, seeds_for
 from autocomplete3d.sim.vehicle import TUM_SIMULATOR, Command, Quadrotor, VehicleParams
 from autocomplete3d.sim.world import Scene
-from autocomplete3d.types import check_times
+from autocomplete3d.types import check_times, read_only
 
 __all__ = [
     "Family",
@@ -108,12 +108,6 @@ def make_operator(params: OperatorParams, task: OrbitTask, approach: Approach,
     return cls(params, task, approach, vehicle_params, seed=seed)
 
 
-def _frozen(a) -> np.ndarray:
-    arr = np.array(a, dtype=float)
-    arr.flags.writeable = False
-    return arr
-
-
 def orbit_angle_from(task: OrbitTask, position, start_index: int = 0) -> np.ndarray:
     """Angle (n,) rad about the task's axis, signed by its direction and unwrapped along the
     flight, measured from the task's start angle so that at ``start_index`` (where the orbit
@@ -169,7 +163,7 @@ class OperatorFlight(FlightRecord):
         shapes = {"t": (n,), "command_world": (n, 3), "command_body": (n, 4),
                   "position": (n, 3), "yaw": (n,), "orbit_angle": (n,)}
         for name, shape in shapes.items():
-            arr = _frozen(getattr(self, name))
+            arr = read_only(getattr(self, name))
             if arr.shape != shape:
                 raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
             object.__setattr__(self, name, arr)
